@@ -1,0 +1,692 @@
+//! Ordinary Kriging with PyKrige's system and exact-values behaviour.
+//!
+//! For `n` samples the kriging matrix is the symmetric indefinite
+//! `(n + 1) x (n + 1)` matrix
+//!
+//! ```text
+//! A = [ -Gamma  1 ]     Gamma_ij = gamma(|p_i - p_j|), Gamma_ii = 0
+//!     [  1^T    0 ]
+//! ```
+//!
+//! and for a target `t` the right-hand side is `b_i = -gamma(|p_i - t|)`
+//! (`b_i = 0` where the distance is at most 1e-10: PyKrige's exact values),
+//! `b_n = 1`. The weights are `x = A^-1 b`, the mean `sum_i x_i z_i` and the
+//! kriging variance `-(x . b)`.
+//!
+//! `A` is factored once, with faer's Bunch-Kaufman `P A P^T = L B L^T` (`L`
+//! unit lower triangular, `B` block diagonal with 1x1 and 2x2 blocks), never
+//! inverted. With `y = L^-1 P b`:
+//!
+//! * mean = `y . w` with `w = B^-1 L^-1 P [z; 0]`, computed once;
+//! * variance = `-(y^T B^-1 y)`.
+//!
+//! So each target costs one unit-triangular solve; targets are processed in
+//! blocks of 64 columns through faer's blocked triangular solve, in a buffer
+//! allocated once per call. On a [`Grid`] whose nodes carry all the samples
+//! (the planners' case: samples at grid cells) the right-hand sides are read
+//! from a table of `gamma` by cell offset, computed once per call.
+//!
+//! **All values equal.** PyKrige cannot fit a variogram then (its bounds
+//! collapse) and raises. Here a fitted model becomes the zero-sill model and
+//! the kriging model is constant: mean = the common value, variance = 0
+//! everywhere, weights `1/n`. With a *given* variogram, constant values are
+//! kriged as usual (the mean is the constant, the variance that of the model).
+
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Par, Side};
+
+use crate::error::GeostatError;
+use crate::experimental::ExperimentalVariogram;
+use crate::fit::{FitOptions, FitReport, fit_variogram};
+use crate::validate_samples;
+use crate::variogram::Variogram;
+
+/// Distance at or below which a target counts as a sample location
+/// (PyKrige's `eps`).
+pub const EXACT_EPS: f64 = 1e-10;
+
+/// Number of targets solved per triangular-solve block.
+const BLOCK: usize = 64;
+
+/// Where the variogram comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VariogramSpec {
+    /// Fit it to the samples' experimental variogram.
+    Fit(FitOptions),
+    /// Use these parameters.
+    Given(Variogram),
+}
+
+impl From<FitOptions> for VariogramSpec {
+    fn from(o: FitOptions) -> Self {
+        VariogramSpec::Fit(o)
+    }
+}
+
+impl From<Variogram> for VariogramSpec {
+    fn from(v: Variogram) -> Self {
+        VariogramSpec::Given(v)
+    }
+}
+
+/// Whether a model's variogram was fitted or given.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum VariogramSource {
+    /// Fitted to the experimental variogram.
+    Fitted,
+    /// Given by the caller.
+    Given,
+}
+
+impl VariogramSource {
+    /// `"fitted"` or `"given"`, as in the fixtures.
+    pub fn name(self) -> &'static str {
+        match self {
+            VariogramSource::Fitted => "fitted",
+            VariogramSource::Given => "given",
+        }
+    }
+}
+
+/// A regular grid of prediction targets: node `(i, j)` is at
+/// `(x0 + i dx, y0 + j dy)` for `i < nx`, `j < ny`; results are row-major,
+/// index `j * nx + i`.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Grid {
+    x0: f64,
+    y0: f64,
+    dx: f64,
+    dy: f64,
+    nx: usize,
+    ny: usize,
+}
+
+impl Grid {
+    /// A grid of `nx * ny` nodes; the spacings must be positive and every
+    /// number finite.
+    ///
+    /// ```
+    /// use ipp_geostat::Grid;
+    /// let g = Grid::new(0.0, 0.5, 4, 10.0, 1.0, 3).unwrap();
+    /// assert_eq!((g.x(3), g.y(2), g.len()), (1.5, 12.0, 12));
+    /// assert!(Grid::new(0.0, 0.0, 4, 0.0, 1.0, 3).is_err());
+    /// ```
+    pub fn new(x0: f64, dx: f64, nx: usize, y0: f64, dy: f64, ny: usize) -> Result<Self, GeostatError> {
+        if nx == 0 || ny == 0 {
+            return Err(GeostatError::InvalidGrid("nx and ny must be at least 1"));
+        }
+        if nx.checked_mul(ny).is_none() {
+            return Err(GeostatError::InvalidGrid("nx * ny overflows"));
+        }
+        if ![x0, y0, dx, dy].iter().all(|v| v.is_finite()) {
+            return Err(GeostatError::InvalidGrid("origin and spacing must be finite"));
+        }
+        if dx <= 0.0 || dy <= 0.0 {
+            return Err(GeostatError::InvalidGrid("spacing must be positive"));
+        }
+        Ok(Grid {
+            x0,
+            y0,
+            dx,
+            dy,
+            nx,
+            ny,
+        })
+    }
+
+    /// The unit-cell grid of the fixtures and the planners: nodes at the
+    /// integer coordinates `0..nx` by `0..ny`.
+    ///
+    /// # Panics
+    /// If `nx` or `ny` is 0 or `nx * ny` overflows (use [`Grid::new`] for
+    /// sizes that come from a user).
+    pub fn cells(nx: usize, ny: usize) -> Self {
+        assert!(nx > 0 && ny > 0 && nx.checked_mul(ny).is_some(), "invalid grid size");
+        Grid {
+            x0: 0.0,
+            y0: 0.0,
+            dx: 1.0,
+            dy: 1.0,
+            nx,
+            ny,
+        }
+    }
+
+    /// Nodes along x.
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+
+    /// Nodes along y.
+    pub fn ny(&self) -> usize {
+        self.ny
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Always false: a grid has at least one node.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// x coordinate of column `i`.
+    pub fn x(&self, i: usize) -> f64 {
+        self.x0 + i as f64 * self.dx
+    }
+
+    /// y coordinate of row `j`.
+    pub fn y(&self, j: usize) -> f64 {
+        self.y0 + j as f64 * self.dy
+    }
+
+    /// The grid index `(i, j)` of the node at `(x, y)`, if there is one
+    /// (within 1e-9 of a spacing).
+    pub fn node_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let fi = (x - self.x0) / self.dx;
+        let fj = (y - self.y0) / self.dy;
+        let (ri, rj) = (fi.round(), fj.round());
+        if (fi - ri).abs() > 1e-9 || (fj - rj).abs() > 1e-9 {
+            return None;
+        }
+        if ri < 0.0 || rj < 0.0 || ri >= self.nx as f64 || rj >= self.ny as f64 {
+            return None;
+        }
+        Some((ri as usize, rj as usize))
+    }
+}
+
+/// Mean and kriging variance at one target.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Prediction {
+    /// Kriged mean.
+    pub mean: f64,
+    /// Kriging variance (may be a rounding error below 0 at sample points).
+    pub variance: f64,
+}
+
+/// Predictions on a [`Grid`], row-major (index `j * nx + i`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GridPrediction {
+    /// Nodes along x.
+    pub nx: usize,
+    /// Nodes along y.
+    pub ny: usize,
+    /// Kriged mean per node.
+    pub mean: Vec<f64>,
+    /// Kriging variance per node.
+    pub variance: Vec<f64>,
+}
+
+/// Kriging weights at one target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weights {
+    /// One weight per sample, in the samples' order; they sum to 1.
+    pub weights: Vec<f64>,
+    /// The Lagrange multiplier (the last entry of `A^-1 b`).
+    pub lagrange: f64,
+}
+
+#[derive(Clone, Debug)]
+struct Factor {
+    /// The factorization, for whole solves (weights).
+    lblt: faer::linalg::solvers::Lblt<f64>,
+    /// Sample coordinates in pivot order; the row `constraint` is the border.
+    px: Vec<f64>,
+    py: Vec<f64>,
+    constraint: usize,
+    /// Original sample index of each pivot row (`usize::MAX` for the border).
+    orig: Vec<usize>,
+    /// `B^-1` as its diagonal and first superdiagonal.
+    binv_diag: Vec<f64>,
+    binv_off: Vec<f64>,
+    /// `B^-1 L^-1 P [z; 0]`.
+    w: Vec<f64>,
+}
+
+#[derive(Clone, Debug)]
+enum Solver {
+    Constant(f64),
+    Lblt(Box<Factor>),
+}
+
+/// An Ordinary Kriging model: samples, a variogram and the factored system.
+///
+/// ```
+/// use ipp_geostat::{FitOptions, Grid, ModelKind, OrdinaryKriging};
+/// let xs = [1.0, 5.0, 9.0, 3.0, 7.0];
+/// let ys = [2.0, 8.0, 3.0, 6.0, 1.0];
+/// let zs = [20.1, 21.4, 19.8, 20.9, 20.0];
+/// let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::new(ModelKind::Spherical)).unwrap();
+/// let p = ok.predict(5.0, 8.0).unwrap();
+/// assert!((p.mean - 21.4).abs() < 1e-9 && p.variance.abs() < 1e-9);
+/// let grid = ok.predict_grid(&Grid::cells(10, 10));
+/// assert_eq!(grid.mean.len(), 100);
+/// ```
+#[derive(Clone, Debug)]
+pub struct OrdinaryKriging {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    variogram: Variogram,
+    source: VariogramSource,
+    fit: Option<FitReport>,
+    solver: Solver,
+}
+
+impl OrdinaryKriging {
+    /// Builds the model from samples `(xs[i], ys[i], zs[i])` and a fitted or
+    /// given variogram, and factors the kriging system.
+    ///
+    /// Errors: length mismatch, NaN or infinite inputs, too few points (1
+    /// with a given variogram, 2 to fit one), two samples within 1e-10 of
+    /// each other, invalid variogram parameters or fit options, a singular
+    /// system.
+    pub fn new(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        variogram: impl Into<VariogramSpec>,
+    ) -> Result<Self, GeostatError> {
+        let spec = variogram.into();
+        let needed = match spec {
+            VariogramSpec::Fit(_) => 2,
+            VariogramSpec::Given(_) => 1,
+        };
+        validate_samples(xs, ys, zs, needed, "kriging")?;
+        let n = xs.len();
+        // Pair distances (i < j, PyKrige's pdist order), duplicates rejected.
+        let mut d = Vec::with_capacity(n * (n - 1) / 2);
+        for i in 0..n {
+            for j in i + 1..n {
+                let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+                if dij <= EXACT_EPS {
+                    return Err(GeostatError::DuplicatePoint {
+                        first: i,
+                        second: j,
+                        x: xs[i],
+                        y: ys[i],
+                    });
+                }
+                d.push(dij);
+            }
+        }
+        let constant = zs.iter().all(|&z| z == zs[0]);
+        let (variogram, source, fit) = match spec {
+            VariogramSpec::Given(v) => {
+                v.validate()?;
+                (v, VariogramSource::Given, None)
+            }
+            VariogramSpec::Fit(opts) => {
+                opts.validate()?;
+                let mut g = Vec::with_capacity(d.len());
+                for i in 0..n {
+                    for j in i + 1..n {
+                        g.push(0.5 * (zs[i] - zs[j]).powi(2));
+                    }
+                }
+                let ev = ExperimentalVariogram::from_pairs(&d, &g, opts.lags())?;
+                let report = fit_variogram(&ev, &opts)?;
+                (report.variogram, VariogramSource::Fitted, Some(report))
+            }
+        };
+        let solver = if constant && source == VariogramSource::Fitted {
+            Solver::Constant(zs[0])
+        } else {
+            Solver::Lblt(Box::new(Self::factor(xs, ys, zs, &variogram, &d)?))
+        };
+        Ok(OrdinaryKriging {
+            xs: xs.to_vec(),
+            ys: ys.to_vec(),
+            zs: zs.to_vec(),
+            variogram,
+            source,
+            fit,
+            solver,
+        })
+    }
+
+    fn factor(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        v: &Variogram,
+        d: &[f64],
+    ) -> Result<Factor, GeostatError> {
+        let n = xs.len();
+        let n1 = n + 1;
+        let mut a = Mat::<f64>::zeros(n1, n1);
+        let mut k = 0;
+        for i in 0..n {
+            for j in i + 1..n {
+                let g = -v.gamma(d[k]);
+                k += 1;
+                a[(i, j)] = g;
+                a[(j, i)] = g;
+            }
+            a[(i, n)] = 1.0;
+            a[(n, i)] = 1.0;
+        }
+        let scale = a.norm_max();
+        let lblt = a.lblt(Side::Lower);
+        let diag = lblt.B_diag();
+        let sub = lblt.B_subdiag();
+        let mut binv_diag = vec![0.0; n1];
+        let mut binv_off = vec![0.0; n1];
+        let tol = n1 as f64 * f64::EPSILON * scale;
+        let mut i = 0;
+        while i < n1 {
+            let s = if i + 1 < n1 { sub[i] } else { 0.0 };
+            if s == 0.0 {
+                let di = diag[i];
+                if !(di.abs() > tol) {
+                    return Err(GeostatError::SingularSystem { pivot: i });
+                }
+                binv_diag[i] = 1.0 / di;
+                i += 1;
+            } else {
+                let (d0, d1) = (diag[i], diag[i + 1]);
+                let det = d0 * d1 - s * s;
+                if !(det.abs() > tol * tol) {
+                    return Err(GeostatError::SingularSystem { pivot: i });
+                }
+                binv_diag[i] = d1 / det;
+                binv_diag[i + 1] = d0 / det;
+                binv_off[i] = -s / det;
+                i += 2;
+            }
+        }
+        let (fwd, _) = lblt.P().arrays();
+        let mut px = vec![0.0; n1];
+        let mut py = vec![0.0; n1];
+        let mut orig = vec![usize::MAX; n1];
+        let mut constraint = 0;
+        let mut zp = Mat::<f64>::zeros(n1, 1);
+        for (r, &o) in fwd.iter().enumerate() {
+            if o == n {
+                constraint = r;
+            } else {
+                px[r] = xs[o];
+                py[r] = ys[o];
+                orig[r] = o;
+                zp[(r, 0)] = zs[o];
+            }
+        }
+        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
+            lblt.L(),
+            zp.as_mut(),
+            Par::Seq,
+        );
+        let mut w = vec![0.0; n1];
+        for r in 0..n1 {
+            let mut s = binv_diag[r] * zp[(r, 0)];
+            if r + 1 < n1 {
+                s += binv_off[r] * zp[(r + 1, 0)];
+            }
+            if r > 0 {
+                s += binv_off[r - 1] * zp[(r - 1, 0)];
+            }
+            w[r] = s;
+        }
+        if !w.iter().all(|v| v.is_finite()) {
+            return Err(GeostatError::SingularSystem { pivot: 0 });
+        }
+        Ok(Factor {
+            lblt,
+            px,
+            py,
+            constraint,
+            orig,
+            binv_diag,
+            binv_off,
+            w,
+        })
+    }
+
+    /// The variogram in use.
+    pub fn variogram(&self) -> &Variogram {
+        &self.variogram
+    }
+
+    /// Whether the variogram was fitted or given.
+    pub fn variogram_source(&self) -> VariogramSource {
+        self.source
+    }
+
+    /// The fit (experimental variogram, problem, cost) when the variogram
+    /// was fitted.
+    pub fn fit_report(&self) -> Option<&FitReport> {
+        self.fit.as_ref()
+    }
+
+    /// True when the samples were all equal and the variogram fitted: the
+    /// model is constant (see the [module docs](self)).
+    pub fn is_constant(&self) -> bool {
+        matches!(self.solver, Solver::Constant(_))
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    /// Always false: a model has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    /// The samples `(xs, ys, zs)`.
+    pub fn samples(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.xs, &self.ys, &self.zs)
+    }
+
+    /// Mean and variance at one target.
+    pub fn predict(&self, x: f64, y: f64) -> Result<Prediction, GeostatError> {
+        let mut m = [0.0];
+        let mut v = [0.0];
+        self.predict_points_into(&[x], &[y], &mut m, &mut v)?;
+        Ok(Prediction {
+            mean: m[0],
+            variance: v[0],
+        })
+    }
+
+    /// Mean and variance at the targets `(xs[k], ys[k])`, written into
+    /// `mean` and `variance` (each as long as `xs`).
+    pub fn predict_points_into(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        mean: &mut [f64],
+        variance: &mut [f64],
+    ) -> Result<(), GeostatError> {
+        let m = xs.len();
+        if ys.len() != m {
+            return Err(GeostatError::LengthMismatch {
+                xs: m,
+                ys: ys.len(),
+                zs: m,
+            });
+        }
+        for (name, buf) in [("mean", mean.len()), ("variance", variance.len())] {
+            if buf != m {
+                return Err(GeostatError::BufferLength {
+                    name,
+                    got: buf,
+                    expected: m,
+                });
+            }
+        }
+        for (field, vals) in [("x", xs), ("y", ys)] {
+            if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(GeostatError::NonFinite { field, index, value });
+            }
+        }
+        match &self.solver {
+            Solver::Constant(c) => {
+                mean.fill(*c);
+                variance.fill(0.0);
+            }
+            Solver::Lblt(f) => {
+                let v = self.variogram;
+                solve_blocks(f, m, mean, variance, |t, col| {
+                    let (tx, ty) = (xs[t], ys[t]);
+                    for r in 0..col.len() {
+                        let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+                        col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                    }
+                    col[f.constraint] = 1.0;
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Mean and variance on every node of `grid`.
+    pub fn predict_grid(&self, grid: &Grid) -> GridPrediction {
+        let mut out = GridPrediction::default();
+        self.predict_grid_into(grid, &mut out);
+        out
+    }
+
+    /// As [`OrdinaryKriging::predict_grid`], reusing `out`'s buffers.
+    pub fn predict_grid_into(&self, grid: &Grid, out: &mut GridPrediction) {
+        let len = grid.len();
+        out.nx = grid.nx;
+        out.ny = grid.ny;
+        out.mean.resize(len, 0.0);
+        out.variance.resize(len, 0.0);
+        let f = match &self.solver {
+            Solver::Constant(c) => {
+                out.mean.fill(*c);
+                out.variance.fill(0.0);
+                return;
+            }
+            Solver::Lblt(f) => f,
+        };
+        let v = self.variogram;
+        let nx = grid.nx;
+        // Samples on grid nodes: read -gamma from a table by cell offset.
+        let nodes: Option<Vec<(usize, usize)>> = f
+            .orig
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| **o != usize::MAX)
+            .map(|(r, _)| grid.node_of(f.px[r], f.py[r]))
+            .collect();
+        if let Some(nodes) = nodes {
+            let mut table = vec![0.0; len];
+            for j in 0..grid.ny {
+                let ddy = j as f64 * grid.dy;
+                for i in 0..nx {
+                    let ddx = i as f64 * grid.dx;
+                    let d = (ddx * ddx + ddy * ddy).sqrt();
+                    table[j * nx + i] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                }
+            }
+            // Node per pivot row; the border row gets a dummy entry.
+            let mut node_r = vec![(0usize, 0usize); f.px.len()];
+            let mut it = nodes.into_iter();
+            for (r, o) in f.orig.iter().enumerate() {
+                if *o != usize::MAX {
+                    node_r[r] = it.next().unwrap_or((0, 0));
+                }
+            }
+            solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
+                let (ti, tj) = (t % nx, t / nx);
+                for (c, &(i, j)) in col.iter_mut().zip(&node_r) {
+                    *c = table[ti.abs_diff(i) + tj.abs_diff(j) * nx];
+                }
+                col[f.constraint] = 1.0;
+            });
+        } else {
+            solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
+                let (tx, ty) = (grid.x(t % nx), grid.y(t / nx));
+                for r in 0..col.len() {
+                    let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+                    col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                }
+                col[f.constraint] = 1.0;
+            });
+        }
+    }
+
+    /// The kriging weights at a target (the first `n` entries of
+    /// `A^-1 b`), computed by a full solve with the factorization.
+    pub fn weights(&self, x: f64, y: f64) -> Result<Weights, GeostatError> {
+        for (field, value) in [("x", x), ("y", y)] {
+            if !value.is_finite() {
+                return Err(GeostatError::NonFinite { field, index: 0, value });
+            }
+        }
+        let n = self.xs.len();
+        match &self.solver {
+            Solver::Constant(_) => Ok(Weights {
+                weights: vec![1.0 / n as f64; n],
+                lagrange: 0.0,
+            }),
+            Solver::Lblt(f) => {
+                let mut b = Mat::<f64>::zeros(n + 1, 1);
+                for i in 0..n {
+                    let d = ((x - self.xs[i]).powi(2) + (y - self.ys[i]).powi(2)).sqrt();
+                    b[(i, 0)] = if d <= EXACT_EPS {
+                        0.0
+                    } else {
+                        -self.variogram.gamma(d)
+                    };
+                }
+                b[(n, 0)] = 1.0;
+                f.lblt.solve_in_place(b.as_mut());
+                Ok(Weights {
+                    weights: (0..n).map(|i| b[(i, 0)]).collect(),
+                    lagrange: b[(n, 0)],
+                })
+            }
+        }
+    }
+}
+
+/// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
+/// permuted right-hand side into `col`; mean and variance come out.
+fn solve_blocks(
+    f: &Factor,
+    m: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+    mut fill: impl FnMut(usize, &mut [f64]),
+) {
+    let n1 = f.px.len();
+    let mut buf = Mat::<f64>::zeros(n1, BLOCK.min(m.max(1)));
+    let l = f.lblt.L();
+    let mut start = 0;
+    while start < m {
+        let cols = BLOCK.min(m - start);
+        for c in 0..cols {
+            fill(start + c, buf.col_as_slice_mut(c));
+        }
+        let mut view = buf.as_mut().subcols_mut(0, cols);
+        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
+            l,
+            view.as_mut(),
+            Par::Seq,
+        );
+        for c in 0..cols {
+            let y = buf.col_as_slice(c);
+            let mut mu = 0.0;
+            let mut q = 0.0;
+            let mut cross = 0.0;
+            for r in 0..n1 {
+                mu += y[r] * f.w[r];
+                q += f.binv_diag[r] * y[r] * y[r];
+            }
+            for r in 0..n1 - 1 {
+                cross += f.binv_off[r] * y[r] * y[r + 1];
+            }
+            mean[start + c] = mu;
+            variance[start + c] = -(q + 2.0 * cross);
+        }
+        start += cols;
+    }
+}

@@ -1,0 +1,164 @@
+//! Parity with PyKrige 1.7.3 on the reference cases in `tests/fixtures/pykrige`
+//! (copied from the project's shared fixtures; see their README).
+
+use std::path::PathBuf;
+
+use ipp_geostat::{
+    FitOptions, Grid, ModelKind, OrdinaryKriging, Variogram, VariogramSource, soft_l1_cost,
+};
+use serde_json::Value;
+
+struct Case {
+    name: String,
+    input: Value,
+    output: Value,
+}
+
+fn cases() -> Vec<Case> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pykrige");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("fixture dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter_map(|f| f.strip_suffix(".input.json").map(str::to_string))
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 18, "expected the 18 PyKrige cases");
+    names
+        .into_iter()
+        .map(|name| {
+            let read = |suffix: &str| -> Value {
+                let text = std::fs::read_to_string(dir.join(format!("{name}.{suffix}.json")))
+                    .expect("fixture file");
+                serde_json::from_str(&text).expect("fixture json")
+            };
+            Case {
+                input: read("input"),
+                output: read("output"),
+                name,
+            }
+        })
+        .collect()
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+fn kind_of(input: &Value) -> ModelKind {
+    input
+        .get("model")
+        .and_then(Value::as_str)
+        .unwrap_or("spherical")
+        .parse()
+        .expect("model name")
+}
+
+fn variogram_of(kind: ModelKind, v: &Value) -> Variogram {
+    let p: Vec<f64> = kind
+        .params()
+        .iter()
+        .map(|p| v[p.name()].as_f64().expect("parameter"))
+        .collect();
+    kind.with_params(&p).expect("valid parameters")
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// How closely a fitted case's predictions must match PyKrige's, or `None`
+/// to compare the fit by cost only.
+///
+/// * 01 (three collinear seeds) and 03 (a start range below every lag, where
+///   the cost is flat in the range): scipy leaves the flat region only
+///   through round-off in LAPACK's SVD of a rank-deficient Jacobian (a
+///   singular value of 2e-24 instead of 0), so its path cannot be followed;
+///   our restarts reach a cost at least as low.
+/// * 05: PyKrige itself moves its variance by 2.9e-6 (mean 1.6e-7) when the
+///   same 15 points are given rotated by one place (measured with PyKrige
+///   1.7.3 / scipy 1.17.1): its 2-point finite differences turn one-ulp
+///   differences into 1e-8 changes of the Jacobian, and `ftol` stops it
+///   there. 1e-6 is not reproducible for this case, even by PyKrige.
+/// * 11, 13 (exponential, gaussian fits of this point set) are poorly
+///   identified (see the fixtures' README) and numpy's vectorised `exp`
+///   differs from libm's in the last bit.
+fn fitted_tolerance(name: &str) -> Option<f64> {
+    match &name[..2] {
+        "01" | "03" | "11" | "13" => None,
+        "05" => Some(1e-5),
+        _ => Some(1e-6),
+    }
+}
+
+#[test]
+fn every_pykrige_case_agrees() {
+    let grid = Grid::cells(32, 32);
+    let mut report = Vec::new();
+    for case in cases() {
+        let xs = floats(&case.input["xs"]);
+        let ys = floats(&case.input["ys"]);
+        let zs = floats(&case.input["zs"]);
+        let kind = kind_of(&case.input);
+        if case.output.get("error").is_some() {
+            // PyKrige raises on all-equal values; we give a constant model.
+            let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::new(kind)).unwrap();
+            assert!(ok.is_constant(), "{}", case.name);
+            let p = ok.predict_grid(&grid);
+            assert!(p.mean.iter().all(|&m| m == zs[0]), "{}", case.name);
+            assert!(p.variance.iter().all(|&v| v == 0.0), "{}", case.name);
+            report.push(format!("{}: constant model", case.name));
+            continue;
+        }
+        let want_mean = floats(&case.output["mean"]);
+        let want_var = floats(&case.output["variance"]);
+        let pk_variogram = variogram_of(kind, &case.output["variogram"]);
+        let source = case.output["variogram_source"].as_str().unwrap();
+
+        // The given-parameter path, for every case: PyKrige's own parameters in.
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, pk_variogram).unwrap();
+        let p = ok.predict_grid(&grid);
+        let dm = max_abs_diff(&p.mean, &want_mean);
+        let dv = max_abs_diff(&p.variance, &want_var);
+        assert!(dm <= 1e-9 && dv <= 1e-9, "{}: given-parameter mean {dm:e} variance {dv:e}", case.name);
+        if source == "given" {
+            report.push(format!("{}: given, mean {dm:.1e} var {dv:.1e}", case.name));
+            continue;
+        }
+
+        // The fitted path.
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::new(kind)).unwrap();
+        assert_eq!(ok.variogram_source(), VariogramSource::Fitted);
+        let fit = ok.fit_report().unwrap();
+        let lags = floats(&case.output["lags"]);
+        let sv = floats(&case.output["semivariance"]);
+        assert!(max_abs_diff(&fit.experimental.lags, &lags) <= 1e-12, "{} lags", case.name);
+        assert!(max_abs_diff(&fit.experimental.semivariance, &sv) <= 1e-12, "{} semivariance", case.name);
+        let pk_cost = soft_l1_cost(&pk_variogram, &lags, &sv);
+        if let Some(c) = case.output.get("fit").and_then(|f| f["cost"].as_f64()) {
+            assert!((c - pk_cost).abs() <= 1e-12 * c.max(1.0), "{} cost definition", case.name);
+        }
+        let our_cost = soft_l1_cost(ok.variogram(), &lags, &sv);
+        assert!(
+            our_cost <= pk_cost * (1.0 + 1e-6),
+            "{}: cost {our_cost} above PyKrige's {pk_cost}",
+            case.name
+        );
+        let p = ok.predict_grid(&grid);
+        let dm = max_abs_diff(&p.mean, &want_mean);
+        let dv = max_abs_diff(&p.variance, &want_var);
+        report.push(format!(
+            "{}: fitted cost {our_cost:.12} vs {pk_cost:.12}, mean {dm:.1e} var {dv:.1e}, ours {:?} theirs {:?}",
+            case.name, ok.variogram(), pk_variogram
+        ));
+        if let Some(tol) = fitted_tolerance(&case.name) {
+            assert!(dm <= tol && dv <= tol, "{}: fitted mean {dm:e} variance {dv:e} (tolerance {tol:e})", case.name);
+        }
+    }
+    println!("{}", report.join("\n"));
+}
