@@ -95,23 +95,29 @@ impl ExperimentalVariogram {
                 *b = k;
             }
         }
-        let mut buf_d = Vec::with_capacity(d.len());
-        let mut buf_g = Vec::with_capacity(d.len());
+        // Counting sort by bin (order kept within a bin, as numpy's masks
+        // keep it), then numpy's pairwise sum over each bin.
+        let mut count = vec![0usize; n_lags + 1];
+        for &b in &bin {
+            count[b] += 1;
+        }
+        let mut offset = vec![0usize; n_lags + 2];
+        for k in 0..=n_lags {
+            offset[k + 1] = offset[k] + count[k];
+        }
+        let mut sorted_d = vec![0.0; d.len()];
+        let mut sorted_g = vec![0.0; d.len()];
+        let mut next = offset.clone();
+        for ((&b, &di), &gi) in bin.iter().zip(d).zip(g) {
+            sorted_d[next[b]] = di;
+            sorted_g[next[b]] = gi;
+            next[b] += 1;
+        }
         let mut sum_d = vec![0.0; n_lags];
         let mut sum_g = vec![0.0; n_lags];
-        let mut count = vec![0usize; n_lags];
         for k in 0..n_lags {
-            buf_d.clear();
-            buf_g.clear();
-            for ((&b, &di), &gi) in bin.iter().zip(d).zip(g) {
-                if b == k {
-                    buf_d.push(di);
-                    buf_g.push(gi);
-                }
-            }
-            count[k] = buf_d.len();
-            sum_d[k] = pairwise_sum(&buf_d);
-            sum_g[k] = pairwise_sum(&buf_g);
+            sum_d[k] = pairwise_sum(&sorted_d[offset[k]..offset[k + 1]]);
+            sum_g[k] = pairwise_sum(&sorted_g[offset[k]..offset[k + 1]]);
         }
         let mut ev = ExperimentalVariogram {
             lags: Vec::new(),

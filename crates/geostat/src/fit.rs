@@ -261,7 +261,7 @@ pub fn fit_variogram(
         ModelKind::Power => (1, &[0.25, 0.5, 1.0, 1.5, 1.9]),
         ModelKind::Linear => (0, &[]),
     };
-    if free[alt_index] {
+    if free[alt_index] && is_stuck(kind, np, &x, &free, &ev.lags) {
         let start = x0_clamped(&problem, np, opts);
         for &a in alts {
             let mut s = start;
@@ -289,6 +289,21 @@ pub fn fit_variogram(
         iterations,
         degenerate: false,
     })
+}
+
+/// True when some fitted parameter has no effect on any lag (every
+/// derivative below 1e-12 of the largest): a flat region, such as a range
+/// below every lag, where the local search cannot move.
+fn is_stuck(kind: ModelKind, np: usize, x: &[f64; 3], free: &[bool; 3], lags: &[f64]) -> bool {
+    let mut col = [0.0f64; 3];
+    for &h in lags {
+        let (_, g) = gamma_and_grad(kind, x, h);
+        for a in 0..np {
+            col[a] = col[a].max(g[a].abs() * x[a].abs().max(1.0));
+        }
+    }
+    let top = col[..np].iter().copied().fold(0.0, f64::max);
+    (0..np).any(|a| free[a] && col[a] <= 1e-12 * top)
 }
 
 /// A restart replaces the result from PyKrige's start only when its cost is

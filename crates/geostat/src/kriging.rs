@@ -46,7 +46,7 @@ use crate::variogram::Variogram;
 pub const EXACT_EPS: f64 = 1e-10;
 
 /// Number of targets solved per triangular-solve block.
-const BLOCK: usize = 64;
+const BLOCK: usize = 256;
 
 /// Where the variogram comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -594,10 +594,26 @@ impl OrdinaryKriging {
                     node_r[r] = it.next().unwrap_or((0, 0));
                 }
             }
+            // Per pivot row: column offsets |ti - i| for every ti and row
+            // offsets |tj - j| * nx for every tj, so a fill is two loads.
+            let ny = grid.ny;
+            let n1 = node_r.len();
+            let mut xoff = vec![0usize; n1 * nx];
+            let mut yoff = vec![0usize; n1 * ny];
+            for (r, &(i, j)) in node_r.iter().enumerate() {
+                for ti in 0..nx {
+                    xoff[ti * n1 + r] = ti.abs_diff(i);
+                }
+                for tj in 0..ny {
+                    yoff[tj * n1 + r] = tj.abs_diff(j) * nx;
+                }
+            }
             solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
                 let (ti, tj) = (t % nx, t / nx);
-                for (c, &(i, j)) in col.iter_mut().zip(&node_r) {
-                    *c = table[ti.abs_diff(i) + tj.abs_diff(j) * nx];
+                let xo = &xoff[ti * n1..(ti + 1) * n1];
+                let yo = &yoff[tj * n1..(tj + 1) * n1];
+                for ((c, &a), &b) in col.iter_mut().zip(xo).zip(yo) {
+                    *c = table[a + b];
                 }
                 col[f.constraint] = 1.0;
             });
@@ -673,20 +689,46 @@ fn solve_blocks(
             Par::Seq,
         );
         for c in 0..cols {
-            let y = buf.col_as_slice(c);
-            let mut mu = 0.0;
-            let mut q = 0.0;
-            let mut cross = 0.0;
-            for r in 0..n1 {
-                mu += y[r] * f.w[r];
-                q += f.binv_diag[r] * y[r] * y[r];
-            }
-            for r in 0..n1 - 1 {
-                cross += f.binv_off[r] * y[r] * y[r + 1];
-            }
+            let (mu, var) = reduce(buf.col_as_slice(c), &f.w, &f.binv_diag, &f.binv_off);
             mean[start + c] = mu;
-            variance[start + c] = -(q + 2.0 * cross);
+            variance[start + c] = var;
         }
         start += cols;
     }
+}
+
+/// Mean `y . w` and variance `-(y^T B^-1 y)` of one solved column, with four
+/// independent accumulators so the sums are not bound by add latency.
+#[inline]
+fn reduce(y: &[f64], w: &[f64], bd: &[f64], bo: &[f64]) -> (f64, f64) {
+    let n = y.len();
+    let mut mu = [0.0; 4];
+    let mut q = [0.0; 4];
+    let mut x = [0.0; 4];
+    let body = n - 1;
+    let full = body - body % 4;
+    let (y0, y1) = (&y[..body], &y[1..]);
+    let mut r = 0;
+    while r < full {
+        for k in 0..4 {
+            let i = r + k;
+            let yi = y0[i];
+            mu[k] += yi * w[i];
+            q[k] += bd[i] * yi * yi;
+            x[k] += bo[i] * yi * y1[i];
+        }
+        r += 4;
+    }
+    let mut m = (mu[0] + mu[1]) + (mu[2] + mu[3]);
+    let mut qq = (q[0] + q[1]) + (q[2] + q[3]);
+    let mut xx = (x[0] + x[1]) + (x[2] + x[3]);
+    for i in full..body {
+        m += y0[i] * w[i];
+        qq += bd[i] * y0[i] * y0[i];
+        xx += bo[i] * y0[i] * y1[i];
+    }
+    let last = y[n - 1];
+    m += last * w[n - 1];
+    qq += bd[n - 1] * last * last;
+    (m, -(qq + 2.0 * xx))
 }

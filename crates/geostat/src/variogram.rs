@@ -318,7 +318,9 @@ impl Variogram {
         Ok(())
     }
 
-    /// `gamma(h)` for a lag `h >= 0`, computed with PyKrige's formulas.
+    /// `gamma(h)` for a lag `h >= 0`, computed with PyKrige's formulas (the
+    /// fit evaluates them with PyKrige's exact operations, `pow` included;
+    /// here cubes are products, which may differ in the last bit).
     ///
     /// ```
     /// use ipp_geostat::Variogram;
@@ -335,7 +337,7 @@ impl Variogram {
                 nugget,
             } => {
                 if h <= range && range > 0.0 {
-                    psill * ((3.0 * h) / (2.0 * range) - h.powf(3.0) / (2.0 * range.powf(3.0)))
+                    psill * ((3.0 * h) / (2.0 * range) - (h * h * h) / (2.0 * range * range * range))
                         + nugget
                 } else {
                     psill + nugget

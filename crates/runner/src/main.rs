@@ -1,1 +1,105 @@
-fn main(){}
+//! `ipp`: the experiment runner of the ipp toolkit.
+//!
+//! A thin command-line wiring of the library crates. Subcommands:
+//!
+//! * `ipp krige --input IN.json --output OUT.json`: Ordinary Kriging of a
+//!   JSON sample file onto a grid (see [`krige`] for the schema);
+//! * `ipp bench krige --points N --reps R`: times fit + 32x32 prediction.
+//!
+//! Exit status: 0 on success, 2 for bad input (one line on stderr naming
+//! the file and the field), 1 for anything else.
+
+mod bench;
+mod krige;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Informative path planning experiments.
+#[derive(Debug, Parser)]
+#[command(name = "ipp", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Ordinary Kriging of samples in a JSON file onto a regular grid.
+    Krige {
+        /// Input JSON: xs, ys, zs, optional model, variogram and grid.
+        #[arg(long)]
+        input: PathBuf,
+        /// Output JSON (written atomically).
+        #[arg(long)]
+        output: PathBuf,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Fit + predict a 32x32 grid on N random points of a smooth field.
+    Krige {
+        /// Number of sample points (2..=1024).
+        #[arg(long, default_value_t = 15)]
+        points: usize,
+        /// Repetitions (at least 1).
+        #[arg(long, default_value_t = 200)]
+        reps: usize,
+        /// Seed of the random point set.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+/// A user-input error: reported as one line, exit status 2.
+#[derive(Debug)]
+pub struct InputError(pub String);
+
+impl std::fmt::Display for InputError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for InputError {}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Krige { input, output } => krige::run(&input, &output),
+        Command::Bench {
+            what: BenchCommand::Krige { points, reps, seed },
+        } => bench::krige(points, reps, seed),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version to stdout (exit 0) and errors to stderr.
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if let Some(input) = e.downcast_ref::<InputError>() {
+                eprintln!("error: {input}");
+                ExitCode::from(2)
+            } else {
+                eprintln!("error: {e:#}");
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,56 @@
+//! `ipp bench krige`: fit + 32x32 prediction timed on random points.
+
+use std::time::Instant;
+
+use ipp_geostat::{FitOptions, Grid, ModelKind, OrdinaryKriging};
+use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
+
+use crate::InputError;
+
+/// The smooth synthetic field the benchmark samples (about 17..23, like the
+/// lab's temperatures).
+pub fn smooth_field(x: f64, y: f64) -> f64 {
+    20.0 + 2.0 * (x / 6.0).sin() * (y / 7.0).cos() + 0.05 * x - 0.03 * y
+}
+
+/// `n` distinct random cells of a 32 x 32 grid with the field's values.
+pub fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut cells: Vec<usize> = (0..1024).collect();
+    let mut rng = StdRng::seed_from_u64(seed);
+    cells.shuffle(&mut rng);
+    let xs: Vec<f64> = cells[..n].iter().map(|c| (c % 32) as f64).collect();
+    let ys: Vec<f64> = cells[..n].iter().map(|c| (c / 32) as f64).collect();
+    let zs = xs.iter().zip(&ys).map(|(&x, &y)| smooth_field(x, y)).collect();
+    (xs, ys, zs)
+}
+
+/// Runs the benchmark and prints the median as a JSON last line.
+pub fn krige(points: usize, reps: usize, seed: u64) -> anyhow::Result<()> {
+    if !(2..=1024).contains(&points) {
+        return Err(InputError(format!("--points: expected 2..=1024, got {points}")).into());
+    }
+    if reps == 0 {
+        return Err(InputError("--reps: expected at least 1".to_string()).into());
+    }
+    let (xs, ys, zs) = sample(points, seed);
+    let grid = Grid::cells(32, 32);
+    let opts = FitOptions::new(ModelKind::Spherical);
+    let mut times = Vec::with_capacity(reps);
+    let mut checksum = 0.0;
+    for _ in 0..reps {
+        let t = Instant::now();
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, opts.clone())?;
+        let p = ok.predict_grid(&grid);
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        checksum += p.mean[517] + p.variance[517];
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    println!(
+        "fit + predict 32x32, n = {points}, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
+        times[0],
+        times[times.len() - 1]
+    );
+    println!("{}", serde_json::json!({"points": points, "median_us": median}));
+    Ok(())
+}

@@ -1,0 +1,190 @@
+//! `ipp krige`: the fixtures' JSON schema in, kriged grid out.
+//!
+//! Input: `{"xs": [...], "ys": [...], "zs": [...]}` plus optional
+//! `"model"` (`spherical` (default), `exponential`, `gaussian`, `linear`,
+//! `power`), `"variogram"` with that model's parameters as PyKrige names
+//! them (`psill`, `range`, `nugget`; linear `slope`, `nugget`; power
+//! `scale`, `exponent`, `nugget`; fitted when absent) and `"grid"`
+//! `{"nx", "ny"}` (default 32 x 32, nodes at the integer cells `0..nx` by
+//! `0..ny`). At most [`MAX_GRID_CELLS`] nodes.
+//!
+//! Output: `variogram`, `variogram_source` (`fitted`/`given`), `lags`,
+//! `semivariance` (the experimental variogram, 6 lags), `grid` (`nx`, `ny`,
+//! `x`, `y`, `order`), `mean` and `variance` (row-major, index `y*nx + x`).
+
+use std::path::Path;
+
+use ipp_geostat::{
+    DEFAULT_N_LAGS, ExperimentalVariogram, FitOptions, Grid, ModelKind, OrdinaryKriging,
+    VariogramSpec,
+};
+use serde_json::{Map, Value, json};
+
+use crate::InputError;
+
+/// The largest grid `ipp krige` accepts (1024 x 1024 nodes): its output
+/// JSON is then about 40 MB.
+pub const MAX_GRID_CELLS: usize = 1 << 20;
+
+const KEYS: [&str; 6] = ["xs", "ys", "zs", "model", "variogram", "grid"];
+
+fn bad(path: &Path, msg: impl std::fmt::Display) -> anyhow::Error {
+    InputError(format!("{}: {msg}", path.display())).into()
+}
+
+fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> anyhow::Result<Vec<f64>> {
+    let v = obj
+        .get(key)
+        .ok_or_else(|| bad(path, format!("missing field `{key}` (an array of numbers)")))?;
+    let arr = v
+        .as_array()
+        .ok_or_else(|| bad(path, format!("field `{key}`: expected an array of numbers")))?;
+    arr.iter()
+        .enumerate()
+        .map(|(i, x)| {
+            x.as_f64()
+                .filter(|f| f.is_finite())
+                .ok_or_else(|| bad(path, format!("field `{key}[{i}]`: expected a finite number, got {x}")))
+        })
+        .collect()
+}
+
+fn grid_size(path: &Path, v: &Value, key: &str) -> anyhow::Result<usize> {
+    let n = v
+        .get(key)
+        .ok_or_else(|| bad(path, format!("field `grid.{key}`: missing (a positive integer)")))?;
+    n.as_u64()
+        .filter(|&n| n >= 1)
+        .and_then(|n| usize::try_from(n).ok())
+        .ok_or_else(|| bad(path, format!("field `grid.{key}`: expected a positive integer, got {n}")))
+}
+
+/// Runs `ipp krige`.
+pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(input).map_err(|e| bad(input, format!("cannot read: {e}")))?;
+    let root: Value =
+        serde_json::from_str(&text).map_err(|e| bad(input, format!("malformed JSON: {e}")))?;
+    let obj = root
+        .as_object()
+        .ok_or_else(|| bad(input, "expected a JSON object with fields xs, ys, zs"))?;
+    if let Some(k) = obj.keys().find(|k| !KEYS.contains(&k.as_str())) {
+        return Err(bad(input, format!("unknown field `{k}`, expected one of {}", KEYS.join(", "))));
+    }
+    let xs = numbers(input, obj, "xs")?;
+    let ys = numbers(input, obj, "ys")?;
+    let zs = numbers(input, obj, "zs")?;
+    if xs.len() != ys.len() || xs.len() != zs.len() {
+        return Err(bad(
+            input,
+            format!(
+                "fields `xs`, `ys`, `zs`: lengths differ ({}, {}, {})",
+                xs.len(),
+                ys.len(),
+                zs.len()
+            ),
+        ));
+    }
+    let kind = match obj.get("model") {
+        None => ModelKind::Spherical,
+        Some(Value::String(s)) => s.parse().map_err(|e| bad(input, format!("field `model`: {e}")))?,
+        Some(v) => return Err(bad(input, format!("field `model`: expected a string, got {v}"))),
+    };
+    let spec: VariogramSpec = match obj.get("variogram") {
+        None => FitOptions::new(kind).into(),
+        Some(Value::Object(v)) => {
+            let names: Vec<&str> = kind.params().iter().map(|p| p.name()).collect();
+            if let Some(k) = v.keys().find(|k| !names.contains(&k.as_str())) {
+                return Err(bad(
+                    input,
+                    format!("field `variogram.{k}`: not a parameter of the {kind} model ({})", names.join(", ")),
+                ));
+            }
+            let mut p = Vec::new();
+            for name in &names {
+                let x = v.get(*name).ok_or_else(|| {
+                    bad(input, format!("field `variogram.{name}`: missing ({kind} takes {})", names.join(", ")))
+                })?;
+                p.push(x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
+                    bad(input, format!("field `variogram.{name}`: expected a finite number, got {x}"))
+                })?);
+            }
+            kind.with_params(&p)
+                .map_err(|e| bad(input, format!("field `variogram`: {e}")))?
+                .into()
+        }
+        Some(v) => return Err(bad(input, format!("field `variogram`: expected an object, got {v}"))),
+    };
+    let (nx, ny) = match obj.get("grid") {
+        None => (32, 32),
+        Some(g @ Value::Object(m)) => {
+            if let Some(k) = m.keys().find(|k| *k != "nx" && *k != "ny") {
+                return Err(bad(input, format!("field `grid.{k}`: unknown, expected nx and ny")));
+            }
+            (grid_size(input, g, "nx")?, grid_size(input, g, "ny")?)
+        }
+        Some(v) => return Err(bad(input, format!("field `grid`: expected {{\"nx\", \"ny\"}}, got {v}"))),
+    };
+    if nx.checked_mul(ny).is_none_or(|c| c > MAX_GRID_CELLS) {
+        return Err(bad(
+            input,
+            format!("field `grid`: {nx} x {ny} nodes is above the limit of {MAX_GRID_CELLS}"),
+        ));
+    }
+    let grid = Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| bad(input, format!("field `grid`: {e}")))?;
+    let ok = OrdinaryKriging::new(&xs, &ys, &zs, spec).map_err(|e| bad(input, format!("fields `xs`, `ys`, `zs`: {e}")))?;
+    let pred = ok.predict_grid(&grid);
+
+    let ev = match ok.fit_report() {
+        Some(f) => Some(f.experimental.clone()),
+        None if xs.len() >= 2 => ExperimentalVariogram::new(&xs, &ys, &zs, DEFAULT_N_LAGS).ok(),
+        None => None,
+    };
+    let (lags, sv) = ev.map(|e| (e.lags, e.semivariance)).unwrap_or_default();
+    let mut variogram = Map::new();
+    for (p, v) in ok.variogram().named_params() {
+        variogram.insert(p.name().to_string(), json!(v));
+    }
+    let out = json!({
+        "variogram_model": kind.name(),
+        "variogram": variogram,
+        "variogram_source": ok.variogram_source().name(),
+        "n_obs": xs.len(),
+        "lags": lags,
+        "semivariance": sv,
+        "grid": {
+            "nx": nx,
+            "ny": ny,
+            "x": (0..nx).map(|i| grid.x(i)).collect::<Vec<_>>(),
+            "y": (0..ny).map(|j| grid.y(j)).collect::<Vec<_>>(),
+            "order": format!("row-major: index k = y*{nx} + x"),
+        },
+        "mean": pred.mean,
+        "variance": pred.variance,
+    });
+    write_atomic(output, &serde_json::to_vec(&out)?)
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over
+/// `path`, so a reader never sees a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    use std::io::Write;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| InputError(format!("{}: not a file path", path.display())))?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.with_context(|| format!("{}: cannot write", path.display()))
+}
