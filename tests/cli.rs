@@ -1,5 +1,7 @@
 //! End-to-end tests of the `ipp` binary.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -21,7 +23,13 @@ fn tmpdir(name: &str) -> PathBuf {
 }
 
 fn krige(input: &Path, output: &Path) -> Output {
-    ipp(&["krige", "--input", input.to_str().unwrap(), "--output", output.to_str().unwrap()])
+    ipp(&[
+        "krige",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        output.to_str().unwrap(),
+    ])
 }
 
 #[test]
@@ -32,7 +40,10 @@ fn krige_reproduces_the_pykrige_fixture_it_ships() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     let want: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root().join("crates/geostat/tests/fixtures/pykrige/07_episode15.output.json")).unwrap(),
+        &std::fs::read_to_string(
+            root().join("crates/geostat/tests/fixtures/pykrige/07_episode15.output.json"),
+        )
+        .unwrap(),
     )
     .unwrap();
     assert_eq!(got["variogram_source"], "fitted");
@@ -49,7 +60,10 @@ fn krige_reproduces_the_pykrige_fixture_it_ships() {
         assert!(d < 1e-6, "{key} differs by {d}");
     }
     for key in ["lags", "semivariance"] {
-        assert_eq!(got[key].as_array().unwrap().len(), want[key].as_array().unwrap().len());
+        assert_eq!(
+            got[key].as_array().unwrap().len(),
+            want[key].as_array().unwrap().len()
+        );
     }
 }
 
@@ -79,20 +93,72 @@ fn bad_inputs_exit_2_with_one_line() {
     let dir = tmpdir("bad");
     let cases: &[(&str, &str, &str)] = &[
         ("malformed", r#"{"xs": [1, 2"#, "malformed JSON"),
-        ("not_number", r#"{"xs":[1,"a",3],"ys":[1,2,3],"zs":[1,2,3]}"#, "xs[1]"),
-        ("mismatch", r#"{"xs":[1,2,3],"ys":[1,2],"zs":[1,2,3]}"#, "lengths differ"),
+        (
+            "not_number",
+            r#"{"xs":[1,"a",3],"ys":[1,2,3],"zs":[1,2,3]}"#,
+            "xs[1]",
+        ),
+        (
+            "mismatch",
+            r#"{"xs":[1,2,3],"ys":[1,2],"zs":[1,2,3]}"#,
+            "lengths differ",
+        ),
         ("missing", r#"{"xs":[1,2,3],"ys":[1,2,3]}"#, "zs"),
-        ("huge_number", r#"{"xs":[1,2,1e999],"ys":[1,2,3],"zs":[1,2,3]}"#, "malformed JSON"),
-        ("unknown_model", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"cubic"}"#, "model"),
-        ("bad_param", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":-1,"range":3,"nugget":0}}"#, "psill"),
-        ("wrong_param", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"linear","variogram":{"psill":1,"nugget":0}}"#, "variogram.psill"),
-        ("missing_param", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":1,"nugget":0}}"#, "variogram.range"),
-        ("huge_grid", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":100000,"ny":100000}}"#, "above the limit"),
-        ("overflow_grid", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":18446744073709551615,"ny":3}}"#, "grid"),
-        ("zero_grid", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":0,"ny":3}}"#, "grid.nx"),
-        ("duplicate", r#"{"xs":[1,1,3],"ys":[2,2,3],"zs":[1,2,3]}"#, "share the location"),
-        ("too_few", r#"{"xs":[1],"ys":[2],"zs":[1]}"#, "too few points"),
-        ("unknown_key", r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"extra":1}"#, "unknown field `extra`"),
+        (
+            "huge_number",
+            r#"{"xs":[1,2,1e999],"ys":[1,2,3],"zs":[1,2,3]}"#,
+            "malformed JSON",
+        ),
+        (
+            "unknown_model",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"cubic"}"#,
+            "model",
+        ),
+        (
+            "bad_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":-1,"range":3,"nugget":0}}"#,
+            "psill",
+        ),
+        (
+            "wrong_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"linear","variogram":{"psill":1,"nugget":0}}"#,
+            "variogram.psill",
+        ),
+        (
+            "missing_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":1,"nugget":0}}"#,
+            "variogram.range",
+        ),
+        (
+            "huge_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":100000,"ny":100000}}"#,
+            "above the limit",
+        ),
+        (
+            "overflow_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":18446744073709551615,"ny":3}}"#,
+            "grid",
+        ),
+        (
+            "zero_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":0,"ny":3}}"#,
+            "grid.nx",
+        ),
+        (
+            "duplicate",
+            r#"{"xs":[1,1,3],"ys":[2,2,3],"zs":[1,2,3]}"#,
+            "share the location",
+        ),
+        (
+            "too_few",
+            r#"{"xs":[1],"ys":[2],"zs":[1]}"#,
+            "too few points",
+        ),
+        (
+            "unknown_key",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"extra":1}"#,
+            "unknown field `extra`",
+        ),
         ("not_object", r#"[1,2,3]"#, "expected a JSON object"),
     ];
     for (name, text, needle) in cases {
@@ -130,7 +196,8 @@ fn bench_prints_json_last_line() {
     let r = ipp(&["bench", "krige", "--points", "5", "--reps", "3"]);
     assert!(r.status.success());
     let text = String::from_utf8_lossy(&r.stdout);
-    let last: serde_json::Value = serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
+    let last: serde_json::Value =
+        serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
     assert_eq!(last["points"], 5);
     assert!(last["median_us"].as_f64().unwrap() > 0.0);
     let r = ipp(&["bench", "krige", "--points", "1", "--reps", "3"]);

@@ -87,7 +87,9 @@ pub enum GeostatError {
         param: &'static str,
     },
     /// An unknown model name.
-    #[error("unknown variogram model {0:?}, expected one of spherical, exponential, gaussian, linear, power")]
+    #[error(
+        "unknown variogram model {0:?}, expected one of spherical, exponential, gaussian, linear, power"
+    )]
     UnknownModel(String),
     /// A number of lag bins below 1.
     #[error("n_lags = {0}, expected at least 1")]

@@ -129,8 +129,16 @@ pub struct FitProblem {
 impl FitProblem {
     /// PyKrige's start point and bounds for `kind` on `ev`.
     pub fn pykrige(kind: ModelKind, ev: &ExperimentalVariogram) -> Self {
-        let max_sv = ev.semivariance.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let min_sv = ev.semivariance.iter().copied().fold(f64::INFINITY, f64::min);
+        let max_sv = ev
+            .semivariance
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let min_sv = ev
+            .semivariance
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let max_lag = ev.lags.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let min_lag = ev.lags.iter().copied().fold(f64::INFINITY, f64::min);
         match kind {
@@ -237,10 +245,7 @@ pub fn fit_variogram(
     for k in 0..np {
         lo[k] = problem.lower[k];
         hi[k] = problem.upper[k];
-        free[k] = !opts
-            .fixed
-            .iter()
-            .any(|(p, _)| *p == kind.params()[k]);
+        free[k] = !opts.fixed.iter().any(|(p, _)| *p == kind.params()[k]);
     }
     let x = x0_clamped(&problem, np, opts);
     // PyKrige's start first. The cost is flat in the range wherever every
@@ -319,7 +324,11 @@ fn x0_clamped(problem: &FitProblem, np: usize, opts: &FitOptions) -> [f64; 3] {
     for k in 0..np {
         let lo = problem.lower[k];
         let v = problem.x0[k];
-        x[k] = if v.is_finite() { v.clamp(lo, problem.upper[k]) } else { lo.max(0.0) };
+        x[k] = if v.is_finite() {
+            v.clamp(lo, problem.upper[k])
+        } else {
+            lo.max(0.0)
+        };
     }
     let mut p = x;
     apply_fixed(opts.kind, opts, &mut p);

@@ -111,7 +111,14 @@ impl Grid {
     /// assert_eq!((g.x(3), g.y(2), g.len()), (1.5, 12.0, 12));
     /// assert!(Grid::new(0.0, 0.0, 4, 0.0, 1.0, 3).is_err());
     /// ```
-    pub fn new(x0: f64, dx: f64, nx: usize, y0: f64, dy: f64, ny: usize) -> Result<Self, GeostatError> {
+    pub fn new(
+        x0: f64,
+        dx: f64,
+        nx: usize,
+        y0: f64,
+        dy: f64,
+        ny: usize,
+    ) -> Result<Self, GeostatError> {
         if nx == 0 || ny == 0 {
             return Err(GeostatError::InvalidGrid("nx and ny must be at least 1"));
         }
@@ -119,7 +126,9 @@ impl Grid {
             return Err(GeostatError::InvalidGrid("nx * ny overflows"));
         }
         if ![x0, y0, dx, dy].iter().all(|v| v.is_finite()) {
-            return Err(GeostatError::InvalidGrid("origin and spacing must be finite"));
+            return Err(GeostatError::InvalidGrid(
+                "origin and spacing must be finite",
+            ));
         }
         if dx <= 0.0 || dy <= 0.0 {
             return Err(GeostatError::InvalidGrid("spacing must be positive"));
@@ -141,7 +150,10 @@ impl Grid {
     /// If `nx` or `ny` is 0 or `nx * ny` overflows (use [`Grid::new`] for
     /// sizes that come from a user).
     pub fn cells(nx: usize, ny: usize) -> Self {
-        assert!(nx > 0 && ny > 0 && nx.checked_mul(ny).is_some(), "invalid grid size");
+        assert!(
+            nx > 0 && ny > 0 && nx.checked_mul(ny).is_some(),
+            "invalid grid size"
+        );
         Grid {
             x0: 0.0,
             y0: 0.0,
@@ -381,7 +393,7 @@ impl OrdinaryKriging {
             let s = if i + 1 < n1 { sub[i] } else { 0.0 };
             if s == 0.0 {
                 let di = diag[i];
-                if !(di.abs() > tol) {
+                if di.is_nan() || di.abs() <= tol {
                     return Err(GeostatError::SingularSystem { pivot: i });
                 }
                 binv_diag[i] = 1.0 / di;
@@ -389,7 +401,7 @@ impl OrdinaryKriging {
             } else {
                 let (d0, d1) = (diag[i], diag[i + 1]);
                 let det = d0 * d1 - s * s;
-                if !(det.abs() > tol * tol) {
+                if det.is_nan() || det.abs() <= tol * tol {
                     return Err(GeostatError::SingularSystem { pivot: i });
                 }
                 binv_diag[i] = d1 / det;
@@ -521,7 +533,11 @@ impl OrdinaryKriging {
         }
         for (field, vals) in [("x", xs), ("y", ys)] {
             if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(GeostatError::NonFinite { field, index, value });
+                return Err(GeostatError::NonFinite {
+                    field,
+                    index,
+                    value,
+                });
             }
         }
         match &self.solver {
@@ -634,7 +650,11 @@ impl OrdinaryKriging {
     pub fn weights(&self, x: f64, y: f64) -> Result<Weights, GeostatError> {
         for (field, value) in [("x", x), ("y", y)] {
             if !value.is_finite() {
-                return Err(GeostatError::NonFinite { field, index: 0, value });
+                return Err(GeostatError::NonFinite {
+                    field,
+                    index: 0,
+                    value,
+                });
             }
         }
         let n = self.xs.len();

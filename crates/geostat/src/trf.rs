@@ -39,7 +39,10 @@ impl Problem<'_> {
 }
 
 fn soft_l1_cost(f: &[f64]) -> f64 {
-    0.5 * f.iter().map(|&r| 2.0 * ((1.0 + r * r).sqrt() - 1.0)).sum::<f64>()
+    0.5 * f
+        .iter()
+        .map(|&r| 2.0 * ((1.0 + r * r).sqrt() - 1.0))
+        .sum::<f64>()
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -120,7 +123,12 @@ fn build_quadratic_1d(
         jmul(jh, s0, u);
         b += dot(u, v);
         c = 0.5 * dot(u, u) + dot(g, s0);
-        b += s0.iter().zip(diag).zip(s).map(|((x, d), y)| x * d * y).sum::<f64>();
+        b += s0
+            .iter()
+            .zip(diag)
+            .zip(s)
+            .map(|((x, d), y)| x * d * y)
+            .sum::<f64>();
         c += 0.5 * s0.iter().zip(diag).map(|(x, d)| x * d * x).sum::<f64>();
     }
     (a, b, c)
@@ -148,7 +156,11 @@ fn minimize_quadratic_1d(a: f64, b: f64, lb: f64, ub: f64, c: f64) -> (f64, f64)
 
 /// One-sided Jacobi SVD of the (m + n) x n augmented matrix given as its n
 /// columns; returns singular values (descending) and V (columns).
-fn jacobi_svd(cols: &mut [[f64; 2 * MAX_M]; 3], rows: usize, n: usize) -> ([f64; 3], [[f64; 3]; 3]) {
+fn jacobi_svd(
+    cols: &mut [[f64; 2 * MAX_M]; 3],
+    rows: usize,
+    n: usize,
+) -> ([f64; 3], [[f64; 3]; 3]) {
     let mut v = [[0.0; 3]; 3];
     for (i, vi) in v.iter_mut().enumerate().take(n) {
         vi[i] = 1.0;
@@ -308,7 +320,11 @@ fn fd_jacobian(
         if violated && fitting {
             h = -h;
         } else if !fitting {
-            h = if upper_dist >= lower_dist { upper_dist } else { -lower_dist };
+            h = if upper_dist >= lower_dist {
+                upper_dist
+            } else {
+                -lower_dist
+            };
         }
         let mut x1 = *x;
         x1[i] = x[i] + h;
@@ -428,34 +444,38 @@ pub(crate) fn trf(
     let max_nfev = 100 * n;
 
     // Scale J and f for the robust loss; gradient g = J^T f.
-    let scale_and_grad = |x: &[f64; 3], f: &[f64], jac: &mut [[f64; 3]], fs: &mut [f64], buf: &mut [f64]| {
-        fd_jacobian(&prob, x, f, lb, ub, n, jac, buf);
-        let mut g = [0.0; 3];
-        for r in 0..f.len() {
-            let t = 1.0 + f[r] * f[r];
-            let rho1 = t.powf(-0.5);
-            let rho2 = -0.5 * t.powf(-1.5);
-            let mut js = rho1 + 2.0 * rho2 * f[r] * f[r];
-            if js < EPS {
-                js = EPS;
+    let scale_and_grad =
+        |x: &[f64; 3], f: &[f64], jac: &mut [[f64; 3]], fs: &mut [f64], buf: &mut [f64]| {
+            fd_jacobian(&prob, x, f, lb, ub, n, jac, buf);
+            let mut g = [0.0; 3];
+            for r in 0..f.len() {
+                let t = 1.0 + f[r] * f[r];
+                let rho1 = t.powf(-0.5);
+                let rho2 = -0.5 * t.powf(-1.5);
+                let mut js = rho1 + 2.0 * rho2 * f[r] * f[r];
+                if js < EPS {
+                    js = EPS;
+                }
+                let js = js.sqrt();
+                fs[r] = f[r] * (rho1 / js);
+                for row_i in 0..n {
+                    jac[r][row_i] *= js;
+                }
             }
-            let js = js.sqrt();
-            fs[r] = f[r] * (rho1 / js);
-            for row_i in 0..n {
-                jac[r][row_i] *= js;
+            for (r, row) in jac.iter().enumerate().take(f.len()) {
+                for i in 0..n {
+                    g[i] += row[i] * fs[r];
+                }
             }
-        }
-        for (r, row) in jac.iter().enumerate().take(f.len()) {
-            for i in 0..n {
-                g[i] += row[i] * fs[r];
-            }
-        }
-        g
-    };
+            g
+        };
     let mut cost = soft_l1_cost(&f[..m]);
     let mut g = scale_and_grad(&x, &f[..m], &mut jac[..m], &mut fs[..m], &mut buf[..m]);
     let (v0, _) = cl_scaling(&x[..n], &g[..n], lb, ub);
-    let mut delta = (0..n).map(|i| (x[i] / v0[i].sqrt()).powi(2)).sum::<f64>().sqrt();
+    let mut delta = (0..n)
+        .map(|i| (x[i] / v0[i].sqrt()).powi(2))
+        .sum::<f64>()
+        .sqrt();
     if delta == 0.0 {
         delta = 1.0;
     }
@@ -503,8 +523,20 @@ pub(crate) fn trf(
                 p[i] = d[i] * p_h[i];
             }
             let (step, step_h, predicted) = select_step(
-                &x, &jh[..m], &diag_h, &g_h, p, p_h, &d, delta, lb, ub, theta, n,
-                &mut buf[..m], &mut buf2[..m],
+                &x,
+                &jh[..m],
+                &diag_h,
+                &g_h,
+                p,
+                p_h,
+                &d,
+                delta,
+                lb,
+                ub,
+                theta,
+                n,
+                &mut buf[..m],
+                &mut buf2[..m],
             );
             for i in 0..n {
                 x_new[i] = x[i] + step[i];
@@ -604,13 +636,25 @@ fn select_step(
     let r_stride = to_bound.min(to_tr);
     let (r_stride_l, r_stride_u) = if r_stride > 0.0 {
         let l = (1.0 - theta) * p_stride / r_stride;
-        let u = if r_stride == to_bound { theta * to_bound } else { to_tr };
+        let u = if r_stride == to_bound {
+            theta * to_bound
+        } else {
+            to_tr
+        };
         (l, u)
     } else {
         (0.0, -1.0)
     };
     let r_value = if r_stride_l <= r_stride_u {
-        let (a, b, c) = build_quadratic_1d(jh, &g_h[..n], &r_h[..n], &diag_h[..n], Some(&p_h[..n]), buf, buf2);
+        let (a, b, c) = build_quadratic_1d(
+            jh,
+            &g_h[..n],
+            &r_h[..n],
+            &diag_h[..n],
+            Some(&p_h[..n]),
+            buf,
+            buf2,
+        );
         let (rs, rv) = minimize_quadratic_1d(a, b, r_stride_l, r_stride_u, c);
         for i in 0..n {
             r_h[i] = r_h[i] * rs + p_h[i];
@@ -633,7 +677,11 @@ fn select_step(
     }
     let to_tr = delta / norm(&ag_h[..n]);
     let (to_bound, _) = step_size_to_bound(&x[..n], &ag[..n], lb, ub);
-    let ag_stride = if to_bound < to_tr { theta * to_bound } else { to_tr };
+    let ag_stride = if to_bound < to_tr {
+        theta * to_bound
+    } else {
+        to_tr
+    };
     let (a, b, _) = build_quadratic_1d(jh, &g_h[..n], &ag_h[..n], &diag_h[..n], None, buf, buf2);
     let (ag_stride, ag_value) = minimize_quadratic_1d(a, b, 0.0, ag_stride, 0.0);
     for i in 0..n {

@@ -337,7 +337,8 @@ impl Variogram {
                 nugget,
             } => {
                 if h <= range && range > 0.0 {
-                    psill * ((3.0 * h) / (2.0 * range) - (h * h * h) / (2.0 * range * range * range))
+                    psill
+                        * ((3.0 * h) / (2.0 * range) - (h * h * h) / (2.0 * range * range * range))
                         + nugget
                 } else {
                     psill + nugget

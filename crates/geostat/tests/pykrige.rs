@@ -1,6 +1,8 @@
 //! Parity with PyKrige 1.7.3 on the reference cases in `tests/fixtures/pykrige`
 //! (copied from the project's shared fixtures; see their README).
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::path::PathBuf;
 
 use ipp_geostat::{
@@ -69,7 +71,10 @@ fn variogram_of(kind: ModelKind, v: &Value) -> Variogram {
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// How closely a fitted case's predictions must match PyKrige's, or `None`
@@ -125,7 +130,11 @@ fn every_pykrige_case_agrees() {
         let p = ok.predict_grid(&grid);
         let dm = max_abs_diff(&p.mean, &want_mean);
         let dv = max_abs_diff(&p.variance, &want_var);
-        assert!(dm <= 1e-9 && dv <= 1e-9, "{}: given-parameter mean {dm:e} variance {dv:e}", case.name);
+        assert!(
+            dm <= 1e-9 && dv <= 1e-9,
+            "{}: given-parameter mean {dm:e} variance {dv:e}",
+            case.name
+        );
         if source == "given" {
             report.push(format!("{}: given, mean {dm:.1e} var {dv:.1e}", case.name));
             continue;
@@ -137,11 +146,23 @@ fn every_pykrige_case_agrees() {
         let fit = ok.fit_report().unwrap();
         let lags = floats(&case.output["lags"]);
         let sv = floats(&case.output["semivariance"]);
-        assert!(max_abs_diff(&fit.experimental.lags, &lags) <= 1e-12, "{} lags", case.name);
-        assert!(max_abs_diff(&fit.experimental.semivariance, &sv) <= 1e-12, "{} semivariance", case.name);
+        assert!(
+            max_abs_diff(&fit.experimental.lags, &lags) <= 1e-12,
+            "{} lags",
+            case.name
+        );
+        assert!(
+            max_abs_diff(&fit.experimental.semivariance, &sv) <= 1e-12,
+            "{} semivariance",
+            case.name
+        );
         let pk_cost = soft_l1_cost(&pk_variogram, &lags, &sv);
         if let Some(c) = case.output.get("fit").and_then(|f| f["cost"].as_f64()) {
-            assert!((c - pk_cost).abs() <= 1e-12 * c.max(1.0), "{} cost definition", case.name);
+            assert!(
+                (c - pk_cost).abs() <= 1e-12 * c.max(1.0),
+                "{} cost definition",
+                case.name
+            );
         }
         let our_cost = soft_l1_cost(ok.variogram(), &lags, &sv);
         assert!(
@@ -157,7 +178,11 @@ fn every_pykrige_case_agrees() {
             case.name, ok.variogram(), pk_variogram
         ));
         if let Some(tol) = fitted_tolerance(&case.name) {
-            assert!(dm <= tol && dv <= tol, "{}: fitted mean {dm:e} variance {dv:e} (tolerance {tol:e})", case.name);
+            assert!(
+                dm <= tol && dv <= tol,
+                "{}: fitted mean {dm:e} variance {dv:e} (tolerance {tol:e})",
+                case.name
+            );
         }
     }
     println!("{}", report.join("\n"));

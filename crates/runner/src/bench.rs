@@ -20,7 +20,11 @@ pub fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     cells.shuffle(&mut rng);
     let xs: Vec<f64> = cells[..n].iter().map(|c| (c % 32) as f64).collect();
     let ys: Vec<f64> = cells[..n].iter().map(|c| (c / 32) as f64).collect();
-    let zs = xs.iter().zip(&ys).map(|(&x, &y)| smooth_field(x, y)).collect();
+    let zs = xs
+        .iter()
+        .zip(&ys)
+        .map(|(&x, &y)| smooth_field(x, y))
+        .collect();
     (xs, ys, zs)
 }
 
@@ -51,6 +55,9 @@ pub fn krige(points: usize, reps: usize, seed: u64) -> anyhow::Result<()> {
         times[0],
         times[times.len() - 1]
     );
-    println!("{}", serde_json::json!({"points": points, "median_us": median}));
+    println!(
+        "{}",
+        serde_json::json!({"points": points, "median_us": median})
+    );
     Ok(())
 }

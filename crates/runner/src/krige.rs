@@ -42,33 +42,48 @@ fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> anyhow::Result<V
     arr.iter()
         .enumerate()
         .map(|(i, x)| {
-            x.as_f64()
-                .filter(|f| f.is_finite())
-                .ok_or_else(|| bad(path, format!("field `{key}[{i}]`: expected a finite number, got {x}")))
+            x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
+                bad(
+                    path,
+                    format!("field `{key}[{i}]`: expected a finite number, got {x}"),
+                )
+            })
         })
         .collect()
 }
 
 fn grid_size(path: &Path, v: &Value, key: &str) -> anyhow::Result<usize> {
-    let n = v
-        .get(key)
-        .ok_or_else(|| bad(path, format!("field `grid.{key}`: missing (a positive integer)")))?;
+    let n = v.get(key).ok_or_else(|| {
+        bad(
+            path,
+            format!("field `grid.{key}`: missing (a positive integer)"),
+        )
+    })?;
     n.as_u64()
         .filter(|&n| n >= 1)
         .and_then(|n| usize::try_from(n).ok())
-        .ok_or_else(|| bad(path, format!("field `grid.{key}`: expected a positive integer, got {n}")))
+        .ok_or_else(|| {
+            bad(
+                path,
+                format!("field `grid.{key}`: expected a positive integer, got {n}"),
+            )
+        })
 }
 
 /// Runs `ipp krige`.
 pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
-    let text = std::fs::read_to_string(input).map_err(|e| bad(input, format!("cannot read: {e}")))?;
+    let text =
+        std::fs::read_to_string(input).map_err(|e| bad(input, format!("cannot read: {e}")))?;
     let root: Value =
         serde_json::from_str(&text).map_err(|e| bad(input, format!("malformed JSON: {e}")))?;
     let obj = root
         .as_object()
         .ok_or_else(|| bad(input, "expected a JSON object with fields xs, ys, zs"))?;
     if let Some(k) = obj.keys().find(|k| !KEYS.contains(&k.as_str())) {
-        return Err(bad(input, format!("unknown field `{k}`, expected one of {}", KEYS.join(", "))));
+        return Err(bad(
+            input,
+            format!("unknown field `{k}`, expected one of {}", KEYS.join(", ")),
+        ));
     }
     let xs = numbers(input, obj, "xs")?;
     let ys = numbers(input, obj, "ys")?;
@@ -86,8 +101,15 @@ pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
     }
     let kind = match obj.get("model") {
         None => ModelKind::Spherical,
-        Some(Value::String(s)) => s.parse().map_err(|e| bad(input, format!("field `model`: {e}")))?,
-        Some(v) => return Err(bad(input, format!("field `model`: expected a string, got {v}"))),
+        Some(Value::String(s)) => s
+            .parse()
+            .map_err(|e| bad(input, format!("field `model`: {e}")))?,
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `model`: expected a string, got {v}"),
+            ));
+        }
     };
     let spec: VariogramSpec = match obj.get("variogram") {
         None => FitOptions::new(kind).into(),
@@ -96,33 +118,58 @@ pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
             if let Some(k) = v.keys().find(|k| !names.contains(&k.as_str())) {
                 return Err(bad(
                     input,
-                    format!("field `variogram.{k}`: not a parameter of the {kind} model ({})", names.join(", ")),
+                    format!(
+                        "field `variogram.{k}`: not a parameter of the {kind} model ({})",
+                        names.join(", ")
+                    ),
                 ));
             }
             let mut p = Vec::new();
             for name in &names {
                 let x = v.get(*name).ok_or_else(|| {
-                    bad(input, format!("field `variogram.{name}`: missing ({kind} takes {})", names.join(", ")))
+                    bad(
+                        input,
+                        format!(
+                            "field `variogram.{name}`: missing ({kind} takes {})",
+                            names.join(", ")
+                        ),
+                    )
                 })?;
                 p.push(x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
-                    bad(input, format!("field `variogram.{name}`: expected a finite number, got {x}"))
+                    bad(
+                        input,
+                        format!("field `variogram.{name}`: expected a finite number, got {x}"),
+                    )
                 })?);
             }
             kind.with_params(&p)
                 .map_err(|e| bad(input, format!("field `variogram`: {e}")))?
                 .into()
         }
-        Some(v) => return Err(bad(input, format!("field `variogram`: expected an object, got {v}"))),
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `variogram`: expected an object, got {v}"),
+            ));
+        }
     };
     let (nx, ny) = match obj.get("grid") {
         None => (32, 32),
         Some(g @ Value::Object(m)) => {
             if let Some(k) = m.keys().find(|k| *k != "nx" && *k != "ny") {
-                return Err(bad(input, format!("field `grid.{k}`: unknown, expected nx and ny")));
+                return Err(bad(
+                    input,
+                    format!("field `grid.{k}`: unknown, expected nx and ny"),
+                ));
             }
             (grid_size(input, g, "nx")?, grid_size(input, g, "ny")?)
         }
-        Some(v) => return Err(bad(input, format!("field `grid`: expected {{\"nx\", \"ny\"}}, got {v}"))),
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `grid`: expected {{\"nx\", \"ny\"}}, got {v}"),
+            ));
+        }
     };
     if nx.checked_mul(ny).is_none_or(|c| c > MAX_GRID_CELLS) {
         return Err(bad(
@@ -130,8 +177,10 @@ pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
             format!("field `grid`: {nx} x {ny} nodes is above the limit of {MAX_GRID_CELLS}"),
         ));
     }
-    let grid = Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| bad(input, format!("field `grid`: {e}")))?;
-    let ok = OrdinaryKriging::new(&xs, &ys, &zs, spec).map_err(|e| bad(input, format!("fields `xs`, `ys`, `zs`: {e}")))?;
+    let grid = Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny)
+        .map_err(|e| bad(input, format!("field `grid`: {e}")))?;
+    let ok = OrdinaryKriging::new(&xs, &ys, &zs, spec)
+        .map_err(|e| bad(input, format!("fields `xs`, `ys`, `zs`: {e}")))?;
     let pred = ok.predict_grid(&grid);
 
     let ev = match ok.fit_report() {
@@ -176,7 +225,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let name = path
         .file_name()
         .ok_or_else(|| InputError(format!("{}: not a file path", path.display())))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;

@@ -1,0 +1,186 @@
+//! Property tests: exactness at samples, non-negative variance, order
+//! independence, weights summing to 1, and the degenerate inputs
+//! (duplicates, collinear points, constant values).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use ipp_geostat::{FitOptions, GeostatError, Grid, ModelKind, OrdinaryKriging, Variogram};
+use proptest::prelude::*;
+
+/// Distinct integer cells of a 32 x 32 grid with values.
+fn samples(max: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
+    proptest::sample::subsequence((0..1024usize).collect::<Vec<_>>(), 3..=max)
+        .prop_flat_map(|cells| {
+            let n = cells.len();
+            (Just(cells), proptest::collection::vec(15.0f64..25.0, n))
+        })
+        .prop_map(|(cells, zs)| {
+            let xs = cells.iter().map(|c| (c % 32) as f64).collect();
+            let ys = cells.iter().map(|c| (c / 32) as f64).collect();
+            (xs, ys, zs)
+        })
+}
+
+fn models() -> impl Strategy<Value = Variogram> {
+    prop_oneof![
+        (0.1f64..3.0, 2.0f64..30.0, 0.0f64..0.5).prop_map(|(psill, range, nugget)| {
+            Variogram::Spherical {
+                psill,
+                range,
+                nugget,
+            }
+        }),
+        (0.1f64..3.0, 2.0f64..30.0, 0.0f64..0.5).prop_map(|(psill, range, nugget)| {
+            Variogram::Exponential {
+                psill,
+                range,
+                nugget,
+            }
+        }),
+        (0.1f64..3.0, 2.0f64..30.0, 0.05f64..0.5).prop_map(|(psill, range, nugget)| {
+            Variogram::Gaussian {
+                psill,
+                range,
+                nugget,
+            }
+        }),
+        (0.01f64..1.0, 0.0f64..0.5).prop_map(|(slope, nugget)| Variogram::Linear { slope, nugget }),
+        (0.01f64..1.0, 0.2f64..1.8, 0.0f64..0.5).prop_map(|(scale, exponent, nugget)| {
+            Variogram::Power {
+                scale,
+                exponent,
+                nugget,
+            }
+        }),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn given_variogram_is_exact_nonnegative_and_order_free(
+        (xs, ys, zs) in samples(40), v in models(), rot in 0usize..40
+    ) {
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
+        let grid = Grid::cells(32, 32);
+        let p = ok.predict_grid(&grid);
+        let scale = v.gamma(45.0).max(1.0);
+        prop_assert!(p.variance.iter().all(|&s| s >= -1e-9 * scale));
+        for i in 0..xs.len() {
+            let k = ys[i] as usize * 32 + xs[i] as usize;
+            prop_assert!((p.mean[k] - zs[i]).abs() <= 1e-9 * zs[i].abs());
+            prop_assert!(p.variance[k].abs() <= 1e-9 * scale);
+        }
+        // The same samples in another order give the same map.
+        let n = xs.len();
+        let r = rot % n;
+        let rotate = |a: &[f64]| a[r..].iter().chain(&a[..r]).copied().collect::<Vec<_>>();
+        let ok2 = OrdinaryKriging::new(&rotate(&xs), &rotate(&ys), &rotate(&zs), v).unwrap();
+        let p2 = ok2.predict_grid(&grid);
+        for k in 0..1024 {
+            prop_assert!((p.mean[k] - p2.mean[k]).abs() <= 1e-8);
+            prop_assert!((p.variance[k] - p2.variance[k]).abs() <= 1e-8 * scale);
+        }
+        // Grid and point paths agree; weights sum to 1 and reproduce the mean.
+        let (tx, ty) = (7.5, 11.25);
+        let pt = ok.predict(tx, ty).unwrap();
+        let w = ok.weights(tx, ty).unwrap();
+        let sum: f64 = w.weights.iter().sum();
+        prop_assert!((sum - 1.0).abs() <= 1e-9);
+        let m: f64 = w.weights.iter().zip(&zs).map(|(a, b)| a * b).sum();
+        prop_assert!((m - pt.mean).abs() <= 1e-8);
+        let q = ok.predict(14.0, 3.0).unwrap();
+        prop_assert!((q.mean - p.mean[3 * 32 + 14]).abs() <= 1e-9);
+        prop_assert!((q.variance - p.variance[3 * 32 + 14]).abs() <= 1e-9 * scale);
+    }
+
+    #[test]
+    fn fitted_model_is_exact_and_nonnegative((xs, ys, zs) in samples(30)) {
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::new(ModelKind::Spherical)).unwrap();
+        let p = ok.predict_grid(&Grid::cells(32, 32));
+        let scale = ok.variogram().sill().unwrap().max(1.0);
+        prop_assert!(p.variance.iter().all(|&s| s >= -1e-9 * scale));
+        for i in 0..xs.len() {
+            let k = ys[i] as usize * 32 + xs[i] as usize;
+            prop_assert!((p.mean[k] - zs[i]).abs() <= 1e-9 * zs[i].abs());
+        }
+    }
+
+    #[test]
+    fn constant_values_give_a_constant_model((xs, ys, _) in samples(20), c in 10.0f64..30.0) {
+        let zs = vec![c; xs.len()];
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap();
+        prop_assert!(ok.is_constant());
+        prop_assert_eq!(ok.variogram().sill(), Some(0.0));
+        let p = ok.predict_grid(&Grid::cells(32, 32));
+        prop_assert!(p.mean.iter().all(|&m| m == c));
+        prop_assert!(p.variance.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn duplicates_are_an_error((xs, ys, zs) in samples(10), v in models()) {
+        let mut xs = xs; let mut ys = ys; let mut zs = zs;
+        xs.push(xs[0]); ys.push(ys[0]); zs.push(zs[0] + 1.0);
+        let e = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap_err();
+        let is_duplicate = matches!(e, GeostatError::DuplicatePoint { first: 0, .. });
+        prop_assert!(is_duplicate);
+    }
+
+    #[test]
+    fn collinear_points_krige(n in 3usize..20, slope in -2i32..3, v in models()) {
+        let xs: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let ys: Vec<f64> = (0..n).map(|i| (5 + slope * i as i32) as f64).collect();
+        let zs: Vec<f64> = (0..n).map(|i| 20.0 + (i as f64 * 0.7).sin()).collect();
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
+        let p = ok.predict(3.5, 9.0).unwrap();
+        prop_assert!(p.mean.is_finite() && p.variance >= -1e-9);
+        let fit = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap();
+        prop_assert!(fit.predict(0.0, 5.0).unwrap().mean.is_finite());
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors_not_panics() {
+    let v = Variogram::Spherical {
+        psill: 1.0,
+        range: 5.0,
+        nugget: 0.0,
+    };
+    let e = OrdinaryKriging::new(&[0.0, 1.0], &[0.0], &[1.0, 2.0], v).unwrap_err();
+    assert!(matches!(e, GeostatError::LengthMismatch { .. }));
+    let e = OrdinaryKriging::new(&[0.0, f64::NAN], &[0.0, 1.0], &[1.0, 2.0], v).unwrap_err();
+    assert!(matches!(
+        e,
+        GeostatError::NonFinite {
+            field: "xs",
+            index: 1,
+            ..
+        }
+    ));
+    let e = OrdinaryKriging::new(&[], &[], &[], v).unwrap_err();
+    assert!(matches!(e, GeostatError::TooFewPoints { .. }));
+    let e = OrdinaryKriging::new(&[0.0], &[0.0], &[1.0], FitOptions::default()).unwrap_err();
+    assert!(matches!(e, GeostatError::TooFewPoints { needed: 2, .. }));
+    let zero = Variogram::Spherical {
+        psill: 0.0,
+        range: 5.0,
+        nugget: 0.0,
+    };
+    let e = OrdinaryKriging::new(&[0.0, 1.0, 2.0], &[0.0; 3], &[1.0, 2.0, 3.0], zero).unwrap_err();
+    assert!(matches!(e, GeostatError::SingularSystem { .. }));
+    let bad = Variogram::Power {
+        scale: 1.0,
+        exponent: 2.5,
+        nugget: 0.0,
+    };
+    assert!(OrdinaryKriging::new(&[0.0, 1.0], &[0.0; 2], &[1.0, 2.0], bad).is_err());
+    let ok = OrdinaryKriging::new(&[0.0, 1.0], &[0.0; 2], &[1.0, 2.0], v).unwrap();
+    assert!(ok.predict(f64::INFINITY, 0.0).is_err());
+    let mut m = [0.0; 2];
+    let mut s = [0.0; 1];
+    assert!(
+        ok.predict_points_into(&[0.0, 1.0], &[0.0, 1.0], &mut m, &mut s)
+            .is_err()
+    );
+}
