@@ -67,40 +67,35 @@ impl ExperimentalVariogram {
         let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
         let dmax = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let dd = (dmax - dmin) / n_lags as f64;
-        // Edges exactly as PyKrige computes them: dmin + k * dd, last dmax + 0.001.
-        let edge = |k: usize| {
-            if k == n_lags {
-                dmax + 0.001
-            } else {
-                dmin + k as f64 * dd
-            }
-        };
-        // Bin of each pair (n_lags = outside every bin).
-        let mut bin = vec![n_lags; d.len()];
-        for (b, &di) in bin.iter_mut().zip(d) {
-            // Start from the arithmetic guess, then correct against the exact
-            // edges so that pairs on an edge land where PyKrige puts them.
-            let mut k = if dd > 0.0 {
-                (((di - dmin) / dd) as usize).min(n_lags - 1)
-            } else {
-                0
-            };
-            while k > 0 && di < edge(k) {
+        // Edges exactly as PyKrige computes them: dmin + k * dd, the last
+        // one dmax + 0.001.
+        let mut edges = Vec::with_capacity(n_lags + 1);
+        edges.extend((0..n_lags).map(|k| dmin + k as f64 * dd));
+        edges.push(dmax + 0.001);
+        let inv = if dd > 0.0 { 1.0 / dd } else { 0.0 };
+        // Bin of each pair (n_lags = outside every bin): the arithmetic
+        // guess, corrected against the exact edges so that pairs on an edge
+        // land where PyKrige puts them.
+        let mut bin = Vec::with_capacity(d.len());
+        let mut count = vec![0usize; n_lags + 1];
+        for &di in d {
+            let mut k = (((di - dmin) * inv) as usize).min(n_lags - 1);
+            while k > 0 && di < edges[k] {
                 k -= 1;
             }
-            while k + 1 < n_lags && di >= edge(k + 1) {
+            while k + 1 < n_lags && di >= edges[k + 1] {
                 k += 1;
             }
-            if di >= edge(k) && di < edge(k + 1) {
-                *b = k;
-            }
+            let b = if di >= edges[k] && di < edges[k + 1] {
+                k
+            } else {
+                n_lags
+            };
+            count[b] += 1;
+            bin.push(b);
         }
         // Counting sort by bin (order kept within a bin, as numpy's masks
         // keep it), then numpy's pairwise sum over each bin.
-        let mut count = vec![0usize; n_lags + 1];
-        for &b in &bin {
-            count[b] += 1;
-        }
         let mut offset = vec![0usize; n_lags + 2];
         for k in 0..=n_lags {
             offset[k + 1] = offset[k] + count[k];

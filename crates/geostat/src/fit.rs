@@ -261,9 +261,9 @@ pub fn fit_variogram(
     let mut best = cost_only(kind, &x, &ev.lags, &ev.semivariance);
     let (alt_index, alts): (usize, &[f64]) = match kind {
         ModelKind::Spherical | ModelKind::Exponential | ModelKind::Gaussian => {
-            (1, &[0.1, 0.25, 0.5, 0.75, 1.0])
+            (1, &[0.3, 0.6, 1.0])
         }
-        ModelKind::Power => (1, &[0.25, 0.5, 1.0, 1.5, 1.9]),
+        ModelKind::Power => (1, &[0.5, 1.0, 1.9]),
         ModelKind::Linear => (0, &[]),
     };
     if free[alt_index] && is_stuck(kind, np, &x, &free, &ev.lags) {
@@ -452,7 +452,7 @@ fn levenberg_marquardt(
     lags: &[f64],
     sv: &[f64],
 ) -> ([f64; 3], usize) {
-    const MAX_ITER: usize = 1000;
+    const MAX_ITER: usize = 200;
     strictly_feasible(&mut x, &free, &lo, &hi, np);
     let mut idx = [0usize; 3];
     let mut k = 0;
@@ -529,6 +529,14 @@ fn levenberg_marquardt(
             for &a in idx {
                 xn[a] = (x[a] + t * p[a]).clamp(lo[a], hi[a]);
             }
+            let rel = idx
+                .iter()
+                .map(|&a| (xn[a] - x[a]).abs() / (x[a].abs() + 1e-12))
+                .fold(0.0, f64::max);
+            if rel <= 1e-12 {
+                // The damped step no longer moves anything: converged.
+                break 'outer;
+            }
             let cn = cost_only(kind, &xn, lags, sv);
             if cn < cost {
                 let step = idx
@@ -539,7 +547,7 @@ fn levenberg_marquardt(
                 x = xn;
                 (cost, g, h) = evaluate(kind, np, &x, lags, sv);
                 mu = (mu / 3.0).max(1e-15);
-                if decrease <= 1e-16 * cost && step <= 1e-12 {
+                if decrease <= 1e-13 * cost && step <= 1e-9 {
                     break 'outer;
                 }
                 continue 'outer;

@@ -220,7 +220,10 @@ pub struct Prediction {
 }
 
 /// Predictions on a [`Grid`], row-major (index `j * nx + i`).
-#[derive(Clone, Debug, Default, PartialEq)]
+///
+/// Reusing one value across [`OrdinaryKriging::predict_grid_into`] calls
+/// also reuses its scratch space, so repeated predictions allocate nothing.
+#[derive(Clone, Debug, Default)]
 pub struct GridPrediction {
     /// Nodes along x.
     pub nx: usize,
@@ -230,6 +233,26 @@ pub struct GridPrediction {
     pub mean: Vec<f64>,
     /// Kriging variance per node.
     pub variance: Vec<f64>,
+    scratch: Scratch,
+}
+
+impl PartialEq for GridPrediction {
+    /// Compares the predictions, not the scratch space.
+    fn eq(&self, other: &Self) -> bool {
+        self.nx == other.nx
+            && self.ny == other.ny
+            && self.mean == other.mean
+            && self.variance == other.variance
+    }
+}
+
+/// Buffers of a grid prediction, kept between calls.
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    dist: Vec<f64>,
+    table: Vec<f64>,
+    node_r: Vec<(usize, usize)>,
+    rhs: Vec<f64>,
 }
 
 /// Kriging weights at one target.
@@ -256,6 +279,19 @@ struct Factor {
     binv_off: Vec<f64>,
     /// `B^-1 L^-1 P [z; 0]`.
     w: Vec<f64>,
+    /// Strict lower part of `L`, row-major packed (row `r` at `r (r-1) / 2`).
+    lpack: Vec<f64>,
+}
+
+impl Factor {
+    fn kernel(&self) -> crate::simd::Kernel<'_> {
+        crate::simd::Kernel {
+            lpack: &self.lpack,
+            w: &self.w,
+            bd: &self.binv_diag,
+            bo: &self.binv_off,
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -369,16 +405,16 @@ impl OrdinaryKriging {
     ) -> Result<Factor, GeostatError> {
         let n = xs.len();
         let n1 = n + 1;
+        let mut gd = vec![0.0; d.len()];
+        v.gamma_into(d, &mut gd);
+        // Lower triangle only: the factorization reads no more.
         let mut a = Mat::<f64>::zeros(n1, n1);
         let mut k = 0;
         for i in 0..n {
             for j in i + 1..n {
-                let g = -v.gamma(d[k]);
+                a[(j, i)] = -gd[k];
                 k += 1;
-                a[(i, j)] = g;
-                a[(j, i)] = g;
             }
-            a[(i, n)] = 1.0;
             a[(n, i)] = 1.0;
         }
         let scale = a.norm_max();
@@ -445,7 +481,15 @@ impl OrdinaryKriging {
         if !w.iter().all(|v| v.is_finite()) {
             return Err(GeostatError::SingularSystem { pivot: 0 });
         }
+        let l = lblt.L();
+        let mut lpack = Vec::with_capacity(n1 * n / 2);
+        for r in 0..n1 {
+            for c in 0..r {
+                lpack.push(l[(r, c)]);
+            }
+        }
         Ok(Factor {
+            lpack,
             lblt,
             px,
             py,
@@ -593,46 +637,31 @@ impl OrdinaryKriging {
             .map(|(r, _)| grid.node_of(f.px[r], f.py[r]))
             .collect();
         if let Some(nodes) = nodes {
-            let mut table = vec![0.0; len];
-            for j in 0..grid.ny {
+            let ny = grid.ny;
+            let sc = &mut out.scratch;
+            sc.dist.clear();
+            for j in 0..ny {
                 let ddy = j as f64 * grid.dy;
-                for i in 0..nx {
+                sc.dist.extend((0..nx).map(|i| {
                     let ddx = i as f64 * grid.dx;
-                    let d = (ddx * ddx + ddy * ddy).sqrt();
-                    table[j * nx + i] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
-                }
+                    (ddx * ddx + ddy * ddy).sqrt()
+                }));
+            }
+            sc.table.resize(len, 0.0);
+            v.gamma_into(&sc.dist, &mut sc.table);
+            for (t, &d) in sc.table.iter_mut().zip(&sc.dist) {
+                *t = if d <= EXACT_EPS { 0.0 } else { -*t };
             }
             // Node per pivot row; the border row gets a dummy entry.
-            let mut node_r = vec![(0usize, 0usize); f.px.len()];
+            sc.node_r.clear();
+            sc.node_r.resize(f.px.len(), (0, 0));
             let mut it = nodes.into_iter();
             for (r, o) in f.orig.iter().enumerate() {
                 if *o != usize::MAX {
-                    node_r[r] = it.next().unwrap_or((0, 0));
+                    sc.node_r[r] = it.next().unwrap_or((0, 0));
                 }
             }
-            // Per pivot row: column offsets |ti - i| for every ti and row
-            // offsets |tj - j| * nx for every tj, so a fill is two loads.
-            let ny = grid.ny;
-            let n1 = node_r.len();
-            let mut xoff = vec![0usize; n1 * nx];
-            let mut yoff = vec![0usize; n1 * ny];
-            for (r, &(i, j)) in node_r.iter().enumerate() {
-                for ti in 0..nx {
-                    xoff[ti * n1 + r] = ti.abs_diff(i);
-                }
-                for tj in 0..ny {
-                    yoff[tj * n1 + r] = tj.abs_diff(j) * nx;
-                }
-            }
-            solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
-                let (ti, tj) = (t % nx, t / nx);
-                let xo = &xoff[ti * n1..(ti + 1) * n1];
-                let yo = &yoff[tj * n1..(tj + 1) * n1];
-                for ((c, &a), &b) in col.iter_mut().zip(xo).zip(yo) {
-                    *c = table[a + b];
-                }
-                col[f.constraint] = 1.0;
-            });
+            solve_grid_rows(f, nx, ny, sc, &mut out.mean, &mut out.variance);
         } else {
             solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
                 let (tx, ty) = (grid.x(t % nx), grid.y(t / nx));
@@ -694,61 +723,86 @@ fn solve_blocks(
     mut fill: impl FnMut(usize, &mut [f64]),
 ) {
     let n1 = f.px.len();
-    let mut buf = Mat::<f64>::zeros(n1, BLOCK.min(m.max(1)));
-    let l = f.lblt.L();
+    let block = BLOCK.min(m.max(1));
+    let ld = block + 8;
+    let mut y = vec![0.0; ld * n1];
+    let mut col = vec![0.0; n1];
+    let kernel = f.kernel();
     let mut start = 0;
     while start < m {
         let cols = BLOCK.min(m - start);
         for c in 0..cols {
-            fill(start + c, buf.col_as_slice_mut(c));
+            fill(start + c, &mut col);
+            for (r, &v) in col.iter().enumerate() {
+                y[r * ld + c] = v;
+            }
         }
-        let mut view = buf.as_mut().subcols_mut(0, cols);
-        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
-            l,
-            view.as_mut(),
-            Par::Seq,
+        crate::simd::solve_reduce(
+            &kernel,
+            &mut y,
+            ld,
+            cols,
+            &mut mean[start..start + cols],
+            &mut variance[start..start + cols],
         );
-        for c in 0..cols {
-            let (mu, var) = reduce(buf.col_as_slice(c), &f.w, &f.binv_diag, &f.binv_off);
-            mean[start + c] = mu;
-            variance[start + c] = var;
-        }
         start += cols;
     }
 }
 
-/// Mean `y . w` and variance `-(y^T B^-1 y)` of one solved column, with four
-/// independent accumulators so the sums are not bound by add latency.
-#[inline]
-fn reduce(y: &[f64], w: &[f64], bd: &[f64], bo: &[f64]) -> (f64, f64) {
-    let n = y.len();
-    let mut mu = [0.0; 4];
-    let mut q = [0.0; 4];
-    let mut x = [0.0; 4];
-    let body = n - 1;
-    let full = body - body % 4;
-    let (y0, y1) = (&y[..body], &y[1..]);
-    let mut r = 0;
-    while r < full {
-        for k in 0..4 {
-            let i = r + k;
-            let yi = y0[i];
-            mu[k] += yi * w[i];
-            q[k] += bd[i] * yi * yi;
-            x[k] += bo[i] * yi * y1[i];
+/// Grid targets, samples on grid nodes: the right-hand sides are stored
+/// row-major (one row per pivot row, one column per target) so that filling
+/// them is two slice copies per sample and grid row (the table row of the
+/// offset, mirrored about the sample's column), and the mean and variance
+/// are sums over rows of contiguous, vectorisable loops.
+fn solve_grid_rows(
+    f: &Factor,
+    nx: usize,
+    ny: usize,
+    sc: &mut Scratch,
+    mean: &mut [f64],
+    variance: &mut [f64],
+) {
+    const TARGETS: usize = 1024;
+    let Scratch {
+        table, node_r, rhs, ..
+    } = sc;
+    let n1 = node_r.len();
+    let rows_per_block = (TARGETS / nx).clamp(1, ny);
+    let cap = rows_per_block * nx;
+    // Row stride padded off a multiple of 4 KiB, so that the rows do not all
+    // fall into the same cache sets.
+    let ld = cap + 8;
+    rhs.resize(ld * n1, 0.0);
+    // rhs[r * cap..][..cols] is pivot row r of the right-hand sides.
+    let kernel = f.kernel();
+    let mut tj0 = 0;
+    while tj0 < ny {
+        let rows = rows_per_block.min(ny - tj0);
+        let cols = rows * nx;
+        for (r, &(i, j)) in node_r.iter().enumerate() {
+            let dst = &mut rhs[r * ld..r * ld + cols];
+            if r == f.constraint {
+                dst.fill(1.0);
+                continue;
+            }
+            for (k, row) in dst.chunks_exact_mut(nx).enumerate() {
+                let dy = (tj0 + k).abs_diff(j);
+                let src = &table[dy * nx..(dy + 1) * nx];
+                row[i..].copy_from_slice(&src[..nx - i]);
+                for (d, s) in row[..i].iter_mut().zip(src[1..=i].iter().rev()) {
+                    *d = *s;
+                }
+            }
         }
-        r += 4;
+        let t0 = tj0 * nx;
+        crate::simd::solve_reduce(
+            &kernel,
+            rhs,
+            ld,
+            cols,
+            &mut mean[t0..t0 + cols],
+            &mut variance[t0..t0 + cols],
+        );
+        tj0 += rows;
     }
-    let mut m = (mu[0] + mu[1]) + (mu[2] + mu[3]);
-    let mut qq = (q[0] + q[1]) + (q[2] + q[3]);
-    let mut xx = (x[0] + x[1]) + (x[2] + x[3]);
-    for i in full..body {
-        m += y0[i] * w[i];
-        qq += bd[i] * y0[i] * y0[i];
-        xx += bo[i] * y0[i] * y1[i];
-    }
-    let last = y[n - 1];
-    m += last * w[n - 1];
-    qq += bd[n - 1] * last * last;
-    (m, -(qq + 2.0 * xx))
 }

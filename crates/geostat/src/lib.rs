@@ -50,6 +50,7 @@ pub mod error;
 pub mod experimental;
 pub mod fit;
 pub mod kriging;
+mod simd;
 mod trf;
 pub mod variogram;
 

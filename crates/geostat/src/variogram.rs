@@ -377,6 +377,43 @@ impl Variogram {
     }
 }
 
+impl Variogram {
+    /// `out[k] = gamma(h[k])` for every lag (as [`Variogram::gamma`]), with
+    /// the model chosen once outside the loop.
+    ///
+    /// ```
+    /// use ipp_geostat::Variogram;
+    /// let v = Variogram::Linear { slope: 2.0, nugget: 1.0 };
+    /// let mut out = [0.0; 2];
+    /// v.gamma_into(&[0.5, 2.0], &mut out);
+    /// assert_eq!(out, [2.0, 5.0]);
+    /// ```
+    pub fn gamma_into(&self, h: &[f64], out: &mut [f64]) {
+        let pairs = out.iter_mut().zip(h);
+        match *self {
+            Variogram::Spherical {
+                psill,
+                range,
+                nugget,
+            } if range > 0.0 => {
+                let (a, b) = (3.0 / (2.0 * range), 1.0 / (2.0 * range * range * range));
+                for (o, &h) in pairs {
+                    *o = if h <= range {
+                        psill * (a * h - b * (h * h * h)) + nugget
+                    } else {
+                        psill + nugget
+                    };
+                }
+            }
+            _ => {
+                for (o, &h) in pairs {
+                    *o = self.gamma(h);
+                }
+            }
+        }
+    }
+}
+
 /// `gamma(h)` and its gradient with respect to the parameters (PyKrige's
 /// order), for the least-squares fit.
 pub(crate) fn gamma_and_grad(kind: ModelKind, p: &[f64; 3], h: f64) -> (f64, [f64; 3]) {
@@ -385,9 +422,7 @@ pub(crate) fn gamma_and_grad(kind: ModelKind, p: &[f64; 3], h: f64) -> (f64, [f6
             let (psill, range, nugget) = (p[0], p[1], p[2]);
             if h <= range && range > 0.0 {
                 let t = h / range;
-                // The value exactly as PyKrige computes it (the fit's finite
-                // differences see every last bit).
-                let shape = (3.0 * h) / (2.0 * range) - h.powf(3.0) / (2.0 * range.powf(3.0));
+                let shape = (3.0 * h) / (2.0 * range) - (h * h * h) / (2.0 * range * range * range);
                 let d_range = psill * (-1.5 * t + 1.5 * t * t * t) / range;
                 (psill * shape + nugget, [shape, d_range, 1.0])
             } else {

@@ -1,0 +1,141 @@
+//! The per-target kernel of a kriging prediction: forward substitution with
+//! the unit lower factor, fused with the mean and variance reductions, over
+//! targets stored row-major (`y[r * ld + t]` is pivot row `r` of target
+//! `t`'s right-hand side). Vectorised across targets with `pulp` (runtime
+//! dispatch to AVX2/FMA where the CPU has it), so no reduction is bound by
+//! add latency and the block of targets stays in L1.
+
+use pulp::{Arch, Simd, WithSimd};
+
+/// The factor data the kernel needs.
+pub(crate) struct Kernel<'a> {
+    /// Strict lower part of `L`, row-major packed: row `r` at `r (r - 1) / 2`.
+    pub lpack: &'a [f64],
+    /// `B^-1 L^-1 P [z; 0]`.
+    pub w: &'a [f64],
+    /// Diagonal and superdiagonal of `B^-1`.
+    pub bd: &'a [f64],
+    pub bo: &'a [f64],
+}
+
+struct Run<'a, 'b> {
+    k: &'b Kernel<'a>,
+    y: &'b mut [f64],
+    ld: usize,
+    cols: usize,
+    mean: &'b mut [f64],
+    variance: &'b mut [f64],
+}
+
+/// Solves and reduces `cols` targets of `y` (row stride `ld`), writing
+/// `mean[..cols]` and `variance[..cols]`.
+pub(crate) fn solve_reduce(
+    k: &Kernel<'_>,
+    y: &mut [f64],
+    ld: usize,
+    cols: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+) {
+    Arch::new().dispatch(Run {
+        k,
+        y,
+        ld,
+        cols,
+        mean,
+        variance,
+    });
+}
+
+const V: usize = 8;
+
+impl WithSimd for Run<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
+        let Run {
+            k,
+            y,
+            ld,
+            cols,
+            mean,
+            variance,
+        } = self;
+        let n1 = k.w.len();
+        let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
+        let width = V * lanes;
+        let full = cols - cols % width;
+        let zero = simd.splat_f64s(0.0);
+        let mut c0 = 0;
+        while c0 < full {
+            let mut m = [zero; V];
+            let mut q = [zero; V];
+            let mut x = [zero; V];
+            let mut prev = [zero; V];
+            for r in 0..n1 {
+                let mut acc = [zero; V];
+                {
+                    let (row, _) = S::as_simd_f64s(&y[r * ld + c0..r * ld + c0 + width]);
+                    acc.copy_from_slice(&row[..V]);
+                }
+                let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+                for (c, &l) in lr.iter().enumerate() {
+                    let nl = simd.splat_f64s(-l);
+                    let (yc, _) = S::as_simd_f64s(&y[c * ld + c0..c * ld + c0 + width]);
+                    for v in 0..V {
+                        acc[v] = simd.mul_add_f64s(nl, yc[v], acc[v]);
+                    }
+                }
+                {
+                    let (row, _) = S::as_mut_simd_f64s(&mut y[r * ld + c0..r * ld + c0 + width]);
+                    row[..V].copy_from_slice(&acc);
+                }
+                let wr = simd.splat_f64s(k.w[r]);
+                let bd = simd.splat_f64s(k.bd[r]);
+                for v in 0..V {
+                    m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
+                    q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
+                }
+                if r > 0 && k.bo[r - 1] != 0.0 {
+                    let bo = simd.splat_f64s(k.bo[r - 1]);
+                    for v in 0..V {
+                        x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+                    }
+                }
+                prev = acc;
+            }
+            let two = simd.splat_f64s(-2.0);
+            let neg = simd.splat_f64s(-1.0);
+            {
+                let (mo, _) = S::as_mut_simd_f64s(&mut mean[c0..c0 + width]);
+                mo[..V].copy_from_slice(&m);
+            }
+            let (vo, _) = S::as_mut_simd_f64s(&mut variance[c0..c0 + width]);
+            for v in 0..V {
+                vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
+            }
+            c0 += width;
+        }
+        // Remaining targets, one at a time.
+        for t in full..cols {
+            let (mut m, mut q, mut x, mut prev) = (0.0, 0.0, 0.0, 0.0);
+            for r in 0..n1 {
+                let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+                let mut acc = y[r * ld + t];
+                for (c, &l) in lr.iter().enumerate() {
+                    acc -= l * y[c * ld + t];
+                }
+                y[r * ld + t] = acc;
+                m += k.w[r] * acc;
+                q += k.bd[r] * acc * acc;
+                if r > 0 {
+                    x += k.bo[r - 1] * prev * acc;
+                }
+                prev = acc;
+            }
+            mean[t] = m;
+            variance[t] = -(q + 2.0 * x);
+        }
+    }
+}
