@@ -1,15 +1,34 @@
 #!/usr/bin/env python3
-"""Times PyKrige 1.7.3 on the same task as `ipp bench krige` (fit a spherical
-variogram + predict the 32x32 grid) at n = 5, 15, 50, for the ratio table.
-Optional: needs `pip install pykrige==1.7.3`; nothing in the build needs Python."""
-import time, numpy as np, statistics, sys
+"""Times PyKrige 1.7.3 on exactly the task of `ipp bench krige`: fit a
+spherical variogram and predict the 32x32 grid, on point sets saved by
+`ipp bench krige --save-points FILE`. Prints one JSON line per file.
+
+Optional tooling: needs `pip install pykrige==1.7.3`; nothing in the build
+or the tests needs Python.
+
+usage: scripts/pykrige_bench.py [--reps R] points_5.json points_15.json ...
+"""
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
 from pykrige.ok import OrdinaryKriging
-rng=np.random.default_rng(0)
-g=np.arange(32.0)
-def field(x,y): return 20+2*np.sin(x/6)*np.cos(y/7)+0.05*x-0.03*y
-for n in (5,15,50):
-    cells=rng.permutation(1024)[:n]; x=(cells%32).astype(float); y=(cells//32).astype(float); z=field(x,y)
-    ts=[]
-    for r in range(200):
-        t=time.perf_counter(); ok=OrdinaryKriging(x,y,z,variogram_model='spherical'); m,v=ok.execute('grid',g,g); ts.append((time.perf_counter()-t)*1e6)
-    print(n, round(statistics.median(ts),1))
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--reps", type=int, default=200)
+ap.add_argument("files", nargs="+")
+args = ap.parse_args()
+grid = np.arange(32.0)
+for path in args.files:
+    with open(path) as f:
+        d = json.load(f)
+    x, y, z = (np.asarray(d[k], dtype=float) for k in ("xs", "ys", "zs"))
+    times = []
+    for _ in range(args.reps):
+        t = time.perf_counter()
+        ok = OrdinaryKriging(x, y, z, variogram_model="spherical")
+        ok.execute("grid", grid, grid)
+        times.append((time.perf_counter() - t) * 1e6)
+    print(json.dumps({"points": len(x), "median_us": statistics.median(times)}))

@@ -724,7 +724,7 @@ fn solve_blocks(
 ) {
     let n1 = f.px.len();
     let block = BLOCK.min(m.max(1));
-    let ld = block + 8;
+    let ld = (block + 8).next_multiple_of(8);
     let mut y = vec![0.0; ld * n1];
     let mut col = vec![0.0; n1];
     let kernel = f.kernel();
@@ -762,7 +762,9 @@ fn solve_grid_rows(
     mean: &mut [f64],
     variance: &mut [f64],
 ) {
-    const TARGETS: usize = 1024;
+    // A block of targets small enough to stay in L2 and below the size
+    // at which the allocator maps fresh pages.
+    const TARGETS: usize = 256;
     let Scratch {
         table, node_r, rhs, ..
     } = sc;
@@ -771,7 +773,7 @@ fn solve_grid_rows(
     let cap = rows_per_block * nx;
     // Row stride padded off a multiple of 4 KiB, so that the rows do not all
     // fall into the same cache sets.
-    let ld = cap + 8;
+    let ld = (cap + 8).next_multiple_of(8);
     rhs.resize(ld * n1, 0.0);
     // rhs[r * cap..][..cols] is pivot row r of the right-hand sides.
     let kernel = f.kernel();

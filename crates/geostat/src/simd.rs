@@ -65,7 +65,12 @@ impl WithSimd for Run<'_, '_> {
         let n1 = k.w.len();
         let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
         let width = V * lanes;
-        let full = cols - cols % width;
+        // Whole vectors need rows that start on a vector boundary.
+        let full = if ld % lanes == 0 {
+            cols - cols % width
+        } else {
+            0
+        };
         let zero = simd.splat_f64s(0.0);
         let mut c0 = 0;
         while c0 < full {
@@ -80,11 +85,16 @@ impl WithSimd for Run<'_, '_> {
                     acc.copy_from_slice(&row[..V]);
                 }
                 let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+                // Earlier rows of this block of targets, as whole vectors.
+                let (all, _) = S::as_simd_f64s(&y[c0..]);
+                let stride = ld / lanes;
                 for (c, &l) in lr.iter().enumerate() {
                     let nl = simd.splat_f64s(-l);
-                    let (yc, _) = S::as_simd_f64s(&y[c * ld + c0..c * ld + c0 + width]);
-                    for v in 0..V {
-                        acc[v] = simd.mul_add_f64s(nl, yc[v], acc[v]);
+                    let Some(yc) = all.get(c * stride..c * stride + V) else {
+                        break;
+                    };
+                    for (a, &yv) in acc.iter_mut().zip(yc) {
+                        *a = simd.mul_add_f64s(nl, yv, *a);
                     }
                 }
                 {

@@ -175,10 +175,11 @@ fn jacobi_svd(
                     beta += cols[q][r] * cols[q][r];
                     gamma += cols[p][r] * cols[q][r];
                 }
-                if gamma == 0.0 {
+                // Columns already orthogonal to working precision: no rotation.
+                if gamma.abs() <= EPS * (alpha * beta).sqrt() {
                     continue;
                 }
-                off = off.max(gamma.abs() / (alpha * beta).sqrt().max(f64::MIN_POSITIVE));
+                off = off.max(gamma.abs() / (alpha * beta).sqrt());
                 let zeta = (beta - alpha) / (2.0 * gamma);
                 let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
                 let t = if zeta == 0.0 { 1.0 } else { t };
@@ -196,7 +197,7 @@ fn jacobi_svd(
                 }
             }
         }
-        if off <= EPS {
+        if off == 0.0 {
             break;
         }
     }

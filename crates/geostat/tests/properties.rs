@@ -140,6 +140,33 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// Grids of any shape and spacing (vector body and scalar tail of the
+    /// kernel, the on-grid table and the generic path) agree with
+    /// predictions point by point.
+    #[test]
+    fn grid_and_point_paths_agree(
+        (xs, ys, zs) in samples(25), v in models(),
+        nx in 1usize..40, ny in 1usize..12, spacing in prop_oneof![Just(1.0), 0.5f64..3.0]
+    ) {
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
+        let grid = Grid::new(0.0, spacing, nx, 0.0, spacing, ny).unwrap();
+        let g = ok.predict_grid(&grid);
+        let px: Vec<f64> = (0..nx * ny).map(|t| grid.x(t % nx)).collect();
+        let py: Vec<f64> = (0..nx * ny).map(|t| grid.y(t / nx)).collect();
+        let mut m = vec![0.0; nx * ny];
+        let mut s = vec![0.0; nx * ny];
+        ok.predict_points_into(&px, &py, &mut m, &mut s).unwrap();
+        let scale = v.gamma(45.0).max(1.0);
+        for t in 0..nx * ny {
+            prop_assert!((g.mean[t] - m[t]).abs() <= 1e-9 * m[t].abs().max(1.0));
+            prop_assert!((g.variance[t] - s[t]).abs() <= 1e-9 * scale);
+        }
+    }
+}
+
 #[test]
 fn bad_inputs_are_errors_not_panics() {
     let v = Variogram::Spherical {

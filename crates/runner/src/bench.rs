@@ -29,7 +29,12 @@ pub fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 }
 
 /// Runs the benchmark and prints the median as a JSON last line.
-pub fn krige(points: usize, reps: usize, seed: u64) -> anyhow::Result<()> {
+pub fn krige(
+    points: usize,
+    reps: usize,
+    seed: u64,
+    save_points: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
     if !(2..=1024).contains(&points) {
         return Err(InputError(format!("--points: expected 2..=1024, got {points}")).into());
     }
@@ -37,6 +42,10 @@ pub fn krige(points: usize, reps: usize, seed: u64) -> anyhow::Result<()> {
         return Err(InputError("--reps: expected at least 1".to_string()).into());
     }
     let (xs, ys, zs) = sample(points, seed);
+    if let Some(path) = save_points {
+        let json = serde_json::json!({"xs": xs, "ys": ys, "zs": zs});
+        crate::krige::write_atomic(path, &serde_json::to_vec_pretty(&json)?)?;
+    }
     let grid = Grid::cells(32, 32);
     let opts = FitOptions::new(ModelKind::Spherical);
     let mut times = Vec::with_capacity(reps);

@@ -56,6 +56,10 @@ enum BenchCommand {
         /// Seed of the random point set.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Also write the point set, in `ipp krige`'s input format (to time
+        /// another implementation on the same points).
+        #[arg(long)]
+        save_points: Option<PathBuf>,
     },
 }
 
@@ -75,8 +79,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Krige { input, output } => krige::run(&input, &output),
         Command::Bench {
-            what: BenchCommand::Krige { points, reps, seed },
-        } => bench::krige(points, reps, seed),
+            what:
+                BenchCommand::Krige {
+                    points,
+                    reps,
+                    seed,
+                    save_points,
+                },
+        } => bench::krige(points, reps, seed, save_points.as_deref()),
     }
 }
 
