@@ -4,13 +4,18 @@
 //!
 //! * `ipp krige --input IN.json --output OUT.json`: Ordinary Kriging of a
 //!   JSON sample file onto a grid (see [`krige`] for the schema);
+//! * `ipp dataset build --config C [--out DIR]`, `ipp dataset synth --config
+//!   C [--out DIR]`, `ipp dataset show [--dataset DIR] --instance K [--png
+//!   FILE]`: field datasets (see [`dataset`]);
 //! * `ipp bench krige --points N --reps R`: times fit + 32x32 prediction.
 //!
 //! Exit status: 0 on success, 2 for bad input (one line on stderr naming
 //! the file and the field), 1 for anything else.
 
 mod bench;
+mod dataset;
 mod krige;
+mod plot;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -36,10 +41,49 @@ enum Command {
         #[arg(long)]
         output: PathBuf,
     },
+    /// Field datasets: build the Intel Lab fields, draw synthetic ones, show one.
+    Dataset {
+        #[command(subcommand)]
+        what: DatasetCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
         what: BenchCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum DatasetCommand {
+    /// Build the Intel Berkeley Lab fields from a config.
+    Build {
+        /// TOML config (e.g. configs/dataset/intel-lab.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "datasets/intel-lab")]
+        out: PathBuf,
+    },
+    /// Print a field's statistics and optionally draw it as a PNG heatmap.
+    Show {
+        /// Dataset folder.
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// Instance index.
+        #[arg(long)]
+        instance: usize,
+        /// Heatmap PNG to write.
+        #[arg(long)]
+        png: Option<PathBuf>,
+    },
+    /// Draw seeded Gaussian random fields from a config.
+    Synth {
+        /// TOML config (e.g. configs/dataset/synth.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "datasets/synth")]
+        out: PathBuf,
     },
 }
 
@@ -78,6 +122,15 @@ impl std::error::Error for InputError {}
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Krige { input, output } => krige::run(&input, &output),
+        Command::Dataset { what } => match what {
+            DatasetCommand::Build { config, out } => dataset::build(&config, &out),
+            DatasetCommand::Show {
+                dataset,
+                instance,
+                png,
+            } => dataset::show(&dataset, instance, png.as_deref()),
+            DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
+        },
         Command::Bench {
             what:
                 BenchCommand::Krige {

@@ -1,0 +1,382 @@
+//! A dataset of fields and its on-disk format.
+//!
+//! A dataset folder holds
+//!
+//! * `temperature.npy` and, when present, `humidity.npy`: little-endian
+//!   float64 arrays of shape `[n, ny, nx]` in C order, so that
+//!   `np.load("temperature.npy")[k, y, x]` is cell `(x, y)` of instance `k`;
+//! * `meta.json`: [`Meta`], the splits, where the data came from, how it
+//!   was made, and the SHA-256 of each array file.
+//!
+//! [`Dataset::save`] writes every file to a temporary name first and renames
+//! them into place only when all are written, so an interrupted or failed
+//! build never leaves a mixture of old and new files.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::FieldsError;
+use crate::split::{Split, SplitKind};
+
+/// The attributes a dataset can hold, in file order.
+pub const ATTRIBUTES: [&str; 2] = ["temperature", "humidity"];
+
+/// `meta.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Format tag, `"ipp-fields/1"`.
+    pub format: String,
+    /// Number of instances.
+    pub n_instances: usize,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Attribute files present (`"temperature"`, `"humidity"`).
+    pub attributes: Vec<String>,
+    /// Which split `train`/`test` are.
+    pub split: SplitKind,
+    /// Training instances of the default split.
+    pub train: Vec<usize>,
+    /// Test instances of the default split.
+    pub test: Vec<usize>,
+    /// The seeded random split and its seed.
+    pub random_split: RandomSplit,
+    /// The time-blocked split (first instances train).
+    pub blocked_split: Split,
+    /// Where the data came from (files and their SHA-256, ...).
+    pub source: serde_json::Value,
+    /// How rows were matched to sensors, when that applies.
+    pub mapping: serde_json::Value,
+    /// How the fields were made.
+    pub method: serde_json::Value,
+    /// Sensor positions in cell coordinates (x, y), when the fields come
+    /// from sensors; drawn by `ipp dataset show`.
+    pub sensors: Vec<[f64; 2]>,
+    /// SHA-256 (hex) of each array file.
+    pub checksums: BTreeMap<String, String>,
+}
+
+/// A random split with the seed that made it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RandomSplit {
+    /// Seed of the `StdRng` that shuffled the instances.
+    pub seed: u64,
+    /// Training instances.
+    pub train: Vec<usize>,
+    /// Test instances.
+    pub test: Vec<usize>,
+}
+
+/// `n` fields of `ny x nx` cells, one or two attributes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dataset {
+    n: usize,
+    nx: usize,
+    ny: usize,
+    temperature: Vec<f64>,
+    humidity: Option<Vec<f64>>,
+}
+
+/// Summary statistics of one field (population standard deviation).
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct FieldStats {
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation (divisor n).
+    pub std: f64,
+}
+
+impl FieldStats {
+    /// Statistics of `values` (non-empty).
+    pub fn of(values: &[f64]) -> Self {
+        let n = values.len().max(1) as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+        FieldStats {
+            min: values.iter().copied().fold(f64::INFINITY, f64::min),
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            mean,
+            std: var.sqrt(),
+        }
+    }
+}
+
+impl Dataset {
+    /// A dataset from row-major data `[k][y][x]` (length `n * ny * nx`
+    /// each); every value must be finite.
+    pub fn new(
+        n: usize,
+        nx: usize,
+        ny: usize,
+        temperature: Vec<f64>,
+        humidity: Option<Vec<f64>>,
+    ) -> Result<Self, FieldsError> {
+        let len = n
+            .checked_mul(nx)
+            .and_then(|v| v.checked_mul(ny))
+            .ok_or_else(|| FieldsError::Setting("dataset shape overflows".into()))?;
+        for (name, data) in [
+            ("temperature", Some(&temperature)),
+            ("humidity", humidity.as_ref()),
+        ] {
+            if let Some(d) = data {
+                if d.len() != len {
+                    return Err(FieldsError::Setting(format!(
+                        "{name}: {} values for shape [{n}, {ny}, {nx}]",
+                        d.len()
+                    )));
+                }
+                if let Some(i) = d.iter().position(|v| !v.is_finite()) {
+                    return Err(FieldsError::Setting(format!(
+                        "{name}: value {i} is {}, expected a finite number",
+                        d[i]
+                    )));
+                }
+            }
+        }
+        Ok(Dataset {
+            n,
+            nx,
+            ny,
+            temperature,
+            humidity,
+        })
+    }
+
+    /// Number of instances.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True when there are no instances.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Cells along x.
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+
+    /// Cells along y.
+    pub fn ny(&self) -> usize {
+        self.ny
+    }
+
+    /// Temperature field `k`, row-major (`y * nx + x`).
+    pub fn field(&self, k: usize) -> Option<&[f64]> {
+        self.attribute_field("temperature", k)
+    }
+
+    /// Field `k` of an attribute (`"temperature"` or `"humidity"`).
+    pub fn attribute_field(&self, attribute: &str, k: usize) -> Option<&[f64]> {
+        let data = match attribute {
+            "temperature" => &self.temperature,
+            "humidity" => self.humidity.as_ref()?,
+            _ => return None,
+        };
+        let cells = self.nx * self.ny;
+        (k < self.n).then(|| &data[k * cells..(k + 1) * cells])
+    }
+
+    /// All values of the temperature attribute.
+    pub fn temperature(&self) -> &[f64] {
+        &self.temperature
+    }
+
+    /// All values of the humidity attribute, if present.
+    pub fn humidity(&self) -> Option<&[f64]> {
+        self.humidity.as_deref()
+    }
+
+    /// Writes the arrays and `meta` into `dir` (created if missing),
+    /// filling `meta.checksums` and the shape fields; all files are
+    /// written under temporary names, then renamed into place.
+    pub fn save(&self, dir: &Path, meta: &mut Meta) -> Result<(), FieldsError> {
+        std::fs::create_dir_all(dir).map_err(|e| FieldsError::io(dir, e))?;
+        meta.n_instances = self.n;
+        meta.nx = self.nx;
+        meta.ny = self.ny;
+        meta.attributes = ATTRIBUTES
+            .iter()
+            .filter(|a| **a == "temperature" || self.humidity.is_some())
+            .map(|a| a.to_string())
+            .collect();
+        let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+        meta.checksums.clear();
+        for (name, data) in [
+            ("temperature", Some(&self.temperature)),
+            ("humidity", self.humidity.as_ref()),
+        ] {
+            let Some(data) = data else { continue };
+            let bytes = npy_bytes(data, &[self.n as u64, self.ny as u64, self.nx as u64])
+                .map_err(|e| FieldsError::io(dir.join(format!("{name}.npy")), e))?;
+            meta.checksums
+                .insert(format!("{name}.npy"), sha256_hex(&bytes));
+            files.push((dir.join(format!("{name}.npy")), bytes));
+        }
+        let mut json = serde_json::to_vec_pretty(meta)
+            .map_err(|e| FieldsError::invalid(dir.join("meta.json"), e.to_string()))?;
+        json.push(b'\n');
+        files.push((dir.join("meta.json"), json));
+        write_all_atomic(&files)
+    }
+
+    /// Reads a dataset folder written by [`Dataset::save`], checking shapes
+    /// and checksums against `meta.json`.
+    pub fn load(dir: &Path) -> Result<(Self, Meta), FieldsError> {
+        let meta_path = dir.join("meta.json");
+        let text =
+            std::fs::read_to_string(&meta_path).map_err(|e| FieldsError::io(&meta_path, e))?;
+        let meta: Meta = serde_json::from_str(&text).map_err(|e| FieldsError::Parse {
+            path: meta_path.clone(),
+            line: e.line(),
+            msg: e.to_string(),
+        })?;
+        let shape = [meta.n_instances as u64, meta.ny as u64, meta.nx as u64];
+        let mut arrays: Vec<Option<Vec<f64>>> = Vec::new();
+        for name in ATTRIBUTES {
+            if !meta.attributes.iter().any(|a| a == name) {
+                arrays.push(None);
+                continue;
+            }
+            let path = dir.join(format!("{name}.npy"));
+            let bytes = std::fs::read(&path).map_err(|e| FieldsError::io(&path, e))?;
+            if let Some(want) = meta.checksums.get(&format!("{name}.npy")) {
+                let got = sha256_hex(&bytes);
+                if &got != want {
+                    return Err(FieldsError::invalid(
+                        &path,
+                        format!("SHA-256 {got} does not match meta.json's {want}"),
+                    ));
+                }
+            }
+            arrays.push(Some(read_npy(&path, &bytes, &shape)?));
+        }
+        let humidity = arrays.pop().flatten();
+        let temperature = arrays.pop().flatten().ok_or_else(|| {
+            FieldsError::invalid(&meta_path, "attributes: temperature is missing")
+        })?;
+        let ds = Dataset::new(meta.n_instances, meta.nx, meta.ny, temperature, humidity)
+            .map_err(|e| FieldsError::invalid(dir, e.to_string()))?;
+        Ok((ds, meta))
+    }
+}
+
+impl Meta {
+    /// A meta record with the splits filled in and everything else empty.
+    pub fn new(default: SplitKind, random: RandomSplit, blocked: Split) -> Self {
+        let (train, test) = match default {
+            SplitKind::Random => (random.train.clone(), random.test.clone()),
+            SplitKind::Blocked => (blocked.train.clone(), blocked.test.clone()),
+        };
+        Meta {
+            format: "ipp-fields/1".into(),
+            n_instances: 0,
+            nx: 0,
+            ny: 0,
+            attributes: Vec::new(),
+            split: default,
+            train,
+            test,
+            random_split: random,
+            blocked_split: blocked,
+            source: serde_json::Value::Null,
+            mapping: serde_json::Value::Null,
+            method: serde_json::Value::Null,
+            sensors: Vec::new(),
+            checksums: BTreeMap::new(),
+        }
+    }
+}
+
+/// SHA-256 of `bytes` as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+fn npy_bytes(data: &[f64], shape: &[u64]) -> std::io::Result<Vec<u8>> {
+    use npyz::WriterBuilder;
+    let mut out = Vec::with_capacity(data.len() * 8 + 128);
+    {
+        let mut w = npyz::WriteOptions::<f64>::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut out)
+            .begin_nd()?;
+        w.extend(data.iter().copied())?;
+        w.finish()?;
+    }
+    Ok(out)
+}
+
+fn read_npy(path: &Path, bytes: &[u8], shape: &[u64]) -> Result<Vec<f64>, FieldsError> {
+    let npy = npyz::NpyFile::new(bytes)
+        .map_err(|e| FieldsError::invalid(path, format!("not an .npy file: {e}")))?;
+    if npy.shape() != shape {
+        return Err(FieldsError::invalid(
+            path,
+            format!("shape {:?}, meta.json says {shape:?}", npy.shape()),
+        ));
+    }
+    if npy.order() != npyz::Order::C {
+        return Err(FieldsError::invalid(
+            path,
+            "Fortran order, expected C order",
+        ));
+    }
+    npy.into_vec::<f64>()
+        .map_err(|e| FieldsError::invalid(path, format!("expected float64 data: {e}")))
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and
+/// a rename, so readers never see a partial file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FieldsError> {
+    write_all_atomic(&[(path.to_path_buf(), bytes.to_vec())])
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Writes every file under a temporary name, then renames them all; on any
+/// error the temporary files are removed and nothing is replaced.
+fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), FieldsError> {
+    let mut written = Vec::new();
+    let result = (|| {
+        for (path, bytes) in files {
+            let tmp = tmp_name(path);
+            let mut f = std::fs::File::create(&tmp).map_err(|e| FieldsError::io(&tmp, e))?;
+            written.push(tmp.clone());
+            f.write_all(bytes).map_err(|e| FieldsError::io(&tmp, e))?;
+            f.sync_all().map_err(|e| FieldsError::io(&tmp, e))?;
+        }
+        for (path, _) in files {
+            std::fs::rename(tmp_name(path), path).map_err(|e| FieldsError::io(path, e))?;
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        for tmp in written {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+    result
+}

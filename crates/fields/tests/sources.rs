@@ -1,0 +1,251 @@
+//! Readers, mapping, the dataset format and the synthetic generator.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+
+use ipp_fields::dataset::{Meta, RandomSplit};
+use ipp_fields::intel::{self, Mapping};
+use ipp_fields::split::{Split, SplitKind};
+use ipp_fields::synth::{SynthSpec, generate};
+use ipp_fields::{Dataset, FieldStats, FieldsError};
+use ipp_geostat::Variogram;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ipp-fields-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const LOCS: &str = "1 0.5 1\n2 10.5 1\n3 0.5 11\n4 10.5 11\n";
+
+/// A small log in the raw Intel Lab format, with its known dirt.
+fn raw_log() -> String {
+    let mut s = String::new();
+    // Four 30-minute windows from 2004-03-01 00:00. Motes 1..3 read in
+    // every window but mote 2 misses window 2; mote 4 reads only in window 0.
+    for (w, minute) in [(0, 5), (1, 35), (2, 65), (3, 95)] {
+        let (h, m) = (minute / 60, minute % 60);
+        for mote in 1..=3 {
+            if mote == 2 && w == 2 {
+                continue;
+            }
+            for rep in 0..2 {
+                let t = 20.0 + mote as f64 + w as f64 * 0.5 + rep as f64 * 0.2;
+                let hum = 40.0 - mote as f64;
+                s += &format!(
+                    "2004-03-01 {h:02}:{m:02}:{:02}.123 {} {mote} {t} {hum} 97.52 2.69\n",
+                    10 + rep,
+                    w * 10 + rep
+                );
+            }
+        }
+    }
+    s += "2004-03-01 00:10:00.5 3 4 19.5 41.0 97.52 2.69\n";
+    // Dirt: missing fields, a mote id above 54, a reading above 100 C, a
+    // negative humidity.
+    s += "2004-03-01 00:12:00.0 7 1\n";
+    s += "2004-03-01 00:13:00.0 7\n";
+    s += "2004-03-01 00:14:00.0 8 65 21.0 40.0 97.0 2.6\n";
+    s += "2004-03-01 00:15:00.0 9 1 122.153 -3.91901 11.04 2.03397\n";
+    s += "2004-03-01 00:16:00.0 9 3 21.0 -4.0 11.04 2.03397\n";
+    s
+}
+
+#[test]
+fn raw_log_is_cleaned_averaged_and_windowed() {
+    let dir = tmp("raw");
+    std::fs::write(dir.join("mote_locs.txt"), LOCS).unwrap();
+    std::fs::write(dir.join("data.txt"), raw_log()).unwrap();
+    let locs = intel::read_mote_locations(&dir.join("mote_locs.txt")).unwrap();
+    let raw = intel::read_raw_log(&dir.join("data.txt"), &locs, &[], 0.5).unwrap();
+    assert_eq!(raw.kept_motes, vec![1, 2, 3]);
+    assert_eq!(raw.dropped_motes, vec![4]);
+    assert_eq!(raw.skipped_lines, 5);
+    assert_eq!(raw.windows_seen, 4);
+    assert_eq!(
+        raw.snapshots.labels,
+        vec!["2004-03-01 00:00", "2004-03-01 00:30", "2004-03-01 01:30"]
+    );
+    // Window 0, mote 1: mean of 21.0 and 21.2.
+    assert!((raw.snapshots.temperature[0][0] - 21.1).abs() < 1e-12);
+    assert!((raw.snapshots.temperature[2][2] - (23.0 + 1.5 + 0.1)).abs() < 1e-12);
+    assert!((raw.snapshots.humidity[1][1] - 38.0).abs() < 1e-12);
+    // A dropped-by-setting mote goes too.
+    let raw = intel::read_raw_log(&dir.join("data.txt"), &locs, &[2], 0.5).unwrap();
+    assert_eq!(raw.kept_motes, vec![1, 3]);
+    assert_eq!(raw.snapshots.labels.len(), 4);
+}
+
+#[test]
+fn malformed_inputs_name_file_and_line() {
+    let dir = tmp("bad");
+    let locs_path = dir.join("mote_locs.txt");
+    std::fs::write(&locs_path, LOCS).unwrap();
+    let locs = intel::read_mote_locations(&locs_path).unwrap();
+    let cases: &[(&str, &str, usize)] = &[
+        (
+            "log1.txt",
+            "2004-03-01 00:10:00.5 3 1 abc 41.0 97.5 2.6\n",
+            1,
+        ),
+        (
+            "log2.txt",
+            "2004-03-01 00:10:00.5 3 1 20.0 41.0 97.5 2.6\n2004-13-01 00:10:00 3 1 20.0 41.0\n",
+            2,
+        ),
+        (
+            "log3.txt",
+            "2004-03-01 00:10:00.5 3 1 NaN 41.0 97.5 2.6\n",
+            1,
+        ),
+        (
+            "log4.txt",
+            "2004-03-01 00:10:00.5 3 1 20 41 97 2.6 1 2\n",
+            1,
+        ),
+    ];
+    for (name, text, line) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        match intel::read_raw_log(&p, &locs, &[], 0.5) {
+            Err(FieldsError::Parse { path, line: l, .. }) => {
+                assert_eq!(path, p);
+                assert_eq!(l, *line, "{name}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    for (name, text, line) in [
+        ("nan.csv", "1.0,2.0\n3.0,NaN\n", 2),
+        ("cols.csv", "1.0,2.0\n3.0\n", 2),
+        ("text.csv", "1.0,x\n", 1),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let e = intel::read_matrix_csv(&p).unwrap_err();
+        assert!(
+            matches!(e, FieldsError::Parse { line: l, .. } if l == line),
+            "{name}: {e}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}:{line}:", p.display())),
+            "{e}"
+        );
+    }
+    let p = dir.join("locs_bad.txt");
+    std::fs::write(&p, "1 0.5 1\n2 x 1\n").unwrap();
+    assert!(matches!(
+        intel::read_mote_locations(&p),
+        Err(FieldsError::Parse { line: 2, .. })
+    ));
+    // A mapping that does not match the number of rows, an unknown mote.
+    let rows = dir.join("rows.csv");
+    let e = Mapping::in_id_order(&locs, &locs_path, &[1], 2, &rows).unwrap_err();
+    assert!(e.to_string().contains("2 data rows"), "{e}");
+    let e = Mapping::in_id_order(&locs, &locs_path, &[9], 3, &rows).unwrap_err();
+    assert!(e.to_string().contains("dropped mote 9"), "{e}");
+}
+
+#[test]
+fn dataset_round_trips_and_detects_tampering() {
+    let dir = tmp("ds");
+    let n = 5;
+    let t: Vec<f64> = (0..n * 12).map(|i| 20.0 + i as f64 * 0.01).collect();
+    let h: Vec<f64> = (0..n * 12).map(|i| 40.0 - i as f64 * 0.01).collect();
+    let ds = Dataset::new(n, 4, 3, t, Some(h)).unwrap();
+    let random = Split::random(n, 3, 1).unwrap();
+    let mut meta = Meta::new(
+        SplitKind::Blocked,
+        RandomSplit {
+            seed: 1,
+            train: random.train,
+            test: random.test,
+        },
+        Split::blocked(n, 3).unwrap(),
+    );
+    ds.save(&dir, &mut meta).unwrap();
+    let (back, meta2) = Dataset::load(&dir).unwrap();
+    assert_eq!(back, ds);
+    assert_eq!(meta2, meta);
+    assert_eq!(meta2.train, vec![0, 1, 2]);
+    // numpy's header: magic, little-endian float64, C order, [n, ny, nx].
+    let bytes = std::fs::read(dir.join("temperature.npy")).unwrap();
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let header = String::from_utf8_lossy(&bytes[10..80]);
+    assert!(
+        header.contains("'descr': '<f8'") && header.contains("'fortran_order': False"),
+        "{header}"
+    );
+    assert!(header.contains("'shape': (5, 3, 4"), "{header}");
+    // No temporary files left behind.
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
+    // A changed array no longer matches its checksum.
+    let mut bad = bytes.clone();
+    let last = bad.len() - 1;
+    bad[last] ^= 1;
+    std::fs::write(dir.join("temperature.npy"), bad).unwrap();
+    assert!(
+        Dataset::load(&dir)
+            .unwrap_err()
+            .to_string()
+            .contains("SHA-256")
+    );
+}
+
+#[test]
+fn synthetic_fields_are_seeded_and_have_the_model_variance() {
+    let spec = SynthSpec {
+        n: 60,
+        nx: 16,
+        ny: 16,
+        mean: 20.0,
+        variogram: Variogram::Spherical {
+            psill: 2.0,
+            range: 6.0,
+            nugget: 0.0,
+        },
+        seed: 3,
+    };
+    let a = generate(&spec).unwrap();
+    assert_eq!(a, generate(&spec).unwrap());
+    let b = generate(&SynthSpec {
+        seed: 4,
+        ..spec.clone()
+    })
+    .unwrap();
+    assert_ne!(a, b);
+    let s = FieldStats::of(&a);
+    assert!((s.mean - 20.0).abs() < 0.3, "{s:?}");
+    assert!((s.std * s.std - 2.0).abs() < 0.5, "{s:?}");
+    // Neighbouring cells are correlated, cells beyond the range are not.
+    let corr = |dx: usize| {
+        let (mut sxy, mut n) = (0.0, 0.0);
+        for k in 0..60 {
+            for y in 0..16 {
+                for x in 0..16 - dx {
+                    let i = k * 256 + y * 16 + x;
+                    sxy += (a[i] - 20.0) * (a[i + dx] - 20.0);
+                    n += 1.0;
+                }
+            }
+        }
+        sxy / n / 2.0
+    };
+    assert!(corr(1) > 0.6, "{}", corr(1));
+    assert!(corr(8).abs() < 0.2, "{}", corr(8));
+    let linear = SynthSpec {
+        variogram: Variogram::Linear {
+            slope: 1.0,
+            nugget: 0.0,
+        },
+        ..spec
+    };
+    assert!(generate(&linear).is_err());
+}

@@ -1,0 +1,388 @@
+//! `ipp dataset build | show | synth`: configs in, dataset folders out.
+//!
+//! Paths in configs are relative to the current directory (run from the
+//! repository root, as the README does). Unknown config keys are errors.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use ipp_fields::dataset::{Meta, RandomSplit};
+use ipp_fields::intel::{self, LabGrid, Mapping, ProcessedFiles};
+use ipp_fields::split::{Split, SplitKind};
+use ipp_fields::synth::{self, SynthSpec};
+use ipp_fields::{Dataset, FieldStats, FieldsError};
+use ipp_geostat::{ModelKind, Variogram};
+use serde::Deserialize;
+use serde_json::json;
+
+use crate::InputError;
+
+fn input(e: FieldsError) -> anyhow::Error {
+    match e {
+        FieldsError::Kriging { .. } => anyhow::Error::new(e),
+        other => InputError(other.to_string()).into(),
+    }
+}
+
+/// Reads a TOML config into `T`, one-line errors naming file, line and key.
+pub fn read_config<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", path.display())))?;
+    toml::from_str(&text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+            .unwrap_or(0);
+        let msg = e.message().replace('\n', " ");
+        InputError(format!("{}:{line}: {}", path.display(), msg.trim())).into()
+    })
+}
+
+/// `[split]` of a config.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitConfig {
+    /// `"random"` (default, as the paper) or `"blocked"`.
+    #[serde(default = "default_kind")]
+    pub default: SplitKind,
+    /// Seed of the random split.
+    pub seed: u64,
+    /// Training instances (default: half).
+    pub n_train: Option<usize>,
+}
+
+fn default_kind() -> SplitKind {
+    SplitKind::Random
+}
+
+impl SplitConfig {
+    fn meta(&self, n: usize) -> anyhow::Result<Meta> {
+        let n_train = self.n_train.unwrap_or(n / 2);
+        let random = Split::random(n, n_train, self.seed).map_err(input)?;
+        let blocked = Split::blocked(n, n_train).map_err(input)?;
+        Ok(Meta::new(
+            self.default,
+            RandomSplit {
+                seed: self.seed,
+                train: random.train,
+                test: random.test,
+            },
+            blocked,
+        ))
+    }
+}
+
+/// `[grid]` of a config.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridConfig {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+}
+
+/// `configs/dataset/intel-lab.toml`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntelConfig {
+    /// Where the data comes from.
+    pub source: SourceConfig,
+    /// The cell grid.
+    pub grid: GridConfig,
+    /// Splits.
+    pub split: SplitConfig,
+}
+
+/// `[source]` of the Intel Lab config.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SourceConfig {
+    /// `"processed"` (the 50-sensor CSV files) or `"raw"` (a `data.txt` log).
+    pub kind: SourceKind,
+    /// `mote_locs.txt`.
+    pub mote_locations: PathBuf,
+    /// Folder of the four processed CSV files (kind = "processed").
+    pub dir: Option<PathBuf>,
+    /// The raw log (kind = "raw").
+    pub log: Option<PathBuf>,
+    /// Motes left out (default 16, 17, 21, 44 for the processed files).
+    pub dropped_motes: Option<Vec<u32>>,
+    /// Raw logs: drop motes with readings in fewer than this fraction of
+    /// the 30-minute windows (default 0.5).
+    pub min_coverage: Option<f64>,
+}
+
+/// The two sources.
+#[derive(Copy, Clone, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceKind {
+    /// The pre-processed 50-sensor files.
+    Processed,
+    /// The raw per-reading log.
+    Raw,
+}
+
+fn file_entry(path: &Path) -> anyhow::Result<serde_json::Value> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| InputError(format!("{}: cannot read: {e}", path.display())))?;
+    Ok(json!({
+        "path": path.to_string_lossy(),
+        "bytes": bytes.len(),
+        "sha256": ipp_fields::dataset::sha256_hex(&bytes),
+    }))
+}
+
+/// `ipp dataset build`.
+pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
+    let cfg: IntelConfig = read_config(config)?;
+    let src = &cfg.source;
+    let locations = intel::read_mote_locations(&src.mote_locations).map_err(input)?;
+    let missing = |key: &str| {
+        InputError(format!(
+            "{}: [source] {key} is required for kind = {:?}",
+            config.display(),
+            src.kind
+        ))
+    };
+    let (snapshots, mapping_json, positions, mut files) = match src.kind {
+        SourceKind::Processed => {
+            if src.log.is_some() || src.min_coverage.is_some() {
+                return Err(InputError(format!(
+                    "{}: [source] log and min_coverage apply to kind = \"raw\" only",
+                    config.display()
+                ))
+                .into());
+            }
+            let dir = src.dir.as_ref().ok_or_else(|| missing("dir"))?;
+            let files = ProcessedFiles::in_dir(dir);
+            let (snaps, rows) = intel::read_processed(&files).map_err(input)?;
+            let dropped = src
+                .dropped_motes
+                .clone()
+                .unwrap_or(intel::DEFAULT_DROPPED.to_vec());
+            let mapping = Mapping::in_id_order(
+                &locations,
+                &src.mote_locations,
+                &dropped,
+                rows,
+                &files.temperature_train,
+            )
+            .map_err(input)?;
+            let m = json!({
+                "rows": "data row i is the i-th mote id in ascending order, leaving out the dropped motes",
+                "inferred": true,
+                "note": "the source does not record which row is which mote; inferred from spatial consistency (see datasets/intel-lab/raw/PROVENANCE.md)",
+                "dropped_motes": mapping.dropped,
+                "mote_ids": mapping.mote_ids,
+            });
+            let entries = files
+                .all()
+                .iter()
+                .map(|p| file_entry(p))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            (snaps, m, mapping.positions, entries)
+        }
+        SourceKind::Raw => {
+            if src.dir.is_some() {
+                return Err(InputError(format!(
+                    "{}: [source] dir applies to kind = \"processed\" only",
+                    config.display()
+                ))
+                .into());
+            }
+            let log = src.log.as_ref().ok_or_else(|| missing("log"))?;
+            let dropped = src.dropped_motes.clone().unwrap_or_default();
+            let raw =
+                intel::read_raw_log(log, &locations, &dropped, src.min_coverage.unwrap_or(0.5))
+                    .map_err(input)?;
+            let m = json!({
+                "rows": "data row i is the i-th kept mote id in ascending order",
+                "inferred": false,
+                "kept_motes": raw.kept_motes,
+                "dropped_motes": raw.dropped_motes,
+                "skipped_lines": raw.skipped_lines,
+                "windows_seen": raw.windows_seen,
+                "windows_kept": raw.snapshots.labels.len(),
+            });
+            let positions = raw.kept_motes.iter().map(|id| locations[id]).collect();
+            (raw.snapshots, m, positions, vec![file_entry(log)?])
+        }
+    };
+    files.push(file_entry(&src.mote_locations)?);
+    let lab = LabGrid::over(&positions, cfg.grid.nx, cfg.grid.ny).map_err(input)?;
+    let n = snapshots.temperature.len();
+    let (temperature, tv) =
+        intel::krige_snapshots(&positions, &snapshots.temperature, &lab.grid, "temperature")
+            .map_err(input)?;
+    let (humidity, hv) =
+        intel::krige_snapshots(&positions, &snapshots.humidity, &lab.grid, "humidity")
+            .map_err(input)?;
+    let ds =
+        Dataset::new(n, cfg.grid.nx, cfg.grid.ny, temperature, Some(humidity)).map_err(input)?;
+    let mut meta = cfg.split.meta(n)?;
+    let params = |v: &[Variogram]| v.iter().map(|v| v.params().0).collect::<Vec<_>>();
+    meta.source = json!({
+        "dataset": "Intel Berkeley Research Lab, 54 motes, 28 Feb - 5 Apr 2004",
+        "kind": match src.kind { SourceKind::Processed => "processed 50-sensor x 30-minute files", SourceKind::Raw => "raw data.txt log" },
+        "files": files,
+    });
+    meta.mapping = mapping_json;
+    meta.method = json!({
+        "kriging": "Ordinary Kriging (ipp-geostat), spherical variogram fitted per snapshot and attribute as PyKrige 1.7.3 fits it (6 lags, soft-L1)",
+        "instances": "instance k is snapshot k in time order (processed: the train-file columns, then the test-file columns)",
+        "grid": {
+            "cell": "cell (x, y) is the lab point (xmin + x dx, ymin + y dy), metres",
+            "bbox_m": {"xmin": lab.bbox[0], "xmax": lab.bbox[1], "ymin": lab.bbox[2], "ymax": lab.bbox[3]},
+            "cell_m": {"dx": lab.cell[0], "dy": lab.cell[1]},
+        },
+        "labels": snapshots.labels,
+        "variograms": {"model": "spherical", "params": "[psill, range (m), nugget]", "temperature": params(&tv), "humidity": params(&hv)},
+    });
+    meta.sensors = positions.iter().map(|p| lab.to_cell(*p)).collect();
+    ds.save(out, &mut meta).map_err(input)?;
+    let t = FieldStats::of(ds.temperature());
+    println!(
+        "{}: {n} instances of {} x {} cells, temperature {:.2}..{:.2} C, split {:?} ({} train / {} test)",
+        out.display(),
+        cfg.grid.nx,
+        cfg.grid.ny,
+        t.min,
+        t.max,
+        meta.split,
+        meta.train.len(),
+        meta.test.len()
+    );
+    Ok(())
+}
+
+/// `configs/dataset/synth.toml`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SynthConfig {
+    /// Number of fields.
+    pub n: usize,
+    /// Cell grid.
+    pub grid: GridConfig,
+    /// Mean of every cell.
+    pub mean: f64,
+    /// Seed of the fields.
+    pub seed: u64,
+    /// The model, as `{ model = "spherical", psill = .., range = .., nugget = .. }`.
+    pub variogram: toml::Table,
+    /// Splits.
+    pub split: SplitConfig,
+}
+
+fn variogram_from(table: &toml::Table, path: &Path) -> anyhow::Result<Variogram> {
+    let bad = |m: String| -> anyhow::Error {
+        InputError(format!("{}: [variogram] {m}", path.display())).into()
+    };
+    let model = table
+        .get("model")
+        .and_then(|v| v.as_str())
+        .ok_or_else(|| bad("model: expected a string (spherical, exponential, gaussian)".into()))?;
+    let kind: ModelKind = model.parse().map_err(|e| bad(format!("model: {e}")))?;
+    let names: Vec<&str> = kind.params().iter().map(|p| p.name()).collect();
+    if let Some(k) = table
+        .keys()
+        .find(|k| *k != "model" && !names.contains(&k.as_str()))
+    {
+        return Err(bad(format!(
+            "unknown key `{k}`, the {kind} model takes {}",
+            names.join(", ")
+        )));
+    }
+    let mut p = Vec::new();
+    for name in &names {
+        let v = table
+            .get(*name)
+            .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+            .ok_or_else(|| bad(format!("{name}: expected a number")))?;
+        p.push(v);
+    }
+    kind.with_params(&p).map_err(|e| bad(e.to_string()))
+}
+
+/// `ipp dataset synth`.
+pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
+    let cfg: SynthConfig = read_config(config)?;
+    let variogram = variogram_from(&cfg.variogram, config)?;
+    let spec = SynthSpec {
+        n: cfg.n,
+        nx: cfg.grid.nx,
+        ny: cfg.grid.ny,
+        mean: cfg.mean,
+        variogram,
+        seed: cfg.seed,
+    };
+    let data =
+        synth::generate(&spec).map_err(|e| InputError(format!("{}: {e}", config.display())))?;
+    let ds = Dataset::new(cfg.n, cfg.grid.nx, cfg.grid.ny, data, None).map_err(input)?;
+    let mut meta = cfg.split.meta(cfg.n)?;
+    meta.source =
+        json!({"dataset": "synthetic Gaussian random fields", "config": config.to_string_lossy()});
+    meta.mapping = serde_json::Value::Null;
+    meta.method = json!({
+        "generator": "mean + L e, L L^T the cell covariance (psill + nugget - gamma(h)), e standard normal from StdRng(seed); cells 1 apart",
+        "mean": cfg.mean,
+        "seed": cfg.seed,
+        "variogram": {"model": variogram.kind().name(), "params": variogram.params().0[..variogram.kind().params().len()].to_vec()},
+    });
+    ds.save(out, &mut meta).map_err(input)?;
+    let s = FieldStats::of(ds.temperature());
+    println!(
+        "{}: {} synthetic fields of {} x {} cells, values {:.3}..{:.3}",
+        out.display(),
+        cfg.n,
+        cfg.grid.nx,
+        cfg.grid.ny,
+        s.min,
+        s.max
+    );
+    Ok(())
+}
+
+/// `ipp dataset show`.
+pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<()> {
+    let (ds, meta) = Dataset::load(dir).map_err(input)?;
+    if instance >= ds.len() {
+        return Err(InputError(format!(
+            "--instance {instance}: {} has instances 0..{}",
+            dir.display(),
+            ds.len().saturating_sub(1)
+        ))
+        .into());
+    }
+    let split = if meta.train.contains(&instance) {
+        "train"
+    } else {
+        "test"
+    };
+    println!(
+        "{} instance {instance} ({split} in the {:?} split)",
+        dir.display(),
+        meta.split
+    );
+    for attr in &meta.attributes {
+        if let Some(f) = ds.attribute_field(attr, instance) {
+            let s = FieldStats::of(f);
+            println!(
+                "  {attr}: min {:.3}, max {:.3}, mean {:.3}, std {:.3} over {} x {} cells",
+                s.min,
+                s.max,
+                s.mean,
+                s.std,
+                ds.nx(),
+                ds.ny()
+            );
+        }
+    }
+    if let Some(png) = png {
+        let field = ds.field(instance).unwrap_or_default();
+        crate::plot::heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors)
+            .with_context(|| format!("{}: cannot draw", png.display()))?;
+        println!("  heatmap: {}", png.display());
+    }
+    Ok(())
+}
