@@ -18,7 +18,8 @@
 //!
 //! [`krige_snapshots`] then fits spherical Ordinary Kriging (`ipp-geostat`,
 //! PyKrige's fit) to each snapshot and evaluates it on the cell grid over
-//! the motes' bounding box: cell `(x, y)` is the lab point
+//! a bounding box (the runner uses every mote of the location file, so the
+//! grid does not move with the drop set): cell `(x, y)` is the lab point
 //! `(xmin + x (xmax - xmin) / (nx - 1), ymin + y (ymax - ymin) / (ny - 1))`.
 
 use std::collections::BTreeMap;

@@ -210,7 +210,10 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
         }
     };
     files.push(file_entry(&src.mote_locations)?);
-    let lab = LabGrid::over(&positions, cfg.grid.nx, cfg.grid.ny).map_err(input)?;
+    // The grid spans every mote of the location file, so it does not move
+    // with the drop set (1.29 m x 0.97 m cells for the lab's 54 motes).
+    let all_motes: Vec<[f64; 2]> = locations.values().copied().collect();
+    let lab = LabGrid::over(&all_motes, cfg.grid.nx, cfg.grid.ny).map_err(input)?;
     let n = snapshots.temperature.len();
     let (temperature, tv) =
         intel::krige_snapshots(&positions, &snapshots.temperature, &lab.grid, "temperature")
@@ -232,7 +235,7 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
         "kriging": "Ordinary Kriging (ipp-geostat), spherical variogram fitted per snapshot and attribute as PyKrige 1.7.3 fits it (6 lags, soft-L1)",
         "instances": "instance k is snapshot k in time order (processed: the train-file columns, then the test-file columns)",
         "grid": {
-            "cell": "cell (x, y) is the lab point (xmin + x dx, ymin + y dy), metres",
+            "cell": "cell (x, y) is the lab point (xmin + x dx, ymin + y dy), metres, over the bounding box of every mote in the location file",
             "bbox_m": {"xmin": lab.bbox[0], "xmax": lab.bbox[1], "ymin": lab.bbox[2], "ymax": lab.bbox[3]},
             "cell_m": {"dx": lab.cell[0], "dy": lab.cell[1]},
         },
