@@ -1,0 +1,288 @@
+//! The sampling episode.
+
+use ipp_geostat::{FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging};
+
+/// A cell `(x, y)` of the grid.
+pub type Cell = (usize, usize);
+
+/// Errors of an episode or a planner.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The field's length is not `nx * ny`, or a value is not finite.
+    #[error("ground truth: {0}")]
+    Truth(String),
+    /// A cell outside the grid or already visited.
+    #[error("cell ({x}, {y}): {why}")]
+    Cell {
+        /// x.
+        x: usize,
+        /// y.
+        y: usize,
+        /// Why it cannot be sampled.
+        why: &'static str,
+    },
+    /// Budget or seeds out of range.
+    #[error("episode: {0}")]
+    Config(String),
+    /// Kriging failed.
+    #[error("kriging after {samples} samples: {source}")]
+    Kriging {
+        /// Samples so far.
+        samples: usize,
+        /// The cause.
+        source: ipp_geostat::GeostatError,
+    },
+    /// No unvisited cell is left to choose.
+    #[error("no unvisited cell left")]
+    Exhausted,
+}
+
+/// Budget and seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeConfig {
+    /// Samples in all, seeds included (the paper's T = 15).
+    pub budget: usize,
+    /// Cells sampled first, in order.
+    pub seeds: Vec<Cell>,
+}
+
+impl Default for EpisodeConfig {
+    /// `budget = 15`, seeds (1,1), (2,2), (3,3).
+    fn default() -> Self {
+        EpisodeConfig {
+            budget: 15,
+            seeds: vec![(1, 1), (2, 2), (3, 3)],
+        }
+    }
+}
+
+/// Where a visit came from.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub enum VisitOrigin {
+    /// One of the seeds.
+    Seed,
+    /// Chosen directly by the planner.
+    Planned,
+    /// GS-TSP: one of the initial random queue cells.
+    InitialRandom,
+    /// GS-TSP: a cell that joined the queue as the max-KV cell; its KV rank
+    /// percentile at the time of the visit, `100 rank / unvisited` (rank 1
+    /// = the largest KV).
+    MaxKv {
+        /// The percentile.
+        rank_percentile: f64,
+    },
+}
+
+/// One sample of an episode.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Samples so far, 1-based (this one included).
+    pub step: usize,
+    /// The cell sampled.
+    pub cell: Cell,
+    /// RMSE of the kriged mean over every cell after this sample.
+    pub rmse: f64,
+    /// Cumulative Euclidean distance (cells), seed hops included.
+    pub distance: f64,
+    /// Where the visit came from.
+    pub origin: VisitOrigin,
+}
+
+/// An episode in progress.
+#[derive(Debug)]
+pub struct Episode<'a> {
+    truth: &'a [f64],
+    nx: usize,
+    ny: usize,
+    budget: usize,
+    visited: Vec<bool>,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    pred: GridPrediction,
+    grid: Grid,
+    distance: f64,
+    robot: Cell,
+    records: Vec<StepRecord>,
+}
+
+impl<'a> Episode<'a> {
+    /// Starts an episode on `truth` (row-major `y * nx + x`) and samples the
+    /// seeds.
+    pub fn new(
+        truth: &'a [f64],
+        nx: usize,
+        ny: usize,
+        config: &EpisodeConfig,
+    ) -> Result<Self, PlanError> {
+        if nx == 0 || ny == 0 || truth.len() != nx * ny {
+            return Err(PlanError::Truth(format!(
+                "{} values for a {nx} x {ny} grid",
+                truth.len()
+            )));
+        }
+        if truth.iter().any(|v| !v.is_finite()) {
+            return Err(PlanError::Truth("a value is not finite".into()));
+        }
+        if config.seeds.is_empty() || config.budget < config.seeds.len() || config.budget > nx * ny
+        {
+            return Err(PlanError::Config(format!(
+                "budget {} with {} seeds on {} cells",
+                config.budget,
+                config.seeds.len(),
+                nx * ny
+            )));
+        }
+        let grid =
+            Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| PlanError::Config(e.to_string()))?;
+        let mut ep = Episode {
+            truth,
+            nx,
+            ny,
+            budget: config.budget,
+            visited: vec![false; nx * ny],
+            xs: Vec::with_capacity(config.budget),
+            ys: Vec::with_capacity(config.budget),
+            zs: Vec::with_capacity(config.budget),
+            pred: GridPrediction::default(),
+            grid,
+            distance: 0.0,
+            robot: config.seeds[0],
+            records: Vec::with_capacity(config.budget),
+        };
+        for &s in &config.seeds {
+            ep.sample(s, VisitOrigin::Seed)?;
+        }
+        Ok(ep)
+    }
+
+    /// Samples `cell`, refits, predicts and records.
+    pub fn sample(&mut self, cell: Cell, origin: VisitOrigin) -> Result<(), PlanError> {
+        let (x, y) = cell;
+        if x >= self.nx || y >= self.ny {
+            return Err(PlanError::Cell {
+                x,
+                y,
+                why: "outside the grid",
+            });
+        }
+        if self.visited[y * self.nx + x] {
+            return Err(PlanError::Cell {
+                x,
+                y,
+                why: "already visited",
+            });
+        }
+        if self.records.len() >= self.budget {
+            return Err(PlanError::Config("budget spent".into()));
+        }
+        if !self.records.is_empty() {
+            self.distance += dist(self.robot, cell);
+        }
+        self.robot = cell;
+        self.visited[y * self.nx + x] = true;
+        self.xs.push(x as f64);
+        self.ys.push(y as f64);
+        self.zs.push(self.truth[y * self.nx + x]);
+        if self.zs.len() == 1 {
+            // One observation: the kriged mean is that value everywhere.
+            self.pred.mean.clear();
+            self.pred.mean.resize(self.nx * self.ny, self.zs[0]);
+            self.pred.variance.clear();
+            self.pred.variance.resize(self.nx * self.ny, 0.0);
+        } else {
+            let ok = OrdinaryKriging::new(
+                &self.xs,
+                &self.ys,
+                &self.zs,
+                FitOptions::new(ModelKind::Spherical),
+            )
+            .map_err(|source| PlanError::Kriging {
+                samples: self.zs.len(),
+                source,
+            })?;
+            ok.predict_grid_into(&self.grid, &mut self.pred);
+        }
+        let rmse = (self
+            .pred
+            .mean
+            .iter()
+            .zip(self.truth)
+            .map(|(m, t)| (m - t) * (m - t))
+            .sum::<f64>()
+            / self.truth.len() as f64)
+            .sqrt();
+        self.records.push(StepRecord {
+            step: self.records.len() + 1,
+            cell,
+            rmse,
+            distance: self.distance,
+            origin,
+        });
+        Ok(())
+    }
+
+    /// True when the budget is spent.
+    pub fn done(&self) -> bool {
+        self.records.len() >= self.budget
+    }
+
+    /// Samples taken so far.
+    pub fn samples(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Samples left.
+    pub fn remaining(&self) -> usize {
+        self.budget - self.records.len()
+    }
+
+    /// The robot's cell (the last sample).
+    pub fn robot(&self) -> Cell {
+        self.robot
+    }
+
+    /// Grid size `(nx, ny)`.
+    pub fn size(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// Whether `cell` has been sampled.
+    pub fn is_visited(&self, cell: Cell) -> bool {
+        self.visited[cell.1 * self.nx + cell.0]
+    }
+
+    /// Current kriged mean, row-major.
+    pub fn mean(&self) -> &[f64] {
+        &self.pred.mean
+    }
+
+    /// Current kriging variance, row-major.
+    pub fn variance(&self) -> &[f64] {
+        &self.pred.variance
+    }
+
+    /// The ground truth.
+    pub fn truth(&self) -> &[f64] {
+        self.truth
+    }
+
+    /// The records so far.
+    pub fn records(&self) -> &[StepRecord] {
+        &self.records
+    }
+
+    /// The records, consuming the episode.
+    pub fn into_records(self) -> Vec<StepRecord> {
+        self.records
+    }
+}
+
+/// Euclidean distance between cells.
+pub fn dist(a: Cell, b: Cell) -> f64 {
+    let dx = a.0 as f64 - b.0 as f64;
+    let dy = a.1 as f64 - b.1 as f64;
+    (dx * dx + dy * dy).sqrt()
+}

@@ -1,0 +1,80 @@
+//! `ipp-planners`: the sampling episode and the planners that drive it.
+//!
+//! This crate's one job is the informative-path-planning loop of the paper:
+//! an [`Episode`] holds a ground-truth field, the robot's position, the
+//! visited cells and the observations; after every sample it refits
+//! Ordinary Kriging (spherical, fitted as PyKrige fits it) on all
+//! observations and records the RMSE of the kriged mean over every cell and
+//! the cumulative Euclidean distance travelled. Episodes start with the
+//! seeds (1,1), (2,2), (3,3) (their hops count as distance) and end after
+//! the budget (15 samples, seeds included).
+//!
+//! A [`Planner`] chooses the next cell from the episode's current mean and
+//! kriging variance (KV):
+//!
+//! * [`Rand`]: a uniform random unvisited cell;
+//! * [`GlobalSearch`] (GS): the unvisited cell of largest KV plus noise
+//!   `b ~ N(0, 1e-12)` (variance 1e-12, sd 1e-6) drawn per cell and step, which
+//!   decides the frequent ties;
+//! * [`LocalSearch`] (LS-R): the same among cells within Euclidean distance
+//!   `10 R` of the robot (inclusive, in cells);
+//! * [`GsTsp`]: a queue of targets, first random cells, then each step's
+//!   max-KV cell; an open TSP path from the robot through the queue is
+//!   solved and its first cell visited.
+//!
+//! A planner does not know who called it (a script, the evaluation runner
+//! or an RL agent). Every random choice draws from the RNG passed in; use
+//! [`stream_seed`] to key streams by (method, field, run).
+
+mod episode;
+mod planners;
+
+pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin};
+pub use planners::{GlobalSearch, GsTsp, LocalSearch, Planner, QueuePolicy, Rand, noisy_kv};
+
+/// A seed for the random stream of (method, field, run), independent of
+/// which other methods run: FNV-1a over the method's name, mixed with the
+/// field, the run and a base seed by SplitMix64.
+///
+/// ```
+/// use ipp_planners::stream_seed;
+/// assert_eq!(stream_seed(0, "GS", 3, 1), stream_seed(0, "GS", 3, 1));
+/// assert_ne!(stream_seed(0, "GS", 3, 1), stream_seed(0, "LS-1", 3, 1));
+/// ```
+pub fn stream_seed(base: u64, method: &str, field: usize, run: usize) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in method.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    let mut x = h ^ base.rotate_left(17);
+    for v in [field as u64, run as u64] {
+        x = splitmix(x ^ v.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    }
+    x
+}
+
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Runs one episode of `planner` on `truth` and returns its records.
+pub fn run_episode(
+    truth: &[f64],
+    nx: usize,
+    ny: usize,
+    config: &EpisodeConfig,
+    planner: &mut dyn Planner,
+    rng: &mut rand::rngs::StdRng,
+) -> Result<Vec<StepRecord>, PlanError> {
+    let mut ep = Episode::new(truth, nx, ny, config)?;
+    planner.reset(&ep, rng)?;
+    while !ep.done() {
+        let (cell, origin) = planner.next(&ep, rng)?;
+        ep.sample(cell, origin)?;
+    }
+    Ok(ep.into_records())
+}

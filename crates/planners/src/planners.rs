@@ -1,0 +1,252 @@
+//! The planners.
+
+use rand::{RngExt, rngs::StdRng};
+use rand_distr::{Distribution, Normal};
+
+use crate::episode::{Cell, Episode, PlanError, VisitOrigin, dist};
+
+/// Chooses the next cell of an episode.
+pub trait Planner: Send {
+    /// Called once, after the seeds.
+    fn reset(&mut self, _episode: &Episode<'_>, _rng: &mut StdRng) -> Result<(), PlanError> {
+        Ok(())
+    }
+
+    /// The next cell to sample and where the choice came from.
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut StdRng,
+    ) -> Result<(Cell, VisitOrigin), PlanError>;
+}
+
+/// Standard deviation of the KV tie-breaking noise (variance 1e-12).
+pub const KV_NOISE_SD: f64 = 1e-6;
+
+/// The kriging variance plus fresh `N(0, 1e-12)` noise per cell, into `out`.
+pub fn noisy_kv(episode: &Episode<'_>, rng: &mut StdRng, out: &mut Vec<f64>) {
+    out.clear();
+    // Normal::new cannot fail for a positive, finite sd.
+    let noise = Normal::new(0.0, KV_NOISE_SD).unwrap_or_else(|_| unreachable!());
+    out.extend(episode.variance().iter().map(|v| v + noise.sample(rng)));
+}
+
+/// Argmax of `score` over unvisited cells passing `keep` (lowest index on
+/// exact ties).
+fn argmax(episode: &Episode<'_>, score: &[f64], keep: impl Fn(Cell) -> bool) -> Option<Cell> {
+    let (nx, _) = episode.size();
+    let mut best: Option<(usize, f64)> = None;
+    for (k, &s) in score.iter().enumerate() {
+        let c = (k % nx, k / nx);
+        if episode.is_visited(c) || !keep(c) {
+            continue;
+        }
+        if best.is_none_or(|(_, b)| s > b) {
+            best = Some((k, s));
+        }
+    }
+    best.map(|(k, _)| (k % nx, k / nx))
+}
+
+/// Rand: a uniformly random unvisited cell.
+#[derive(Clone, Debug, Default)]
+pub struct Rand;
+
+impl Planner for Rand {
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut StdRng,
+    ) -> Result<(Cell, VisitOrigin), PlanError> {
+        let (nx, ny) = episode.size();
+        let free = nx * ny - episode.samples();
+        if free == 0 {
+            return Err(PlanError::Exhausted);
+        }
+        let mut pick = rng.random_range(0..free);
+        for k in 0..nx * ny {
+            let c = (k % nx, k / nx);
+            if !episode.is_visited(c) {
+                if pick == 0 {
+                    return Ok((c, VisitOrigin::Planned));
+                }
+                pick -= 1;
+            }
+        }
+        Err(PlanError::Exhausted)
+    }
+}
+
+/// GS: the unvisited cell of largest noisy KV.
+#[derive(Clone, Debug, Default)]
+pub struct GlobalSearch {
+    kv: Vec<f64>,
+}
+
+impl Planner for GlobalSearch {
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut StdRng,
+    ) -> Result<(Cell, VisitOrigin), PlanError> {
+        noisy_kv(episode, rng, &mut self.kv);
+        argmax(episode, &self.kv, |_| true)
+            .map(|c| (c, VisitOrigin::Planned))
+            .ok_or(PlanError::Exhausted)
+    }
+}
+
+/// LS-R: GS restricted to cells within Euclidean distance `10 R` of the
+/// robot (inclusive). When every such cell is visited, it falls back to GS.
+#[derive(Clone, Debug)]
+pub struct LocalSearch {
+    radius: f64,
+    kv: Vec<f64>,
+}
+
+impl LocalSearch {
+    /// LS-R with radius `10 r` cells.
+    pub fn new(r: f64) -> Self {
+        LocalSearch {
+            radius: 10.0 * r,
+            kv: Vec::new(),
+        }
+    }
+}
+
+impl Planner for LocalSearch {
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut StdRng,
+    ) -> Result<(Cell, VisitOrigin), PlanError> {
+        noisy_kv(episode, rng, &mut self.kv);
+        let robot = episode.robot();
+        let r = self.radius;
+        argmax(episode, &self.kv, |c| dist(robot, c) <= r)
+            .or_else(|| argmax(episode, &self.kv, |_| true))
+            .map(|c| (c, VisitOrigin::Planned))
+            .ok_or(PlanError::Exhausted)
+    }
+}
+
+/// What GS-TSP does when its queue is longer than the samples left.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub enum QueuePolicy {
+    /// Keep every queued cell (python-tsp-era GS-TSP).
+    #[default]
+    Grow,
+    /// Drop the oldest queued cells beyond the remaining budget.
+    Trim,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq)]
+enum Queued {
+    Random,
+    MaxKv,
+}
+
+/// GS-TSP: random cells and each step's max-KV cell in a queue, visited in
+/// the order of an open TSP path from the robot.
+#[derive(Clone, Debug)]
+pub struct GsTsp {
+    initial: usize,
+    policy: QueuePolicy,
+    solver: ipp_tsp::Solver,
+    queue: Vec<(Cell, Queued)>,
+    kv: Vec<f64>,
+    dist: Vec<f64>,
+}
+
+impl GsTsp {
+    /// `initial` random cells to start the queue (the default 4 gave 3.99
+    /// visits of 12 from the random set on the Python reference, the
+    /// paper's 3.8), a queue policy and a TSP solver.
+    pub fn new(initial: usize, policy: QueuePolicy, solver: ipp_tsp::Solver) -> Self {
+        GsTsp {
+            initial,
+            policy,
+            solver,
+            queue: Vec::new(),
+            kv: Vec::new(),
+            dist: Vec::new(),
+        }
+    }
+}
+
+impl Planner for GsTsp {
+    fn reset(&mut self, episode: &Episode<'_>, rng: &mut StdRng) -> Result<(), PlanError> {
+        self.queue.clear();
+        let (nx, ny) = episode.size();
+        let mut free: Vec<Cell> = (0..nx * ny)
+            .map(|k| (k % nx, k / nx))
+            .filter(|c| !episode.is_visited(*c))
+            .collect();
+        let k = self.initial.min(free.len());
+        for i in 0..k {
+            let j = rng.random_range(i..free.len());
+            free.swap(i, j);
+            self.queue.push((free[i], Queued::Random));
+        }
+        Ok(())
+    }
+
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut StdRng,
+    ) -> Result<(Cell, VisitOrigin), PlanError> {
+        noisy_kv(episode, rng, &mut self.kv);
+        if let Some(c) = argmax(episode, &self.kv, |_| true)
+            && !self.queue.iter().any(|(q, _)| *q == c)
+        {
+            self.queue.push((c, Queued::MaxKv));
+        }
+        if self.policy == QueuePolicy::Trim {
+            let keep = episode.remaining();
+            if self.queue.len() > keep {
+                self.queue.drain(..self.queue.len() - keep);
+            }
+        }
+        if self.queue.is_empty() {
+            return Err(PlanError::Exhausted);
+        }
+        let n = self.queue.len() + 1;
+        let nodes: Vec<Cell> = std::iter::once(episode.robot())
+            .chain(self.queue.iter().map(|q| q.0))
+            .collect();
+        self.dist.clear();
+        for a in &nodes {
+            for b in &nodes {
+                self.dist.push(dist(*a, *b));
+            }
+        }
+        let problem = ipp_tsp::Problem::new(&self.dist, n, 0, None)
+            .map_err(|e| PlanError::Config(format!("TSP: {e}")))?;
+        let path = self.solver.solve(&problem, rng);
+        let (cell, kind) = self.queue.remove(path[1] - 1);
+        let origin = match kind {
+            Queued::Random => VisitOrigin::InitialRandom,
+            Queued::MaxKv => {
+                // Rank of this cell's current KV among the unvisited cells.
+                let var = episode.variance();
+                let (nx, _) = episode.size();
+                let me = var[cell.1 * nx + cell.0];
+                let mut unvisited = 0usize;
+                let mut above = 0usize;
+                for (k, &v) in var.iter().enumerate() {
+                    if !episode.is_visited((k % nx, k / nx)) {
+                        unvisited += 1;
+                        if v > me {
+                            above += 1;
+                        }
+                    }
+                }
+                VisitOrigin::MaxKv {
+                    rank_percentile: 100.0 * (above + 1) as f64 / unvisited as f64,
+                }
+            }
+        };
+        Ok((cell, origin))
+    }
+}

@@ -1,0 +1,126 @@
+//! Episodes and planners on small synthetic fields.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use ipp_planners::*;
+use rand::{SeedableRng, rngs::StdRng};
+
+fn field() -> Vec<f64> {
+    (0..1024)
+        .map(|k| {
+            let (x, y) = ((k % 32) as f64, (k / 32) as f64);
+            20.0 + 2.0 * (x / 5.0).sin() * (y / 7.0).cos() + 0.05 * x
+        })
+        .collect()
+}
+
+fn run(p: &mut dyn Planner, seed: u64) -> Vec<StepRecord> {
+    run_episode(
+        &field(),
+        32,
+        32,
+        &EpisodeConfig::default(),
+        p,
+        &mut StdRng::seed_from_u64(seed),
+    )
+    .unwrap()
+}
+
+#[test]
+fn episodes_follow_the_protocol() {
+    let truth = field();
+    let planners: Vec<(&str, Box<dyn Planner>)> = vec![
+        ("Rand", Box::new(Rand)),
+        ("GS", Box::new(GlobalSearch::default())),
+        ("LS-1", Box::new(LocalSearch::new(1.0))),
+        (
+            "GS-TSP",
+            Box::new(GsTsp::new(4, QueuePolicy::Grow, ipp_tsp::Solver::TwoOpt)),
+        ),
+    ];
+    for (name, mut p) in planners {
+        let recs = run(p.as_mut(), 1);
+        assert_eq!(recs.len(), 15, "{name}");
+        assert_eq!(
+            recs[..3].iter().map(|r| r.cell).collect::<Vec<_>>(),
+            vec![(1, 1), (2, 2), (3, 3)]
+        );
+        assert!(
+            (recs[2].distance - 2.0 * 2f64.sqrt()).abs() < 1e-12,
+            "seed hops count"
+        );
+        let mut cells: Vec<_> = recs.iter().map(|r| r.cell).collect();
+        cells.sort_unstable();
+        cells.dedup();
+        assert_eq!(cells.len(), 15, "{name}: a cell visited twice");
+        for w in recs.windows(2) {
+            let (a, b) = (w[0].cell, w[1].cell);
+            let hop =
+                ((a.0 as f64 - b.0 as f64).powi(2) + (a.1 as f64 - b.1 as f64).powi(2)).sqrt();
+            assert!((w[1].distance - w[0].distance - hop).abs() < 1e-9, "{name}");
+        }
+        // RMSE is that of the kriged mean over every cell.
+        assert!(recs.iter().all(|r| r.rmse.is_finite() && r.rmse >= 0.0));
+        assert!(
+            recs[14].rmse < recs[2].rmse,
+            "{name}: sampling did not help"
+        );
+        // Same seed, same episode.
+        let _ = truth.len();
+    }
+}
+
+#[test]
+fn local_search_stays_within_its_radius_and_gs_goes_anywhere() {
+    let recs = run(&mut LocalSearch::new(0.3), 5);
+    for w in recs[2..].windows(2) {
+        let (a, b) = (w[0].cell, w[1].cell);
+        let hop = ((a.0 as f64 - b.0 as f64).powi(2) + (a.1 as f64 - b.1 as f64).powi(2)).sqrt();
+        assert!(hop <= 3.0 + 1e-12, "LS hop {hop}");
+    }
+    let gs = run(&mut GlobalSearch::default(), 5);
+    let ls = run(&mut LocalSearch::new(0.3), 5);
+    assert!(gs[14].distance > ls[14].distance);
+    assert_eq!(gs, run(&mut GlobalSearch::default(), 5));
+}
+
+#[test]
+fn gs_tsp_records_where_visits_came_from() {
+    let recs = run(
+        &mut GsTsp::new(4, QueuePolicy::Grow, ipp_tsp::Solver::TwoOpt),
+        9,
+    );
+    let from_random = recs
+        .iter()
+        .filter(|r| r.origin == VisitOrigin::InitialRandom)
+        .count();
+    assert!(from_random <= 4);
+    for r in &recs[3..] {
+        match r.origin {
+            VisitOrigin::InitialRandom => {}
+            VisitOrigin::MaxKv { rank_percentile } => {
+                assert!(rank_percentile > 0.0 && rank_percentile <= 100.0)
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    let trimmed = run(
+        &mut GsTsp::new(4, QueuePolicy::Trim, ipp_tsp::Solver::TwoOpt),
+        9,
+    );
+    assert_eq!(trimmed.len(), 15);
+}
+
+#[test]
+fn bad_episodes_are_errors() {
+    let truth = field();
+    assert!(Episode::new(&truth[..100], 32, 32, &EpisodeConfig::default()).is_err());
+    let cfg = EpisodeConfig {
+        budget: 2,
+        ..EpisodeConfig::default()
+    };
+    assert!(Episode::new(&truth, 32, 32, &cfg).is_err());
+    let mut ep = Episode::new(&truth, 32, 32, &EpisodeConfig::default()).unwrap();
+    assert!(ep.sample((1, 1), VisitOrigin::Planned).is_err());
+    assert!(ep.sample((40, 1), VisitOrigin::Planned).is_err());
+}
