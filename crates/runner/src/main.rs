@@ -14,6 +14,7 @@
 
 mod bench;
 mod dataset;
+mod eval;
 mod krige;
 mod plot;
 
@@ -45,6 +46,15 @@ enum Command {
     Dataset {
         #[command(subcommand)]
         what: DatasetCommand,
+    },
+    /// Evaluate planners: methods x fields x runs, tables and figures.
+    Eval {
+        /// TOML config (e.g. configs/baselines.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Output folder (default results/<config name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Benchmarks.
     Bench {
@@ -131,6 +141,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } => dataset::show(&dataset, instance, png.as_deref()),
             DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
         },
+        Command::Eval { config, out } => eval::run(&config, out.as_deref()),
         Command::Bench {
             what:
                 BenchCommand::Krige {

@@ -1,0 +1,196 @@
+//! `ipp-eval`: evaluate IPP methods and report.
+//!
+//! This crate's one job is the experiment behind the paper's tables and
+//! figures: every (method, field, run) episode in parallel ([`run_suite`],
+//! rayon, results in a fixed order so that outputs do not depend on the
+//! number of threads), the statistics over fields ([`stats`]), and the
+//! files a user reads ([`report`]: CSV and Markdown tables; [`plots`]: PNG
+//! figures). It knows nothing of configs or the command line.
+//!
+//! Statistics follow the paper: a method's score on a field is the mean
+//! over runs of its final-sample RMSE (or distance); a method's summary is
+//! the mean over fields of those per-field means, with the sample standard
+//! deviation across fields; comparisons are t-tests over the per-field
+//! means, paired by default.
+
+pub mod plots;
+pub mod report;
+pub mod stats;
+
+use ipp_planners::{
+    EpisodeConfig, GlobalSearch, GsTsp, LocalSearch, PlanError, Planner, QueuePolicy, Rand,
+    StepRecord,
+};
+use rand::{SeedableRng, rngs::StdRng};
+use rayon::prelude::*;
+
+/// A method to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Method {
+    /// Its name in tables (also keys its random stream).
+    pub name: String,
+    /// What it is.
+    pub kind: MethodKind,
+}
+
+/// The planners of `ipp-planners`, with their settings.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MethodKind {
+    /// Uniform random cells.
+    Rand,
+    /// Global search.
+    Gs,
+    /// Local search with radius `10 r`.
+    Ls {
+        /// R.
+        r: f64,
+    },
+    /// GS with a TSP route.
+    GsTsp {
+        /// Initial random cells in the queue.
+        initial: usize,
+        /// Queue policy.
+        policy: QueuePolicy,
+        /// TSP solver.
+        solver: ipp_tsp::Solver,
+    },
+}
+
+impl Method {
+    /// A fresh planner for one episode.
+    pub fn planner(&self) -> Box<dyn Planner> {
+        match &self.kind {
+            MethodKind::Rand => Box::new(Rand),
+            MethodKind::Gs => Box::<GlobalSearch>::default(),
+            MethodKind::Ls { r } => Box::new(LocalSearch::new(*r)),
+            MethodKind::GsTsp {
+                initial,
+                policy,
+                solver,
+            } => Box::new(GsTsp::new(*initial, *policy, *solver)),
+        }
+    }
+
+    /// True for LS-R methods.
+    pub fn is_local(&self) -> bool {
+        matches!(self.kind, MethodKind::Ls { .. })
+    }
+
+    /// True for GS-TSP methods.
+    pub fn is_tsp(&self) -> bool {
+        matches!(self.kind, MethodKind::GsTsp { .. })
+    }
+}
+
+/// The fields to run on: `fields[i]` is dataset instance `ids[i]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Fields<'a> {
+    /// Instance ids (for tables).
+    pub ids: &'a [usize],
+    /// The ground truths, row-major, each `nx * ny`.
+    pub truths: &'a [&'a [f64]],
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+}
+
+/// One episode's outcome.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeResult {
+    /// Index into the methods.
+    pub method: usize,
+    /// Index into the fields.
+    pub field: usize,
+    /// Run number.
+    pub run: usize,
+    /// The records, one per sample.
+    pub records: Vec<StepRecord>,
+}
+
+/// Errors of the evaluation.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// An episode failed.
+    #[error("{method} on field {field}, run {run}: {source}")]
+    Episode {
+        /// Method name.
+        method: String,
+        /// Dataset instance.
+        field: usize,
+        /// Run.
+        run: usize,
+        /// The cause.
+        source: PlanError,
+    },
+    /// A file could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A plot failed.
+    #[error("{path}: {msg}")]
+    Plot {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What failed.
+        msg: String,
+    },
+    /// Settings that cannot be evaluated.
+    #[error("{0}")]
+    Setting(String),
+}
+
+/// Runs every (method, field, run) episode, in parallel on rayon's pool;
+/// the result order (method, field, run) never depends on scheduling, and
+/// each episode's RNG is [`ipp_planners::stream_seed`] of (seed, method
+/// name, dataset instance, run). `progress` is called once per episode.
+pub fn run_suite(
+    methods: &[Method],
+    fields: Fields<'_>,
+    runs: usize,
+    seed: u64,
+    episode: &EpisodeConfig,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeResult>, EvalError> {
+    let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
+        .flat_map(|m| (0..fields.ids.len()).flat_map(move |f| (0..runs).map(move |r| (m, f, r))))
+        .collect();
+    jobs.par_iter()
+        .map(|&(m, f, r)| {
+            let method = &methods[m];
+            let mut rng = StdRng::seed_from_u64(ipp_planners::stream_seed(
+                seed,
+                &method.name,
+                fields.ids[f],
+                r,
+            ));
+            let mut planner = method.planner();
+            let records = ipp_planners::run_episode(
+                fields.truths[f],
+                fields.nx,
+                fields.ny,
+                episode,
+                planner.as_mut(),
+                &mut rng,
+            )
+            .map_err(|source| EvalError::Episode {
+                method: method.name.clone(),
+                field: fields.ids[f],
+                run: r,
+                source,
+            })?;
+            progress();
+            Ok(EpisodeResult {
+                method: m,
+                field: f,
+                run: r,
+                records,
+            })
+        })
+        .collect()
+}

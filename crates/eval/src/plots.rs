@@ -1,0 +1,308 @@
+//! PNG figures (plotters, bitmap backend; text in DejaVu Sans, shipped in
+//! `assets/` with its licence, so no system font library is needed).
+
+use std::path::Path;
+
+use ipp_planners::Cell;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+
+use crate::EvalError;
+use crate::report::Report;
+use crate::stats::mean;
+
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn register() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is ours and valid; a failure would only lose the text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> EvalError {
+    EvalError::Plot {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    }
+}
+
+/// Draws into a temporary file next to `path`, then renames it.
+fn atomic_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), EvalError> {
+    register();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp{}.png", std::process::id()));
+    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+        Ok(())
+    })();
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| err(path, e)),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(err(path, e))
+        }
+    }
+}
+
+fn colour(i: usize) -> RGBColor {
+    let c = Palette99::pick(i).to_rgba();
+    RGBColor(c.0, c.1, c.2)
+}
+
+fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+/// Fig. 3 (top): mean RMSE and distance against the number of samples.
+pub fn curves(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
+    let steps: Vec<usize> = (report.seeds.max(1)..=report.budget).collect();
+    let mut rm = vec![Vec::new(); report.methods.len()];
+    let mut dm = vec![Vec::new(); report.methods.len()];
+    for &s in &steps {
+        let (r, d) = report.per_field(s);
+        for i in 0..report.methods.len() {
+            rm[i].push((s as f64, mean(&r[i])));
+            dm[i].push((s as f64, mean(&d[i])));
+        }
+    }
+    atomic_png(path, (1200, 480), |root| {
+        let panels = root.split_evenly((1, 2));
+        for (k, (area, series, ylabel)) in [
+            (&panels[0], &rm, "RMSE (mean over fields)"),
+            (&panels[1], &dm, "travel distance (cells)"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (lo, hi) = bounds(series.iter().flatten().map(|p| p.1));
+            let x0 = steps[0] as f64;
+            let x1 = (report.budget as f64).max(x0 + 1.0);
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    if k == 0 {
+                        "Prediction error"
+                    } else {
+                        "Travel distance"
+                    },
+                    ("sans-serif", 22),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(x0..x1, lo..hi)?;
+            chart
+                .configure_mesh()
+                .x_desc("samples")
+                .y_desc(ylabel)
+                .draw()?;
+            for (i, m) in report.methods.iter().enumerate() {
+                let c = colour(i);
+                chart
+                    .draw_series(LineSeries::new(
+                        series[i].iter().copied(),
+                        c.stroke_width(2),
+                    ))?
+                    .label(m.name.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(if k == 0 {
+                    SeriesLabelPosition::UpperRight
+                } else {
+                    SeriesLabelPosition::UpperLeft
+                })
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()?;
+        }
+        Ok(())
+    })
+}
+
+/// Fig. 3 (bottom): final RMSE and distance per method, +- the standard
+/// deviation across fields.
+pub fn finals(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
+    let rows = report.summary();
+    atomic_png(path, (1200, 480), |root| {
+        let panels = root.split_evenly((1, 2));
+        for (k, area) in panels.iter().enumerate() {
+            let vals: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|r| {
+                    if k == 0 {
+                        (r.rmse_mean, r.rmse_std)
+                    } else {
+                        (r.distance_mean, r.distance_std)
+                    }
+                })
+                .collect();
+            let hi = vals.iter().map(|(m, s)| m + s).fold(0.0, f64::max) * 1.1;
+            let n = rows.len();
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    if k == 0 {
+                        "Final RMSE (+- sd over fields)"
+                    } else {
+                        "Final travel distance (+- sd)"
+                    },
+                    ("sans-serif", 22),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d((0..n).into_segmented(), 0.0..hi.max(1e-9))?;
+            let names: Vec<String> = rows.iter().map(|r| r.method.clone()).collect();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_label_formatter(&|v| match v {
+                    SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+                    _ => String::new(),
+                })
+                .draw()?;
+            for (i, (m, s)) in vals.iter().enumerate() {
+                let c = colour(i);
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [
+                        (SegmentValue::Exact(i), 0.0),
+                        (SegmentValue::Exact(i + 1), *m),
+                    ],
+                    c.mix(0.8).filled(),
+                )))?;
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![
+                        (SegmentValue::CenterOf(i), m - s),
+                        (SegmentValue::CenterOf(i), m + s),
+                    ],
+                    BLACK.stroke_width(2),
+                )))?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Fig. 4a: final RMSE against final distance; `*` marks a method whose
+/// final RMSE differs from the first reference's at p < .05.
+pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
+    let rows = report.summary();
+    atomic_png(path, (760, 560), |root| {
+        let (xl, xh) = bounds(rows.iter().map(|r| r.distance_mean));
+        let (yl, yh) = bounds(rows.iter().map(|r| r.rmse_mean));
+        let reference = rows
+            .first()
+            .and_then(|r| r.p.first())
+            .map(|p| p.0.clone())
+            .unwrap_or_default();
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!("Error against travel (* : RMSE differs from {reference}, p < .05)"),
+                ("sans-serif", 20),
+            )
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xl..xh, yl..yh)?;
+        chart
+            .configure_mesh()
+            .x_desc("final travel distance (cells)")
+            .y_desc("final RMSE")
+            .draw()?;
+        for (i, r) in rows.iter().enumerate() {
+            let c = colour(i);
+            let star = r.p.first().is_some_and(|p| p.1 < 0.05);
+            let label = format!("{}{}", r.method, if star { " *" } else { "" });
+            let pt = (r.distance_mean, r.rmse_mean);
+            chart.draw_series(std::iter::once(Circle::new(pt, 6, c.filled())))?;
+            chart.draw_series(std::iter::once(Text::new(
+                label,
+                pt,
+                ("sans-serif", 15).into_font(),
+            )))?;
+        }
+        Ok(())
+    })
+}
+
+/// Fig. 2: one field's ground truth and each method's final prediction with
+/// its path (cells in visiting order; the seeds are the first three).
+pub fn paths(
+    path: &Path,
+    truth: &[f64],
+    nx: usize,
+    ny: usize,
+    title: &str,
+    panels: &[(String, Vec<f64>, Vec<Cell>)],
+) -> Result<(), EvalError> {
+    let cols = (panels.len() + 1).div_ceil(2).max(1);
+    let cell = 9u32;
+    let pw = cell * nx as u32 + 24;
+    let ph = cell * ny as u32 + 44;
+    let (lo, hi) = bounds(truth.iter().copied());
+    atomic_png(path, (pw * cols as u32, ph * 2 + 30), |root| {
+        root.draw(&Text::new(
+            title.to_string(),
+            (10, 6),
+            ("sans-serif", 18).into_font(),
+        ))?;
+        let body = root.margin(30, 0, 0, 0);
+        let areas = body.split_evenly((2, cols));
+        let all = std::iter::once(("ground truth".to_string(), truth.to_vec(), Vec::new()))
+            .chain(panels.iter().cloned());
+        for (area, (name, field, visits)) in areas.iter().zip(all) {
+            area.draw(&Text::new(name, (12, 4), ("sans-serif", 16).into_font()))?;
+            let (ox, oy) = (12i32, 26i32);
+            for y in 0..ny {
+                for x in 0..nx {
+                    let v = ((field[y * nx + x] - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
+                    let (x0, y0) = (ox + (cell * x as u32) as i32, oy + (cell * y as u32) as i32);
+                    area.draw(&Rectangle::new(
+                        [(x0, y0), (x0 + cell as i32, y0 + cell as i32)],
+                        ViridisRGB::get_color_normalized(v, 0.0, 1.0).filled(),
+                    ))?;
+                }
+            }
+            let centre = |c: &Cell| {
+                (
+                    ox + (cell * c.0 as u32 + cell / 2) as i32,
+                    oy + (cell * c.1 as u32 + cell / 2) as i32,
+                )
+            };
+            if visits.len() > 1 {
+                area.draw(&PathElement::new(
+                    visits.iter().map(centre).collect::<Vec<_>>(),
+                    WHITE.stroke_width(2),
+                ))?;
+            }
+            for (k, c) in visits.iter().enumerate() {
+                let style = if k < 3 { RED.filled() } else { WHITE.filled() };
+                area.draw(&Circle::new(centre(c), 3, style))?;
+            }
+        }
+        Ok(())
+    })
+}

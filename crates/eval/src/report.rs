@@ -1,0 +1,293 @@
+//! Tables: `steps.csv`, `summary.csv`, `summary.md`, `curves.csv`,
+//! `ls_wins.csv`, `gstsp.csv`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use ipp_planners::VisitOrigin;
+
+use crate::stats::{TTest, mean, p_value, per_field_means, sample_std};
+use crate::{EpisodeResult, EvalError, Method};
+
+/// One row of the summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SummaryRow {
+    /// Method name.
+    pub method: String,
+    /// Fields.
+    pub fields: usize,
+    /// Runs per field.
+    pub runs: usize,
+    /// Mean over fields of the per-field mean final RMSE.
+    pub rmse_mean: f64,
+    /// Sample standard deviation of the per-field mean final RMSE.
+    pub rmse_std: f64,
+    /// Mean over fields of the per-field mean final distance.
+    pub distance_mean: f64,
+    /// Sample standard deviation of the per-field mean final distance.
+    pub distance_std: f64,
+    /// `(reference, p for RMSE, p for distance)`.
+    pub p: Vec<(String, f64, f64)>,
+}
+
+/// Everything the tables and plots are made from.
+#[derive(Clone, Debug)]
+pub struct Report<'a> {
+    /// The methods.
+    pub methods: &'a [Method],
+    /// Dataset instance of each field.
+    pub field_ids: &'a [usize],
+    /// Runs per field.
+    pub runs: usize,
+    /// Samples per episode.
+    pub budget: usize,
+    /// Seeds per episode.
+    pub seeds: usize,
+    /// Reference methods (indices) for the p-values.
+    pub references: Vec<usize>,
+    /// The t-test.
+    pub test: TTest,
+    /// The episodes.
+    pub results: &'a [EpisodeResult],
+}
+
+impl Report<'_> {
+    /// Per-field means at sample `step` of RMSE and distance.
+    pub fn per_field(&self, step: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let (m, f) = (self.methods.len(), self.field_ids.len());
+        (
+            per_field_means(self.results, m, f, step, |r| r.rmse),
+            per_field_means(self.results, m, f, step, |r| r.distance),
+        )
+    }
+
+    /// The summary at the final sample.
+    pub fn summary(&self) -> Vec<SummaryRow> {
+        let (rmse, dist) = self.per_field(self.budget);
+        self.methods
+            .iter()
+            .enumerate()
+            .map(|(i, m)| SummaryRow {
+                method: m.name.clone(),
+                fields: self.field_ids.len(),
+                runs: self.runs,
+                rmse_mean: mean(&rmse[i]),
+                rmse_std: sample_std(&rmse[i]),
+                distance_mean: mean(&dist[i]),
+                distance_std: sample_std(&dist[i]),
+                p: self
+                    .references
+                    .iter()
+                    .map(|&r| {
+                        (
+                            self.methods[r].name.clone(),
+                            p_value(&rmse[i], &rmse[r], self.test),
+                            p_value(&dist[i], &dist[r], self.test),
+                        )
+                    })
+                    .collect(),
+            })
+            .collect()
+    }
+
+    fn gs_index(&self) -> Option<usize> {
+        self.methods
+            .iter()
+            .position(|m| m.kind == crate::MethodKind::Gs)
+    }
+
+    /// For each LS-R method, on how many fields its per-field mean final
+    /// RMSE is strictly below GS's (`None` without a GS method).
+    pub fn ls_wins(&self) -> Option<Vec<(String, usize)>> {
+        let gs = self.gs_index()?;
+        let (rmse, _) = self.per_field(self.budget);
+        Some(
+            self.methods
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| m.is_local())
+                .map(|(i, m)| {
+                    (
+                        m.name.clone(),
+                        rmse[i].iter().zip(&rmse[gs]).filter(|(a, b)| a < b).count(),
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// For each GS-TSP method: (name, mean visits per episode from the
+    /// initial random set, planned visits per episode, mean KV rank
+    /// percentile of max-KV visits).
+    pub fn gstsp(&self) -> Vec<(String, f64, usize, f64)> {
+        self.methods
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.is_tsp())
+            .map(|(i, m)| {
+                let eps: Vec<&EpisodeResult> =
+                    self.results.iter().filter(|r| r.method == i).collect();
+                let random: Vec<f64> = eps
+                    .iter()
+                    .map(|e| {
+                        e.records
+                            .iter()
+                            .filter(|r| r.origin == VisitOrigin::InitialRandom)
+                            .count() as f64
+                    })
+                    .collect();
+                let ranks: Vec<f64> = eps
+                    .iter()
+                    .flat_map(|e| e.records.iter())
+                    .filter_map(|r| match r.origin {
+                        VisitOrigin::MaxKv { rank_percentile } => Some(rank_percentile),
+                        _ => None,
+                    })
+                    .collect();
+                (
+                    m.name.clone(),
+                    mean(&random),
+                    self.budget - self.seeds,
+                    mean(&ranks),
+                )
+            })
+            .collect()
+    }
+
+    /// Writes every table into `dir`.
+    pub fn write_tables(&self, dir: &Path) -> Result<(), EvalError> {
+        let refs: Vec<String> = self
+            .references
+            .iter()
+            .map(|&r| self.methods[r].name.clone())
+            .collect();
+        // steps.csv
+        let mut s = String::from("method,field,run,step,x,y,rmse,distance\n");
+        for r in self.results {
+            for rec in &r.records {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{},{},{},{},{}",
+                    self.methods[r.method].name,
+                    self.field_ids[r.field],
+                    r.run,
+                    rec.step,
+                    rec.cell.0,
+                    rec.cell.1,
+                    rec.rmse,
+                    rec.distance
+                );
+            }
+        }
+        write(dir, "steps.csv", &s)?;
+        // summary.csv and summary.md
+        let rows = self.summary();
+        let mut head = vec![
+            "method",
+            "fields",
+            "runs",
+            "rmse_mean",
+            "rmse_std",
+            "distance_mean",
+            "distance_std",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        for r in &refs {
+            head.push(format!("p_rmse_vs_{r}"));
+            head.push(format!("p_distance_vs_{r}"));
+        }
+        let mut csv = head.join(",") + "\n";
+        let mut md = format!(
+            "| {} |\n|{}\n",
+            head.join(" | "),
+            " --- |".repeat(head.len())
+        );
+        for row in &rows {
+            let mut cells = vec![
+                row.method.clone(),
+                row.fields.to_string(),
+                row.runs.to_string(),
+                format!("{:.4}", row.rmse_mean),
+                format!("{:.4}", row.rmse_std),
+                format!("{:.2}", row.distance_mean),
+                format!("{:.2}", row.distance_std),
+            ];
+            let mut raw = vec![
+                row.method.clone(),
+                row.fields.to_string(),
+                row.runs.to_string(),
+                row.rmse_mean.to_string(),
+                row.rmse_std.to_string(),
+                row.distance_mean.to_string(),
+                row.distance_std.to_string(),
+            ];
+            for (_, pr, pd) in &row.p {
+                cells.push(format!("{pr:.3}"));
+                cells.push(format!("{pd:.3}"));
+                raw.push(pr.to_string());
+                raw.push(pd.to_string());
+            }
+            csv += &(raw.join(",") + "\n");
+            md += &format!("| {} |\n", cells.join(" | "));
+        }
+        write(dir, "summary.csv", &csv)?;
+        write(dir, "summary.md", &md)?;
+        // curves.csv
+        let mut c = String::from("method,samples,rmse_mean,distance_mean");
+        for r in &refs {
+            let _ = write!(c, ",p_rmse_vs_{r},p_distance_vs_{r}");
+        }
+        c.push('\n');
+        for step in self.seeds.max(1)..=self.budget {
+            let (rmse, dist) = self.per_field(step);
+            for (i, m) in self.methods.iter().enumerate() {
+                let _ = write!(
+                    c,
+                    "{},{},{},{}",
+                    m.name,
+                    step,
+                    mean(&rmse[i]),
+                    mean(&dist[i])
+                );
+                for &r in &self.references {
+                    let _ = write!(
+                        c,
+                        ",{},{}",
+                        p_value(&rmse[i], &rmse[r], self.test),
+                        p_value(&dist[i], &dist[r], self.test)
+                    );
+                }
+                c.push('\n');
+            }
+        }
+        write(dir, "curves.csv", &c)?;
+        // ls_wins.csv
+        let mut w = String::from("method,fields,wins_vs_GS\n");
+        for (name, wins) in self.ls_wins().unwrap_or_default() {
+            let _ = writeln!(w, "{name},{},{wins}", self.field_ids.len());
+        }
+        write(dir, "ls_wins.csv", &w)?;
+        // gstsp.csv
+        let mut g = String::from(
+            "method,planned_visits,mean_visits_from_random_set,mean_rank_percentile\n",
+        );
+        for (name, random, planned, rank) in self.gstsp() {
+            let _ = writeln!(g, "{name},{planned},{random},{rank}");
+        }
+        write(dir, "gstsp.csv", &g)
+    }
+}
+
+/// Writes `name` in `dir` through a temporary file and a rename.
+pub fn write(dir: &Path, name: &str, text: &str) -> Result<(), EvalError> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, &path))
+        .map_err(|source| {
+            let _ = std::fs::remove_file(&tmp);
+            EvalError::Io { path, source }
+        })
+}
