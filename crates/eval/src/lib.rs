@@ -61,7 +61,7 @@ impl Method {
     pub fn planner(&self) -> Box<dyn Planner> {
         match &self.kind {
             MethodKind::Rand => Box::new(Rand),
-            MethodKind::Gs => Box::<GlobalSearch>::default(),
+            MethodKind::Gs => Box::new(GlobalSearch),
             MethodKind::Ls { r } => Box::new(LocalSearch::new(*r)),
             MethodKind::GsTsp {
                 initial,

@@ -250,6 +250,7 @@ impl PartialEq for GridPrediction {
 #[derive(Clone, Debug, Default)]
 struct Scratch {
     dist: Vec<f64>,
+    dist_key: Option<(usize, usize, u64, u64)>,
     table: Vec<f64>,
     node_r: Vec<(usize, usize)>,
     rhs: Vec<f64>,
@@ -639,13 +640,18 @@ impl OrdinaryKriging {
         if let Some(nodes) = nodes {
             let ny = grid.ny;
             let sc = &mut out.scratch;
-            sc.dist.clear();
-            for j in 0..ny {
-                let ddy = j as f64 * grid.dy;
-                sc.dist.extend((0..nx).map(|i| {
-                    let ddx = i as f64 * grid.dx;
-                    (ddx * ddx + ddy * ddy).sqrt()
-                }));
+            // Offset distances depend on the grid only: kept between calls.
+            let key = (nx, ny, grid.dx.to_bits(), grid.dy.to_bits());
+            if sc.dist_key != Some(key) {
+                sc.dist.clear();
+                for j in 0..ny {
+                    let ddy = j as f64 * grid.dy;
+                    sc.dist.extend((0..nx).map(|i| {
+                        let ddx = i as f64 * grid.dx;
+                        (ddx * ddx + ddy * ddy).sqrt()
+                    }));
+                }
+                sc.dist_key = Some(key);
             }
             sc.table.resize(len, 0.0);
             v.gamma_into(&sc.dist, &mut sc.table);

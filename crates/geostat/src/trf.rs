@@ -219,6 +219,43 @@ fn jacobi_svd(
     (s2, v2)
 }
 
+/// Overwrites the n columns (length `rows`) with their R factor (n x n,
+/// upper triangular, in the first `min(rows, n)` entries of each column)
+/// and returns the number of rows of R.
+fn householder_r(cols: &mut [[f64; 2 * MAX_M]; 3], rows: usize, n: usize) -> usize {
+    let k = rows.min(n);
+    for j in 0..k {
+        let norm: f64 = cols[j][j..rows].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            continue;
+        }
+        let alpha = if cols[j][j] > 0.0 { -norm } else { norm };
+        // v = x - alpha e1, stored in a scratch copy.
+        let mut v = [0.0; 2 * MAX_M];
+        v[j..rows].copy_from_slice(&cols[j][j..rows]);
+        v[j] -= alpha;
+        let vv: f64 = v[j..rows].iter().map(|x| x * x).sum();
+        if vv == 0.0 {
+            continue;
+        }
+        for col in cols.iter_mut().take(n).skip(j) {
+            let dot: f64 = v[j..rows]
+                .iter()
+                .zip(&col[j..rows])
+                .map(|(a, b)| a * b)
+                .sum();
+            let f = 2.0 * dot / vv;
+            for (c, &vi) in col[j..rows].iter_mut().zip(&v[j..rows]) {
+                *c -= f * vi;
+            }
+        }
+        for c in cols[j][j + 1..rows].iter_mut() {
+            *c = 0.0;
+        }
+    }
+    k
+}
+
 /// scipy's `solve_lsq_trust_region` given `s` and `V` of the augmented
 /// Jacobian and `suf = s * (U^T f)`.
 fn solve_lsq_trust_region(
@@ -451,8 +488,8 @@ pub(crate) fn trf(
             let mut g = [0.0; 3];
             for r in 0..f.len() {
                 let t = 1.0 + f[r] * f[r];
-                let rho1 = t.powf(-0.5);
-                let rho2 = -0.5 * t.powf(-1.5);
+                let rho1 = 1.0 / t.sqrt();
+                let rho2 = -0.5 * rho1 / t;
                 let mut js = rho1 + 2.0 * rho2 * f[r] * f[r];
                 if js < EPS {
                     js = EPS;
@@ -505,7 +542,11 @@ pub(crate) fn trf(
         for i in 0..n {
             cols[i][m + i] = diag_h[i].sqrt();
         }
-        let (s, vmat) = jacobi_svd(&mut cols, m + n, n);
+        // Householder QR first: the singular values and right vectors of the
+        // (m + n) x n matrix are those of its n x n R, which Jacobi then
+        // diagonalises in a few tiny sweeps.
+        let rows = householder_r(&mut cols, m + n, n);
+        let (s, vmat) = jacobi_svd(&mut cols, rows, n);
         // suf = s * (U^T f_aug) = V^T (J_h^T f) = V^T g_h.
         let mut suf = [0.0; 3];
         for k in 0..n {

@@ -15,7 +15,8 @@
 //! * [`Rand`]: a uniform random unvisited cell;
 //! * [`GlobalSearch`] (GS): the unvisited cell of largest KV plus noise
 //!   `b ~ N(0, 1e-12)` (variance 1e-12, sd 1e-6) drawn per cell and step, which
-//!   decides the frequent ties;
+//!   decides the frequent ties (drawn for the near-tied cells only; see
+//!   [`noisy_argmax`]);
 //! * [`LocalSearch`] (LS-R): the same among cells within Euclidean distance
 //!   `10 R` of the robot (inclusive, in cells);
 //! * [`GsTsp`]: a queue of targets, first random cells, then each step's
@@ -30,7 +31,10 @@ mod episode;
 mod planners;
 
 pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin};
-pub use planners::{GlobalSearch, GsTsp, LocalSearch, Planner, QueuePolicy, Rand, noisy_kv};
+pub use planners::{
+    GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
+    noisy_argmax, noisy_kv,
+};
 
 /// A seed for the random stream of (method, field, run), independent of
 /// which other methods run: FNV-1a over the method's name, mixed with the

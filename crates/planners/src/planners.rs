@@ -23,7 +23,13 @@ pub trait Planner: Send {
 /// Standard deviation of the KV tie-breaking noise (variance 1e-12).
 pub const KV_NOISE_SD: f64 = 1e-6;
 
-/// The kriging variance plus fresh `N(0, 1e-12)` noise per cell, into `out`.
+/// Noise is drawn only for candidates whose KV is within this many noise
+/// standard deviations of the best candidate's.
+pub const NOISE_BAND_SD: f64 = 20.0;
+
+/// The kriging variance plus fresh `N(0, 1e-12)` noise for every cell,
+/// into `out` (for callers that want the whole noisy field; the planners
+/// use [`noisy_argmax`]).
 pub fn noisy_kv(episode: &Episode<'_>, rng: &mut StdRng, out: &mut Vec<f64>) {
     out.clear();
     // Normal::new cannot fail for a positive, finite sd.
@@ -31,16 +37,42 @@ pub fn noisy_kv(episode: &Episode<'_>, rng: &mut StdRng, out: &mut Vec<f64>) {
     out.extend(episode.variance().iter().map(|v| v + noise.sample(rng)));
 }
 
-/// Argmax of `score` over unvisited cells passing `keep` (lowest index on
-/// exact ties).
-fn argmax(episode: &Episode<'_>, score: &[f64], keep: impl Fn(Cell) -> bool) -> Option<Cell> {
+/// The unvisited cell passing `keep` with the largest KV + `b`, `b ~ N(0,
+/// 1e-12)` per cell and step.
+///
+/// The noise only decides among near-ties, so it is drawn (in cell order)
+/// for the candidates within [`NOISE_BAND_SD`] noise standard deviations
+/// of the largest KV; a candidate further below would need noise above 20
+/// sd to win (probability below 1e-88), so the choice has the distribution
+/// of drawing noise for every cell, at a fraction of the draws.
+pub fn noisy_argmax(
+    episode: &Episode<'_>,
+    rng: &mut StdRng,
+    keep: impl Fn(Cell) -> bool,
+) -> Option<Cell> {
     let (nx, _) = episode.size();
-    let mut best: Option<(usize, f64)> = None;
-    for (k, &s) in score.iter().enumerate() {
+    let var = episode.variance();
+    let candidate = |k: usize| {
         let c = (k % nx, k / nx);
-        if episode.is_visited(c) || !keep(c) {
+        !episode.is_visited(c) && keep(c)
+    };
+    let mut top = f64::NEG_INFINITY;
+    for (k, &v) in var.iter().enumerate() {
+        if v > top && candidate(k) {
+            top = v;
+        }
+    }
+    if !top.is_finite() {
+        return None;
+    }
+    let noise = Normal::new(0.0, KV_NOISE_SD).unwrap_or_else(|_| unreachable!());
+    let floor = top - NOISE_BAND_SD * KV_NOISE_SD;
+    let mut best: Option<(usize, f64)> = None;
+    for (k, &v) in var.iter().enumerate() {
+        if v < floor || !candidate(k) {
             continue;
         }
+        let s = v + noise.sample(rng);
         if best.is_none_or(|(_, b)| s > b) {
             best = Some((k, s));
         }
@@ -79,9 +111,7 @@ impl Planner for Rand {
 
 /// GS: the unvisited cell of largest noisy KV.
 #[derive(Clone, Debug, Default)]
-pub struct GlobalSearch {
-    kv: Vec<f64>,
-}
+pub struct GlobalSearch;
 
 impl Planner for GlobalSearch {
     fn next(
@@ -89,8 +119,7 @@ impl Planner for GlobalSearch {
         episode: &Episode<'_>,
         rng: &mut StdRng,
     ) -> Result<(Cell, VisitOrigin), PlanError> {
-        noisy_kv(episode, rng, &mut self.kv);
-        argmax(episode, &self.kv, |_| true)
+        noisy_argmax(episode, rng, |_| true)
             .map(|c| (c, VisitOrigin::Planned))
             .ok_or(PlanError::Exhausted)
     }
@@ -101,16 +130,12 @@ impl Planner for GlobalSearch {
 #[derive(Clone, Debug)]
 pub struct LocalSearch {
     radius: f64,
-    kv: Vec<f64>,
 }
 
 impl LocalSearch {
     /// LS-R with radius `10 r` cells.
     pub fn new(r: f64) -> Self {
-        LocalSearch {
-            radius: 10.0 * r,
-            kv: Vec::new(),
-        }
+        LocalSearch { radius: 10.0 * r }
     }
 }
 
@@ -120,13 +145,19 @@ impl Planner for LocalSearch {
         episode: &Episode<'_>,
         rng: &mut StdRng,
     ) -> Result<(Cell, VisitOrigin), PlanError> {
-        noisy_kv(episode, rng, &mut self.kv);
         let robot = episode.robot();
         let r = self.radius;
-        argmax(episode, &self.kv, |c| dist(robot, c) <= r)
-            .or_else(|| argmax(episode, &self.kv, |_| true))
-            .map(|c| (c, VisitOrigin::Planned))
-            .ok_or(PlanError::Exhausted)
+        let (nx, ny) = episode.size();
+        let within = (0..nx * ny)
+            .map(|k| (k % nx, k / nx))
+            .any(|c| !episode.is_visited(c) && dist(robot, c) <= r);
+        if within {
+            noisy_argmax(episode, rng, |c| dist(robot, c) <= r)
+        } else {
+            noisy_argmax(episode, rng, |_| true)
+        }
+        .map(|c| (c, VisitOrigin::Planned))
+        .ok_or(PlanError::Exhausted)
     }
 }
 
@@ -154,7 +185,6 @@ pub struct GsTsp {
     policy: QueuePolicy,
     solver: ipp_tsp::Solver,
     queue: Vec<(Cell, Queued)>,
-    kv: Vec<f64>,
     dist: Vec<f64>,
 }
 
@@ -168,7 +198,6 @@ impl GsTsp {
             policy,
             solver,
             queue: Vec::new(),
-            kv: Vec::new(),
             dist: Vec::new(),
         }
     }
@@ -196,8 +225,7 @@ impl Planner for GsTsp {
         episode: &Episode<'_>,
         rng: &mut StdRng,
     ) -> Result<(Cell, VisitOrigin), PlanError> {
-        noisy_kv(episode, rng, &mut self.kv);
-        if let Some(c) = argmax(episode, &self.kv, |_| true)
+        if let Some(c) = noisy_argmax(episode, rng, |_| true)
             && !self.queue.iter().any(|(q, _)| *q == c)
         {
             self.queue.push((c, Queued::MaxKv));

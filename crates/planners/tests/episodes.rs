@@ -31,7 +31,7 @@ fn episodes_follow_the_protocol() {
     let truth = field();
     let planners: Vec<(&str, Box<dyn Planner>)> = vec![
         ("Rand", Box::new(Rand)),
-        ("GS", Box::new(GlobalSearch::default())),
+        ("GS", Box::new(GlobalSearch)),
         ("LS-1", Box::new(LocalSearch::new(1.0))),
         (
             "GS-TSP",
@@ -78,10 +78,10 @@ fn local_search_stays_within_its_radius_and_gs_goes_anywhere() {
         let hop = ((a.0 as f64 - b.0 as f64).powi(2) + (a.1 as f64 - b.1 as f64).powi(2)).sqrt();
         assert!(hop <= 3.0 + 1e-12, "LS hop {hop}");
     }
-    let gs = run(&mut GlobalSearch::default(), 5);
+    let gs = run(&mut GlobalSearch, 5);
     let ls = run(&mut LocalSearch::new(0.3), 5);
     assert!(gs[14].distance > ls[14].distance);
-    assert_eq!(gs, run(&mut GlobalSearch::default(), 5));
+    assert_eq!(gs, run(&mut GlobalSearch, 5));
 }
 
 #[test]

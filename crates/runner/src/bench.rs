@@ -70,3 +70,39 @@ pub fn krige(
     );
     Ok(())
 }
+
+/// `ipp bench episode`: a GS episode on one field, timed.
+pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> anyhow::Result<()> {
+    use ipp_planners::{EpisodeConfig, GlobalSearch, run_episode};
+    let (ds, _) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+    let truth = ds.field(field).ok_or_else(|| {
+        InputError(format!(
+            "--field {field}: {} has {} fields",
+            dataset.display(),
+            ds.len()
+        ))
+    })?;
+    if reps == 0 {
+        return Err(InputError("--reps: expected at least 1".to_string()).into());
+    }
+    let cfg = EpisodeConfig::default();
+    let mut times = Vec::with_capacity(reps);
+    let mut last = 0.0;
+    for rep in 0..reps {
+        let mut rng = StdRng::seed_from_u64(rep as u64);
+        let t = Instant::now();
+        let recs = run_episode(truth, ds.nx(), ds.ny(), &cfg, &mut GlobalSearch, &mut rng)?;
+        times.push(t.elapsed().as_secs_f64() * 1e6);
+        last = recs[recs.len() - 1].rmse;
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    println!(
+        "GS episode on field {field}, {reps} reps: median {median:.1} us (final RMSE of the last rep {last:.4})"
+    );
+    println!(
+        "{}",
+        serde_json::json!({"method": "GS", "field": field, "median_us": median})
+    );
+    Ok(())
+}

@@ -99,6 +99,19 @@ enum DatasetCommand {
 
 #[derive(Debug, Subcommand)]
 enum BenchCommand {
+    /// One GS episode (3 seeds + 12 GS samples, OK refitted after each) on
+    /// a dataset field, timed.
+    Episode {
+        /// Dataset folder.
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// Dataset instance.
+        #[arg(long, default_value_t = 0)]
+        field: usize,
+        /// Repetitions.
+        #[arg(long, default_value_t = 100)]
+        reps: usize,
+    },
     /// Fit + predict a 32x32 grid on N random points of a smooth field.
     Krige {
         /// Number of sample points (2..=1024).
@@ -142,6 +155,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
         },
         Command::Eval { config, out } => eval::run(&config, out.as_deref()),
+        Command::Bench {
+            what:
+                BenchCommand::Episode {
+                    dataset,
+                    field,
+                    reps,
+                },
+        } => bench::episode(&dataset, field, reps),
         Command::Bench {
             what:
                 BenchCommand::Krige {
