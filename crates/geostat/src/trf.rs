@@ -165,7 +165,7 @@ fn jacobi_svd(
     for (i, vi) in v.iter_mut().enumerate().take(n) {
         vi[i] = 1.0;
     }
-    for _sweep in 0..60 {
+    for _sweep in 0..30 {
         let mut off: f64 = 0.0;
         for p in 0..n {
             for q in p + 1..n {
@@ -176,7 +176,7 @@ fn jacobi_svd(
                     gamma += cols[p][r] * cols[q][r];
                 }
                 // Columns already orthogonal to working precision: no rotation.
-                if gamma.abs() <= EPS * (alpha * beta).sqrt() {
+                if gamma.abs() <= 4.0 * EPS * (alpha * beta).sqrt() {
                     continue;
                 }
                 off = off.max(gamma.abs() / (alpha * beta).sqrt());

@@ -254,6 +254,11 @@ impl<'a> Episode<'a> {
         self.visited[cell.1 * self.nx + cell.0]
     }
 
+    /// Visited flags, row-major (`y * nx + x`).
+    pub fn visited(&self) -> &[bool] {
+        &self.visited
+    }
+
     /// Current kriged mean, row-major.
     pub fn mean(&self) -> &[f64] {
         &self.pred.mean

@@ -52,13 +52,11 @@ pub fn noisy_argmax(
 ) -> Option<Cell> {
     let (nx, _) = episode.size();
     let var = episode.variance();
-    let candidate = |k: usize| {
-        let c = (k % nx, k / nx);
-        !episode.is_visited(c) && keep(c)
-    };
+    let visited = episode.visited();
+    // Candidates: unvisited cells passing `keep`, by row-major index.
     let mut top = f64::NEG_INFINITY;
-    for (k, &v) in var.iter().enumerate() {
-        if v > top && candidate(k) {
+    for (k, (&v, &seen)) in var.iter().zip(visited).enumerate() {
+        if !seen && v > top && keep((k % nx, k / nx)) {
             top = v;
         }
     }
@@ -68,8 +66,8 @@ pub fn noisy_argmax(
     let noise = Normal::new(0.0, KV_NOISE_SD).unwrap_or_else(|_| unreachable!());
     let floor = top - NOISE_BAND_SD * KV_NOISE_SD;
     let mut best: Option<(usize, f64)> = None;
-    for (k, &v) in var.iter().enumerate() {
-        if v < floor || !candidate(k) {
+    for (k, (&v, &seen)) in var.iter().zip(visited).enumerate() {
+        if seen || v < floor || !keep((k % nx, k / nx)) {
             continue;
         }
         let s = v + noise.sample(rng);

@@ -59,12 +59,12 @@ pub fn krige(
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    println!(
+    say!(
         "fit + predict 32x32, n = {points}, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
         times[0],
         times[times.len() - 1]
     );
-    println!(
+    say!(
         "{}",
         serde_json::json!({"points": points, "median_us": median})
     );
@@ -97,10 +97,10 @@ pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> anyhow::
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    println!(
+    say!(
         "GS episode on field {field}, {reps} reps: median {median:.1} us (final RMSE of the last rep {last:.4})"
     );
-    println!(
+    say!(
         "{}",
         serde_json::json!({"method": "GS", "field": field, "median_us": median})
     );

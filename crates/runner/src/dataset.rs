@@ -245,7 +245,7 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
     meta.sensors = positions.iter().map(|p| lab.to_cell(*p)).collect();
     ds.save(out, &mut meta).map_err(input)?;
     let t = FieldStats::of(ds.temperature());
-    println!(
+    say!(
         "{}: {n} instances of {} x {} cells, temperature {:.2}..{:.2} C, split {:?} ({} train / {} test)",
         out.display(),
         cfg.grid.nx,
@@ -334,7 +334,7 @@ pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
     });
     ds.save(out, &mut meta).map_err(input)?;
     let s = FieldStats::of(ds.temperature());
-    println!(
+    say!(
         "{}: {} synthetic fields of {} x {} cells, values {:.3}..{:.3}",
         out.display(),
         cfg.n,
@@ -362,7 +362,7 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
     } else {
         "test"
     };
-    println!(
+    say!(
         "{} instance {instance} ({split} in the {:?} split)",
         dir.display(),
         meta.split
@@ -370,7 +370,7 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
     for attr in &meta.attributes {
         if let Some(f) = ds.attribute_field(attr, instance) {
             let s = FieldStats::of(f);
-            println!(
+            say!(
                 "  {attr}: min {:.3}, max {:.3}, mean {:.3}, std {:.3} over {} x {} cells",
                 s.min,
                 s.max,
@@ -385,7 +385,7 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
         let field = ds.field(instance).unwrap_or_default();
         crate::plot::heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors)
             .with_context(|| format!("{}: cannot draw", png.display()))?;
-        println!("  heatmap: {}", png.display());
+        say!("  heatmap: {}", png.display());
     }
     Ok(())
 }

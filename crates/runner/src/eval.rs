@@ -295,11 +295,11 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
         &format!("field {fig_field}: ground truth and final predictions with paths (red: seeds)"),
         &panels,
     )?;
-    println!(
+    say!(
         "{}",
         std::fs::read_to_string(out.join("summary.md")).unwrap_or_default()
     );
-    println!(
+    say!(
         "{total} episodes in {wall:.2} s on {} threads; results in {}",
         rayon::current_num_threads(),
         out.display()

@@ -12,6 +12,20 @@
 //! Exit status: 0 on success, 2 for bad input (one line on stderr naming
 //! the file and the field), 1 for anything else.
 
+/// `println!` that ignores a closed stdout (`ipp ... | head`) instead of
+/// panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+// Kriging refits allocate a few dozen small buffers per sample; mimalloc
+// serves them several times faster than the system allocator.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod bench;
 mod dataset;
 mod eval;
