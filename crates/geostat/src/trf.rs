@@ -231,7 +231,7 @@ fn householder_r(cols: &mut [[f64; 2 * MAX_M]; 3], rows: usize, n: usize) -> usi
         }
         let alpha = if cols[j][j] > 0.0 { -norm } else { norm };
         // v = x - alpha e1, stored in a scratch copy.
-        let mut v = [0.0; 2 * MAX_M];
+        let mut v = [0.0; MAX_M + 3];
         v[j..rows].copy_from_slice(&cols[j][j..rows]);
         v[j] -= alpha;
         let vv: f64 = v[j..rows].iter().map(|x| x * x).sum();
@@ -518,6 +518,7 @@ pub(crate) fn trf(
         delta = 1.0;
     }
     let mut alpha = 0.0;
+    let mut cols = [[0.0; 2 * MAX_M]; 3];
     loop {
         let (v, dv) = cl_scaling(&x[..n], &g[..n], lb, ub);
         let g_norm = (0..n).map(|i| (g[i] * v[i]).abs()).fold(0.0, f64::max);
@@ -532,7 +533,9 @@ pub(crate) fn trf(
             diag_h[i] = g[i] * dv[i];
             g_h[i] = d[i] * g[i];
         }
-        let mut cols = [[0.0; 2 * MAX_M]; 3];
+        for col in cols.iter_mut().take(n) {
+            col[..m + n].fill(0.0);
+        }
         for r in 0..m {
             for i in 0..n {
                 jh[r][i] = jac[r][i] * d[i];
