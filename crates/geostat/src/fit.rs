@@ -28,7 +28,7 @@
 
 use crate::error::GeostatError;
 use crate::experimental::{DEFAULT_N_LAGS, ExperimentalVariogram};
-use crate::variogram::{ModelKind, Param, Variogram, gamma_and_grad};
+use crate::variogram::{ModelKind, Param, Variogram, gamma_and_grad, gamma_value};
 
 /// How to fit a variogram: which model, how many lag bins, which parameters
 /// to hold fixed.
@@ -376,7 +376,7 @@ fn cost_only(kind: ModelKind, x: &[f64; 3], lags: &[f64], sv: &[f64]) -> f64 {
     lags.iter()
         .zip(sv)
         .map(|(&lag, &s)| {
-            let r = gamma_and_grad(kind, x, lag).0 - s;
+            let r = gamma_value(kind, x, lag) - s;
             (1.0 + r * r).sqrt() - 1.0
         })
         .sum()

@@ -9,7 +9,7 @@
 //! Dimensions are tiny (at most 3 parameters), so the SVD of the augmented
 //! Jacobian is a one-sided Jacobi sweep on the stack.
 
-use crate::variogram::{ModelKind, gamma_and_grad};
+use crate::variogram::{ModelKind, gamma_value};
 
 const EPS: f64 = f64::EPSILON;
 const TOL: f64 = 1e-8;
@@ -33,7 +33,7 @@ impl Problem<'_> {
             p[a] = xf[i];
         }
         for ((o, &h), &s) in out.iter_mut().zip(self.lags).zip(self.sv) {
-            *o = gamma_and_grad(self.kind, &p, h).0 - s;
+            *o = gamma_value(self.kind, &p, h) - s;
         }
     }
 }

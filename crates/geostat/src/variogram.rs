@@ -414,6 +414,27 @@ impl Variogram {
     }
 }
 
+/// `gamma(h)` alone, with the arithmetic of [`gamma_and_grad`]'s value (the
+/// fit's finite differences call this).
+#[inline]
+pub(crate) fn gamma_value(kind: ModelKind, p: &[f64; 3], h: f64) -> f64 {
+    match kind {
+        ModelKind::Spherical => {
+            let (psill, range, nugget) = (p[0], p[1], p[2]);
+            if h <= range && range > 0.0 {
+                psill * ((3.0 * h) / (2.0 * range) - (h * h * h) / (2.0 * range * range * range))
+                    + nugget
+            } else {
+                psill + nugget
+            }
+        }
+        ModelKind::Exponential | ModelKind::Gaussian | ModelKind::Linear => {
+            gamma_and_grad(kind, p, h).0
+        }
+        ModelKind::Power => p[0] * h.powf(p[1]) + p[2],
+    }
+}
+
 /// `gamma(h)` and its gradient with respect to the parameters (PyKrige's
 /// order), for the least-squares fit.
 pub(crate) fn gamma_and_grad(kind: ModelKind, p: &[f64; 3], h: f64) -> (f64, [f64; 3]) {
