@@ -306,3 +306,75 @@ pub fn paths(
         Ok(())
     })
 }
+
+/// A field as a viridis heatmap (row 0 at the top) with a titled colour bar
+/// and `sensors` (cell coordinates) as white dots.
+pub fn field_heatmap(
+    path: &Path,
+    field: &[f64],
+    nx: usize,
+    ny: usize,
+    sensors: &[[f64; 2]],
+    title: &str,
+    unit: &str,
+) -> Result<(), EvalError> {
+    const CELL: u32 = 16;
+    let (lo, hi) = field
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let (ox, oy) = (12i32, 34i32);
+    let w = 12 * 3 + CELL * nx as u32 + 24 + 70;
+    let h = oy as u32 + CELL * ny as u32 + 12;
+    atomic_png(path, (w, h), |root| {
+        root.draw(&Text::new(
+            title.to_string(),
+            (12, 8),
+            ("sans-serif", 16).into_font(),
+        ))?;
+        let colour = |v: f64| ViridisRGB::get_color_normalized(((v - lo) / span) as f32, 0.0, 1.0);
+        for y in 0..ny {
+            for x in 0..nx {
+                let (x0, y0) = (ox + (CELL * x as u32) as i32, oy + (CELL * y as u32) as i32);
+                root.draw(&Rectangle::new(
+                    [(x0, y0), (x0 + CELL as i32, y0 + CELL as i32)],
+                    colour(field[y * nx + x]).filled(),
+                ))?;
+            }
+        }
+        for s in sensors {
+            let cx = ox as f64 + (s[0] + 0.5) * CELL as f64;
+            let cy = oy as f64 + (s[1] + 0.5) * CELL as f64;
+            root.draw(&Circle::new((cx as i32, cy as i32), 4, WHITE.filled()))?;
+            root.draw(&Circle::new(
+                (cx as i32, cy as i32),
+                4,
+                BLACK.stroke_width(1),
+            ))?;
+        }
+        let bx = ox + (CELL * nx as u32) as i32 + 12;
+        let bh = CELL * ny as u32;
+        for i in 0..bh {
+            let v = lo + span * (1.0 - i as f64 / (bh - 1).max(1) as f64);
+            let y = oy + i as i32;
+            root.draw(&Rectangle::new(
+                [(bx, y), (bx + 24, y + 1)],
+                colour(v).filled(),
+            ))?;
+        }
+        let label = ("sans-serif", 13).into_font();
+        root.draw(&Text::new(
+            format!("{hi:.1} {unit}"),
+            (bx + 28, oy),
+            label.clone(),
+        ))?;
+        root.draw(&Text::new(
+            format!("{lo:.1} {unit}"),
+            (bx + 28, oy + bh as i32 - 14),
+            label,
+        ))?;
+        Ok(())
+    })
+}

@@ -383,7 +383,14 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
     }
     if let Some(png) = png {
         let field = ds.field(instance).unwrap_or_default();
-        crate::plot::heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors)
+        let s = FieldStats::of(field);
+        let title = format!(
+            "{} instance {instance}: temperature, mean {:.2}, std {:.2} (dots: sensors)",
+            dir.display(),
+            s.mean,
+            s.std
+        );
+        ipp_eval::plots::field_heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors, &title, "")
             .with_context(|| format!("{}: cannot draw", png.display()))?;
         say!("  heatmap: {}", png.display());
     }

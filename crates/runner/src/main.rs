@@ -30,7 +30,6 @@ mod bench;
 mod dataset;
 mod eval;
 mod krige;
-mod plot;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
