@@ -298,34 +298,48 @@ pub fn two_opt(p: &Problem<'_>, initial: Vec<usize>) -> Vec<usize> {
 }
 
 /// Or-opt local search: moves segments of 1 to 3 consecutive nodes (either
-/// way round) to a better place, while that shortens the path.
+/// way round) to a better place, while that shortens the path (first
+/// improvement). Moves are scored by their cost change and applied in
+/// place, so the scan allocates nothing.
 pub fn or_opt(p: &Problem<'_>, initial: Vec<usize>) -> Vec<usize> {
     let mut path = initial;
+    let n = path.len();
     let r = p.movable();
     let mut improved = true;
     while improved {
         improved = false;
         'scan: for len in 1..=3usize {
             for i in r.clone() {
-                if i + len > r.end {
+                let j = i + len; // segment is path[i..j]
+                if j > r.end {
                     break;
                 }
-                let base = path_cost(p, &path);
-                let seg: Vec<usize> = path[i..i + len].to_vec();
-                let mut rest = path.clone();
-                rest.drain(i..i + len);
-                // Insert positions: after rest[k], k in 0..; keep a fixed end last.
-                let last_slot = rest.len() - usize::from(p.end.is_some());
-                for k in 1..=last_slot {
+                let (a, s0, s1) = (path[i - 1], path[i], path[j - 1]);
+                let b = (j < n).then(|| path[j]);
+                let removed =
+                    p.d(a, s0) + b.map_or(0.0, |b| p.d(s1, b)) - b.map_or(0.0, |b| p.d(a, b));
+                // Insert after path[k], k outside the segment and not i - 1;
+                // never after a fixed end.
+                let last_k = n - 1 - usize::from(p.end.is_some());
+                for k in (0..=last_k).filter(|&k| k + 1 < i || k >= j) {
+                    let u = path[k];
+                    let v = (k + 1 < n).then(|| path[k + 1]);
                     for rev in [false, true] {
-                        let mut cand = rest.clone();
-                        let mut s = seg.clone();
-                        if rev {
-                            s.reverse();
-                        }
-                        cand.splice(k..k, s);
-                        if path_cost(p, &cand) < base - 1e-12 {
-                            path = cand;
+                        let (f, l) = if rev { (s1, s0) } else { (s0, s1) };
+                        let added =
+                            p.d(u, f) + v.map_or(0.0, |v| p.d(l, v)) - v.map_or(0.0, |v| p.d(u, v));
+                        if added - removed < -1e-12 {
+                            if k >= j {
+                                path[i..=k].rotate_left(len);
+                                if rev {
+                                    path[k + 1 - len..=k].reverse();
+                                }
+                            } else {
+                                path[k + 1..j].rotate_right(len);
+                                if rev {
+                                    path[k + 1..k + 1 + len].reverse();
+                                }
+                            }
                             improved = true;
                             break 'scan;
                         }
