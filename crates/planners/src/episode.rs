@@ -90,8 +90,9 @@ pub struct StepRecord {
     pub origin: VisitOrigin,
 }
 
-/// An episode in progress.
-#[derive(Debug)]
+/// An episode in progress. Cloning one is cheap (a few kilobytes), which
+/// is how "what if another planner had been chosen" is answered.
+#[derive(Clone, Debug)]
 pub struct Episode<'a> {
     truth: &'a [f64],
     nx: usize,

@@ -30,7 +30,7 @@
 mod episode;
 mod planners;
 
-pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin};
+pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin, dist};
 pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
     noisy_argmax, noisy_kv,

@@ -78,6 +78,27 @@ pub fn noisy_argmax(
     best.map(|(k, _)| (k % nx, k / nx))
 }
 
+/// The unvisited cell passing `keep` with the largest `scores` (row-major;
+/// e.g. KV plus a noise field shared by several planners); lowest index on
+/// exact ties.
+pub fn argmax_scores(
+    episode: &Episode<'_>,
+    scores: &[f64],
+    keep: impl Fn(Cell) -> bool,
+) -> Option<Cell> {
+    let (nx, _) = episode.size();
+    let mut best: Option<(usize, f64)> = None;
+    for (k, (&s, &seen)) in scores.iter().zip(episode.visited()).enumerate() {
+        if seen || !keep((k % nx, k / nx)) {
+            continue;
+        }
+        if best.is_none_or(|(_, b)| s > b) {
+            best = Some((k, s));
+        }
+    }
+    best.map(|(k, _)| (k % nx, k / nx))
+}
+
 /// Rand: a uniformly random unvisited cell.
 #[derive(Clone, Debug, Default)]
 pub struct Rand;
@@ -134,6 +155,21 @@ impl LocalSearch {
     /// LS-R with radius `10 r` cells.
     pub fn new(r: f64) -> Self {
         LocalSearch { radius: 10.0 * r }
+    }
+
+    /// The radius in cells.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// LS-R's choice given noisy scores for every cell (see
+    /// [`argmax_scores`]), with the same fallback to the whole field when
+    /// nothing unvisited is within the radius.
+    pub fn choose(&self, episode: &Episode<'_>, scores: &[f64]) -> Option<Cell> {
+        let robot = episode.robot();
+        let r = self.radius;
+        argmax_scores(episode, scores, |c| dist(robot, c) <= r)
+            .or_else(|| argmax_scores(episode, scores, |_| true))
     }
 }
 

@@ -106,3 +106,82 @@ pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> anyhow::
     );
     Ok(())
 }
+
+/// `ipp bench reward-ablation`.
+pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result<()> {
+    use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
+    use ipp_rl::Env;
+    use rand::RngExt;
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+    let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
+    // A huge C so that no step errors: the RMSEs are what is measured.
+    let cfg = |normalise| IppEnvConfig {
+        episode: ipp_planners::EpisodeConfig::default(),
+        actions: vec![3.0, 2.0, 1.0],
+        reward: RewardConfig {
+            c: 1e9,
+            beta: 1.0,
+            normalise,
+        },
+    };
+    let mut rows = Vec::new();
+    for normalise in [true, false] {
+        let mut rho = Vec::new();
+        let mut t_frac = Vec::new();
+        for (i, f) in fields.iter().enumerate() {
+            let mut env = IppEnv::new(vec![*f], ds.nx(), ds.ny(), cfg(normalise))?;
+            for run in 0..runs {
+                let mut rng =
+                    StdRng::seed_from_u64(ipp_planners::stream_seed(0, "ablation", i, run));
+                env.reset(rng.random())?;
+                loop {
+                    let s = env.step(rng.random_range(0..3))?;
+                    let info = env.last_step().map(|l| l.rho).unwrap_or(f64::NAN);
+                    rho.push(info);
+                    t_frac.push(f64::from(s.observation.scalars[0]));
+                    if s.terminated {
+                        break;
+                    }
+                }
+            }
+        }
+        rows.push((normalise, rho, t_frac));
+    }
+    say!(
+        "RMSE after each decision, random LS-3/LS-2/LS-1 actions, {} train fields x {runs} runs:",
+        fields.len()
+    );
+    for (normalise, rho, t) in &rows {
+        let mut sorted = rho.clone();
+        sorted.sort_by(f64::total_cmp);
+        let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p) as usize];
+        say!(
+            "  {}: median {:.3}, 99th pct {:.3}, max {:.3}",
+            if *normalise {
+                "RMSE / RMSE after seeds"
+            } else {
+                "raw RMSE (C)"
+            },
+            q(0.5),
+            q(0.99),
+            q(1.0)
+        );
+        for c in [1.0, 1.25, 1.5, 2.0, 3.0] {
+            let bad = rho.iter().filter(|&&r| c - r <= 0.0).count();
+            let beta = 4.0 * std::f64::consts::E;
+            let rewards: Vec<f64> = rho
+                .iter()
+                .zip(t)
+                .filter(|(r, _)| c - **r > 0.0)
+                .map(|(r, t)| t / (c - r).powf(beta))
+                .collect();
+            let lo = rewards.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = rewards.iter().copied().fold(0.0, f64::max);
+            say!(
+                "    C = {c:<4}: C - RMSE <= 0 on {bad} of {} steps; |r| from {lo:.3e} to {hi:.3e}",
+                rho.len()
+            );
+        }
+    }
+    Ok(())
+}

@@ -112,6 +112,17 @@ enum DatasetCommand {
 
 #[derive(Debug, Subcommand)]
 enum BenchCommand {
+    /// The reward's C ablation: normalised and raw RMSE after every RL
+    /// decision under random LS-3/LS-2/LS-1 actions on the train fields,
+    /// and for candidate C the share of steps where C - RMSE <= 0.
+    RewardAblation {
+        /// Dataset folder (its default split's train fields are used).
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// Episodes per train field.
+        #[arg(long, default_value_t = 2)]
+        runs: usize,
+    },
     /// One GS episode (3 seeds + 12 GS samples, OK refitted after each) on
     /// a dataset field, timed.
     Episode {
@@ -168,6 +179,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
         },
         Command::Eval { config, out } => eval::run(&config, out.as_deref()),
+        Command::Bench {
+            what: BenchCommand::RewardAblation { dataset, runs },
+        } => bench::reward_ablation(&dataset, runs),
         Command::Bench {
             what:
                 BenchCommand::Episode {

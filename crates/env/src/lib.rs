@@ -1,0 +1,292 @@
+//! `ipp-env`: the paper's RL task as an [`ipp_rl::Env`].
+//!
+//! This crate's one job is the planner-selection environment. It sits above
+//! `ipp-planners` (it drives their [`Episode`]) and implements the
+//! `ipp-rl` trait, so a learner sees observations, actions and rewards and
+//! nothing of kriging.
+//!
+//! * **Episode.** `reset(seed)` draws a field uniformly from the fields it
+//!   was given (the train split, or a validation subset of it; never test)
+//!   and samples the seeds. A decision is taken at every planned sample
+//!   t = seeds+1 .. T (4..15 with the defaults); the episode terminates
+//!   after sample T.
+//! * **Actions.** A list of LS-R planners, e.g. RL-21 = {LS-2, LS-1}.
+//! * **Observation.** Three 32 x 32 planes and one scalar:
+//!   the kriged mean M standardised over the map (`(M - mean(M)) /
+//!   max(std(M), 1e-6)`), the kriging variance V scaled to its maximum
+//!   (`V / max(V)`, so 0 at samples and 1 at the most uncertain cell), the
+//!   robot's position one-hot, and `t' = t / T` with t the samples so far.
+//! * **Reward** (the paper's hallucination reward). After the chosen action
+//!   a, every other action b is tried on a copy of the episode, all with
+//!   the same step's KV noise field, and
+//!   `Delta = min_b RMSE_b - RMSE_a`,
+//!   `r = t' / (C - rho_a)^beta * sgn(Delta)`, `sgn(0) = 1`, with
+//!   `beta = 4e` (our reading of the paper's "4e") and `rho` the RMSE,
+//!   divided by the RMSE after the seeds when `normalise` is on. A reward
+//!   that would be NaN or infinite, or a non-positive `C - rho`, is an
+//!   error, never a silent value.
+//!
+//! **Choice of C** (`ipp bench reward-ablation`: random LS-3/LS-2/LS-1
+//! actions, 120 train fields x 2 runs, 2880 decisions). The paper's C = 1 on
+//! raw RMSE is undefined on 830 of them (RMSE after the seeds averages 1.7
+//! C); raw RMSE reaches 5.6 C, so no small C fixes it. RMSE divided by the
+//! RMSE after the seeds has median 0.60, 99th percentile 1.20 and maximum
+//! 1.90: C = 1.5 (the Python port's) is still undefined on 3 steps and its
+//! rewards span 3e-2..2e27; C = 2 on none seen but spans 8e-4..2e10;
+//! C = 3 on none, with rewards 7e-6..0.12. The default is therefore
+//! normalised RMSE with C = 3.
+
+use ipp_planners::{Episode, EpisodeConfig, LocalSearch, VisitOrigin, noisy_kv};
+use ipp_rl::{Env, EnvError, Observation, Step};
+use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+/// Reward settings.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct RewardConfig {
+    /// C in `t' / (C - rho)^beta`.
+    pub c: f64,
+    /// beta.
+    pub beta: f64,
+    /// Divide RMSE by the RMSE after the seeds (per field).
+    pub normalise: bool,
+}
+
+impl Default for RewardConfig {
+    /// `C = 3`, `beta = 4e`, normalised RMSE (see the crate docs for the
+    /// ablation behind C).
+    fn default() -> Self {
+        RewardConfig {
+            c: 3.0,
+            beta: 4.0 * std::f64::consts::E,
+            normalise: true,
+        }
+    }
+}
+
+/// The reward for RMSE `taken` against the alternatives' RMSEs `others`
+/// (already normalised if the config says so), at progress `t_frac`.
+///
+/// ```
+/// use ipp_env::{RewardConfig, reward};
+/// let cfg = RewardConfig { c: 1.5, beta: 2.0, normalise: true };
+/// // Better than the alternative: positive; worse: negative; a tie: positive.
+/// assert!((reward(0.5, 0.5, &[0.6], &cfg).unwrap() - 0.5).abs() < 1e-12);
+/// assert!(reward(0.5, 0.5, &[0.4], &cfg).unwrap() < 0.0);
+/// assert!(reward(0.5, 0.5, &[0.5], &cfg).unwrap() > 0.0);
+/// assert!(reward(0.5, 1.6, &[0.4], &cfg).is_err());
+/// ```
+pub fn reward(
+    t_frac: f64,
+    taken: f64,
+    others: &[f64],
+    cfg: &RewardConfig,
+) -> Result<f64, EnvError> {
+    let delta = others.iter().copied().fold(f64::INFINITY, f64::min) - taken;
+    let delta = if delta.is_finite() { delta } else { 0.0 };
+    let sign = if delta >= 0.0 { 1.0 } else { -1.0 };
+    let gap = cfg.c - taken;
+    if gap.is_nan() || gap <= 0.0 {
+        return Err(EnvError::Failed(format!(
+            "reward undefined: C - RMSE = {} - {taken} = {gap} is not positive",
+            cfg.c
+        )));
+    }
+    let r = t_frac / gap.powf(cfg.beta) * sign;
+    if !r.is_finite() {
+        return Err(EnvError::Failed(format!(
+            "reward is {r} (t' = {t_frac}, RMSE = {taken})"
+        )));
+    }
+    Ok(r)
+}
+
+/// The environment's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IppEnvConfig {
+    /// Budget and seeds.
+    pub episode: EpisodeConfig,
+    /// The actions, as LS radii R (radius 10 R cells).
+    pub actions: Vec<f64>,
+    /// Reward settings.
+    pub reward: RewardConfig,
+}
+
+/// What happened at the last step, for logs and figures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepInfo {
+    /// RMSE after each action's sample (the taken one included).
+    pub rmse: Vec<f64>,
+    /// The taken action's RMSE, normalised if configured.
+    pub rho: f64,
+    /// Delta.
+    pub delta: f64,
+    /// Field index (into the fields given).
+    pub field: usize,
+}
+
+/// The planner-selection environment over a set of fields.
+pub struct IppEnv<'a> {
+    fields: Vec<&'a [f64]>,
+    nx: usize,
+    ny: usize,
+    cfg: IppEnvConfig,
+    planners: Vec<LocalSearch>,
+    state: Option<(Episode<'a>, f64, usize)>,
+    rng: StdRng,
+    kv: Vec<f64>,
+    last: Option<StepInfo>,
+}
+
+impl<'a> IppEnv<'a> {
+    /// An environment over `fields` (row-major, `nx * ny` each).
+    pub fn new(
+        fields: Vec<&'a [f64]>,
+        nx: usize,
+        ny: usize,
+        cfg: IppEnvConfig,
+    ) -> Result<Self, EnvError> {
+        if fields.is_empty() {
+            return Err(EnvError::Failed("no fields".into()));
+        }
+        if cfg.actions.is_empty() || cfg.actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
+        }
+        if !(cfg.reward.c.is_finite() && cfg.reward.beta.is_finite() && cfg.reward.beta > 0.0) {
+            return Err(EnvError::Failed(
+                "reward: C and beta must be finite, beta > 0".into(),
+            ));
+        }
+        Ok(IppEnv {
+            planners: cfg.actions.iter().map(|&r| LocalSearch::new(r)).collect(),
+            fields,
+            nx,
+            ny,
+            cfg,
+            state: None,
+            rng: StdRng::seed_from_u64(0),
+            kv: Vec::new(),
+            last: None,
+        })
+    }
+
+    /// The running episode, if any.
+    pub fn episode(&self) -> Option<&Episode<'a>> {
+        self.state.as_ref().map(|s| &s.0)
+    }
+
+    /// Details of the last step.
+    pub fn last_step(&self) -> Option<&StepInfo> {
+        self.last.as_ref()
+    }
+
+    fn observe(&self, ep: &Episode<'_>) -> Observation {
+        let cells = self.nx * self.ny;
+        let mut planes = vec![0.0f32; 3 * cells];
+        let m = ep.mean();
+        let mean = m.iter().sum::<f64>() / cells as f64;
+        let sd = (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / cells as f64)
+            .sqrt()
+            .max(1e-6);
+        let vmax = ep.variance().iter().copied().fold(0.0, f64::max).max(1e-12);
+        for k in 0..cells {
+            planes[k] = ((m[k] - mean) / sd) as f32;
+            planes[cells + k] = (ep.variance()[k].max(0.0) / vmax) as f32;
+        }
+        let (x, y) = ep.robot();
+        planes[2 * cells + y * self.nx + x] = 1.0;
+        Observation {
+            channels: 3,
+            height: self.ny,
+            width: self.nx,
+            planes,
+            scalars: vec![(ep.samples() as f64 / self.cfg.episode.budget as f64) as f32],
+        }
+    }
+}
+
+impl Env for IppEnv<'_> {
+    fn n_actions(&self) -> usize {
+        self.planners.len()
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
+        self.rng = StdRng::seed_from_u64(seed);
+        let field = self.rng.random_range(0..self.fields.len());
+        let ep = Episode::new(self.fields[field], self.nx, self.ny, &self.cfg.episode)
+            .map_err(|e| EnvError::Failed(e.to_string()))?;
+        let rmse0 = ep.records().last().map_or(1.0, |r| r.rmse);
+        let obs = self.observe(&ep);
+        self.state = Some((ep, rmse0, field));
+        self.last = None;
+        Ok(obs)
+    }
+
+    fn step(&mut self, action: usize) -> Result<Step, EnvError> {
+        let n = self.planners.len();
+        if action >= n {
+            return Err(EnvError::BadAction { action, n });
+        }
+        let Some((ep, rmse0, field)) = self.state.take() else {
+            return Err(EnvError::NotRunning);
+        };
+        // One noise field per step, shared by every hypothetical action.
+        noisy_kv(&ep, &mut self.rng, &mut self.kv);
+        let mut outcomes: Vec<(ipp_planners::Cell, Option<Episode<'_>>)> = Vec::with_capacity(n);
+        let mut rmse = vec![0.0; n];
+        for (b, planner) in self.planners.iter().enumerate() {
+            let cell = planner
+                .choose(&ep, &self.kv)
+                .ok_or_else(|| EnvError::Failed("no unvisited cell left".into()))?;
+            if let Some(prev) = outcomes.iter().position(|(c, _)| *c == cell) {
+                rmse[b] = rmse[prev];
+                outcomes.push((cell, None));
+                continue;
+            }
+            let mut next = ep.clone();
+            next.sample(cell, VisitOrigin::Planned)
+                .map_err(|e| EnvError::Failed(e.to_string()))?;
+            rmse[b] = next.records().last().map_or(f64::NAN, |r| r.rmse);
+            outcomes.push((cell, Some(next)));
+        }
+        let scale = if self.cfg.reward.normalise {
+            rmse0.max(1e-12)
+        } else {
+            1.0
+        };
+        let rho: Vec<f64> = rmse.iter().map(|r| r / scale).collect();
+        let others: Vec<f64> = (0..n).filter(|&b| b != action).map(|b| rho[b]).collect();
+        // The taken action's episode: its own copy, or the copy of the first
+        // action that chose the same cell.
+        let cell = outcomes[action].0;
+        let owner = outcomes
+            .iter()
+            .position(|(c, e)| *c == cell && e.is_some())
+            .unwrap_or(action);
+        let next = outcomes
+            .swap_remove(owner)
+            .1
+            .ok_or_else(|| EnvError::Failed("internal: missing episode copy".into()))?;
+        let t_frac = next.samples() as f64 / self.cfg.episode.budget as f64;
+        let r = reward(t_frac, rho[action], &others, &self.cfg.reward).map_err(|e| {
+            EnvError::Failed(format!("field {field}, sample {}: {e}", next.samples()))
+        })?;
+        let delta = others.iter().copied().fold(f64::INFINITY, f64::min) - rho[action];
+        self.last = Some(StepInfo {
+            rmse,
+            rho: rho[action],
+            delta: if delta.is_finite() { delta } else { 0.0 },
+            field,
+        });
+        let obs = self.observe(&next);
+        let terminated = next.done();
+        if !terminated {
+            self.state = Some((next, rmse0, field));
+        }
+        Ok(Step {
+            observation: obs,
+            reward: r,
+            terminated,
+            truncated: false,
+        })
+    }
+}
