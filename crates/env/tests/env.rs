@@ -69,7 +69,7 @@ fn observation_and_episode_protocol() {
     assert!(mean.abs() < 1e-4, "M standardised");
     let v = obs.plane(1);
     assert!(v.iter().all(|&x| (0.0..=1.0).contains(&x)));
-    assert!(v.iter().any(|&x| x == 1.0));
+    assert!(v.contains(&1.0));
     assert_eq!(v[3 * 32 + 3], 0.0, "no variance at a sample");
     let p = obs.plane(2);
     assert_eq!(p.iter().sum::<f32>(), 1.0);
