@@ -33,7 +33,7 @@ mod planners;
 pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin, dist};
 pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
-    noisy_argmax, noisy_kv,
+    argmax_scores, noisy_argmax, noisy_kv,
 };
 
 /// A seed for the random stream of (method, field, run), independent of

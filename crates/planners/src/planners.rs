@@ -163,7 +163,7 @@ impl LocalSearch {
     }
 
     /// LS-R's choice given noisy scores for every cell (see
-    /// [`argmax_scores`]), with the same fallback to the whole field when
+    /// [`crate::argmax_scores`]), with the same fallback to the whole field when
     /// nothing unvisited is within the radius.
     pub fn choose(&self, episode: &Episode<'_>, scores: &[f64]) -> Option<Cell> {
         let robot = episode.robot();

@@ -37,7 +37,7 @@ pub struct EvalConfig {
     /// Samples per episode, seeds included (default 15).
     #[serde(default = "default_budget")]
     pub budget: usize,
-    /// Seed cells (default [[1,1],[2,2],[3,3]]).
+    /// Seed cells (default `[[1, 1], [2, 2], [3, 3]]`).
     #[serde(default = "default_seeds")]
     pub seeds: Vec<[usize; 2]>,
     /// The field drawn in fig2_paths.png (a dataset instance; default the

@@ -65,7 +65,7 @@ enum Command {
         /// TOML config (e.g. configs/baselines.toml).
         #[arg(long)]
         config: PathBuf,
-        /// Output folder (default results/<config name>/).
+        /// Output folder (default `results/<config name>/`).
         #[arg(long)]
         out: Option<PathBuf>,
     },
