@@ -1,0 +1,112 @@
+//! The Q-network.
+
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
+use burn::nn::{LeakyRelu, LeakyReluConfig, Linear, LinearConfig, PaddingConfig2d};
+use burn::prelude::*;
+
+/// Shape and widths of the Q-network.
+///
+/// The paper's network: `conv = [64, 128, 256, 256]` (3x3 convolutions,
+/// each followed by LeakyReLU and 2x2 max pooling, 32 -> 2, so 1024
+/// features), the scalar through `Linear(1, 8)` + LeakyReLU, both
+/// concatenated into `Linear(1032, 1024)` + LeakyReLU and `Linear(1024,
+/// |A|)`. With `conv` empty the planes are flattened directly (tiny test
+/// networks, non-image observations).
+#[derive(Clone, Debug, PartialEq)]
+pub struct QNetConfig {
+    /// Input planes.
+    pub channels: usize,
+    /// Plane height.
+    pub height: usize,
+    /// Plane width.
+    pub width: usize,
+    /// Scalar features.
+    pub scalars: usize,
+    /// Convolution widths (each halves the planes by pooling).
+    pub conv: Vec<usize>,
+    /// Width of the scalar branch (the paper's 8).
+    pub scalar_width: usize,
+    /// Width of the hidden layer (the paper's 1024).
+    pub hidden: usize,
+    /// Actions.
+    pub actions: usize,
+}
+
+impl QNetConfig {
+    /// The paper's network for `channels x 32 x 32` planes, one scalar and
+    /// `actions` actions.
+    pub fn paper(channels: usize, actions: usize) -> Self {
+        QNetConfig {
+            channels,
+            height: 32,
+            width: 32,
+            scalars: 1,
+            conv: vec![64, 128, 256, 256],
+            scalar_width: 8,
+            hidden: 1024,
+            actions,
+        }
+    }
+
+    fn features(&self) -> usize {
+        if self.conv.is_empty() {
+            return self.channels * self.height * self.width;
+        }
+        let shrink = 1usize << self.conv.len();
+        self.conv[self.conv.len() - 1]
+            * (self.height / shrink).max(1)
+            * (self.width / shrink).max(1)
+    }
+
+    /// Builds the network on `device` (weights from burn's RNG: seed the
+    /// device first).
+    pub fn init(&self, device: &Device) -> QNet {
+        let mut convs = Vec::new();
+        let mut c_in = self.channels;
+        for &c in &self.conv {
+            convs.push(
+                Conv2dConfig::new([c_in, c], [3, 3])
+                    .with_padding(PaddingConfig2d::Same)
+                    .init(device),
+            );
+            c_in = c;
+        }
+        QNet {
+            convs,
+            pool: MaxPool2dConfig::new([2, 2]).init(),
+            act: LeakyReluConfig::new().init(),
+            scalar: LinearConfig::new(self.scalars.max(1), self.scalar_width).init(device),
+            hidden: LinearConfig::new(self.features() + self.scalar_width, self.hidden)
+                .init(device),
+            out: LinearConfig::new(self.hidden, self.actions).init(device),
+        }
+    }
+}
+
+/// The Q-network: Q(s, .) for a batch of observations.
+#[derive(Module, Debug)]
+pub struct QNet {
+    convs: Vec<Conv2d>,
+    pool: MaxPool2d,
+    act: LeakyRelu,
+    scalar: Linear,
+    hidden: Linear,
+    out: Linear,
+}
+
+impl QNet {
+    /// `planes` `[B, C, H, W]`, `scalars` `[B, S]` -> `[B, actions]`.
+    pub fn forward(&self, planes: Tensor<4>, scalars: Tensor<2>) -> Tensor<2> {
+        let mut x = planes;
+        for conv in &self.convs {
+            x = self.pool.forward(self.act.forward(conv.forward(x)));
+        }
+        let x: Tensor<2> = x.flatten(1, 3);
+        let s = self.act.forward(self.scalar.forward(scalars));
+        let h = self
+            .act
+            .forward(self.hidden.forward(Tensor::cat(vec![x, s], 1)));
+        self.out.forward(h)
+    }
+}
