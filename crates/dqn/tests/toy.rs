@@ -86,8 +86,14 @@ fn conv_network_shapes() {
     };
     let device = Device::flex();
     let q = net.init(&device);
-    let out = q.forward(Tensor::zeros([2, 3, 32, 32], &device), Tensor::zeros([2, 1], &device));
+    let out = q.forward(
+        Tensor::zeros([2, 3, 32, 32], &device),
+        Tensor::zeros([2, 1], &device),
+    );
     assert_eq!(out.dims(), [2, 3]);
     let paper = QNetConfig::paper(3, 2);
-    assert_eq!((paper.conv.clone(), paper.hidden, paper.scalar_width), (vec![64, 128, 256, 256], 1024, 8));
+    assert_eq!(
+        (paper.conv.clone(), paper.hidden, paper.scalar_width),
+        (vec![64, 128, 256, 256], 1024, 8)
+    );
 }
