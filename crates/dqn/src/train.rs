@@ -280,6 +280,28 @@ impl Dqn {
         Ok(())
     }
 
+    /// Stores a transition (both observations) in the replay buffer, for
+    /// callers that drive the environment themselves.
+    pub fn remember(
+        &mut self,
+        obs: &Observation,
+        action: usize,
+        reward: f64,
+        next: &Observation,
+        done: bool,
+    ) {
+        let a = self.replay.push_obs(obs.clone());
+        let b = self.replay.push_obs(next.clone());
+        self.replay.push(a, action, reward, b, done);
+    }
+
+    /// One gradient step on a minibatch from the replay buffer (with the
+    /// target network's forward); `None` while the buffer holds fewer than
+    /// a batch. Returns the loss.
+    pub fn gradient_step(&mut self) -> Result<Option<f64>, DqnError> {
+        self.train_step()
+    }
+
     /// One gradient step on a minibatch; `None` while the buffer is smaller
     /// than a batch.
     fn train_step(&mut self) -> Result<Option<f64>, DqnError> {

@@ -185,3 +185,73 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
     }
     Ok(())
 }
+
+/// `ipp bench dqn`.
+pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> anyhow::Result<()> {
+    use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
+    use ipp_rl::Env;
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+    let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
+    let mut env = IppEnv::new(
+        fields,
+        ds.nx(),
+        ds.ny(),
+        IppEnvConfig {
+            episode: ipp_planners::EpisodeConfig::default(),
+            actions: vec![2.0, 1.0],
+            reward: RewardConfig::default(),
+        },
+    )?;
+    let net = ipp_dqn::QNetConfig::paper(3, 2);
+    let cfg = ipp_dqn::DqnConfig {
+        buffer_size: 10_000,
+        ..ipp_dqn::DqnConfig::default()
+    };
+    let mut agent = ipp_dqn::Dqn::new(net, cfg, burn::prelude::Device::flex());
+    let mut obs = env.reset(1)?;
+    let mut act_time = 0.0;
+    let t0 = Instant::now();
+    for k in 0..env_steps.max(1) {
+        let ta = Instant::now();
+        let a = agent.act(&obs, 0.0)?;
+        act_time += ta.elapsed().as_secs_f64();
+        let s = env.step(a)?;
+        agent.remember(&obs, a, s.reward, &s.observation, s.terminated);
+        obs = if s.terminated {
+            env.reset(2 + k as u64)?
+        } else {
+            s.observation
+        };
+    }
+    let env_s = t0.elapsed().as_secs_f64() / env_steps.max(1) as f64;
+    let act_us = act_time / env_steps.max(1) as f64 * 1e6;
+    // Enough transitions for a batch of 32.
+    while agent.replay().len() < 32 {
+        let a = agent.act(&obs, 1.0)?;
+        let s = env.step(a)?;
+        agent.remember(&obs, a, s.reward, &s.observation, s.terminated);
+        obs = if s.terminated {
+            env.reset(99)?
+        } else {
+            s.observation
+        };
+    }
+    agent.gradient_step()?; // warm-up
+    let t1 = Instant::now();
+    for _ in 0..train_steps.max(1) {
+        agent.gradient_step()?;
+    }
+    let train_s = t1.elapsed().as_secs_f64() / train_steps.max(1) as f64;
+    say!(
+        "paper network, flex backend, {} threads: env step {:.1} ms (act {:.2} ms), train step {:.1} ms",
+        rayon::current_num_threads(),
+        env_s * 1e3,
+        act_us / 1e3,
+        train_s * 1e3
+    );
+    say!(
+        "{}",
+        serde_json::json!({"env_steps_per_s": 1.0 / env_s, "train_steps_per_s": 1.0 / train_s, "act_us": act_us})
+    );
+    Ok(())
+}

@@ -112,6 +112,20 @@ enum DatasetCommand {
 
 #[derive(Debug, Subcommand)]
 enum BenchCommand {
+    /// DQN speed with the paper's network on the IPP environment (RL-21):
+    /// env steps (acting at batch 1 + the step with every hypothetical
+    /// fit), batch-32 train steps, acting alone.
+    Dqn {
+        /// Dataset folder (train fields).
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// Environment steps to time.
+        #[arg(long, default_value_t = 48)]
+        env_steps: usize,
+        /// Train steps to time.
+        #[arg(long, default_value_t = 5)]
+        train_steps: usize,
+    },
     /// The reward's C ablation: normalised and raw RMSE after every RL
     /// decision under random LS-3/LS-2/LS-1 actions on the train fields,
     /// and for candidate C the share of steps where C - RMSE <= 0.
@@ -179,6 +193,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
         },
         Command::Eval { config, out } => eval::run(&config, out.as_deref()),
+        Command::Bench {
+            what:
+                BenchCommand::Dqn {
+                    dataset,
+                    env_steps,
+                    train_steps,
+                },
+        } => bench::dqn(&dataset, env_steps, train_steps),
         Command::Bench {
             what: BenchCommand::RewardAblation { dataset, runs },
         } => bench::reward_ablation(&dataset, runs),
