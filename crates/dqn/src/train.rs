@@ -280,6 +280,45 @@ impl Dqn {
         Ok(())
     }
 
+    /// Saves the online network's weights to `path` (burnpack), through a
+    /// temporary file and a rename.
+    pub fn save_weights(&self, path: &std::path::Path) -> Result<(), DqnError> {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+        self.online
+            .valid()
+            .save_file(&tmp)
+            .map_err(|e| DqnError::Data(format!("{}: {e:?}", tmp.display())))?;
+        // burn may add its extension; find what it wrote.
+        let written = if tmp.exists() {
+            tmp.clone()
+        } else {
+            tmp.with_extension(format!(
+                "{}.bpk",
+                tmp.extension()
+                    .map(|e| e.to_string_lossy())
+                    .unwrap_or_default()
+            ))
+        };
+        std::fs::rename(&written, path)
+            .map_err(|e| DqnError::Data(format!("{}: {e}", path.display())))
+    }
+
+    /// Loads weights saved by [`Dqn::save_weights`] into both networks.
+    pub fn load_weights(&mut self, path: &std::path::Path) -> Result<(), DqnError> {
+        let online = self
+            .net
+            .init(&self.ad)
+            .try_load_file(path)
+            .map_err(|e| DqnError::Data(format!("{}: {e:?}", path.display())))?;
+        self.target = online.valid();
+        self.online = online;
+        Ok(())
+    }
+
     /// Stores a transition (both observations) in the replay buffer, for
     /// callers that drive the environment themselves.
     pub fn remember(

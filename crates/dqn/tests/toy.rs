@@ -97,3 +97,43 @@ fn conv_network_shapes() {
         (vec![64, 128, 256, 256], 1024, 8)
     );
 }
+
+#[test]
+fn weights_round_trip() {
+    let net = QNetConfig {
+        channels: 1,
+        height: 1,
+        width: 6,
+        scalars: 1,
+        conv: vec![],
+        scalar_width: 4,
+        hidden: 8,
+        actions: 2,
+    };
+    let a = Dqn::new(
+        net.clone(),
+        DqnConfig {
+            seed: 3,
+            ..DqnConfig::default()
+        },
+        Device::flex(),
+    );
+    let dir = std::env::temp_dir().join(format!("ipp-dqn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("q.bpk");
+    a.save_weights(&path).unwrap();
+    let mut b = Dqn::new(
+        net,
+        DqnConfig {
+            seed: 4,
+            ..DqnConfig::default()
+        },
+        Device::flex(),
+    );
+    let mut env = Corridor::new(6);
+    let obs = env.reset(0).unwrap();
+    assert_ne!(a.q_values(&obs).unwrap(), b.q_values(&obs).unwrap());
+    b.load_weights(&path).unwrap();
+    assert_eq!(a.q_values(&obs).unwrap(), b.q_values(&obs).unwrap());
+    assert!(b.load_weights(&dir.join("missing.bpk")).is_err());
+}
