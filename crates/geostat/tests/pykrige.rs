@@ -85,18 +85,19 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 ///   through round-off in LAPACK's SVD of a rank-deficient Jacobian (a
 ///   singular value of 2e-24 instead of 0), so its path cannot be followed;
 ///   our restarts reach a cost at least as low.
-/// * 05: PyKrige itself moves its variance by 2.9e-6 (mean 1.6e-7) when the
-///   same 15 points are given rotated by one place (measured with PyKrige
-///   1.7.3 / scipy 1.17.1): its 2-point finite differences turn one-ulp
-///   differences into 1e-8 changes of the Jacobian, and `ftol` stops it
-///   there. 1e-6 is not reproducible for this case, even by PyKrige.
+/// * 05 now matches to about 1e-8, but it is the most path-sensitive
+///   case: PyKrige itself moves its variance by 2.9e-6 when the same 15
+///   points are given rotated by one place (measured with PyKrige 1.7.3 /
+///   scipy 1.17.1), since its 2-point finite differences turn one-ulp
+///   differences into 1e-8 Jacobian changes and `ftol` stops it there. A
+///   change in the fit's rounding can move it past 1e-6 again; that would
+///   not be a regression of the fit.
 /// * 11, 13 (exponential, gaussian fits of this point set) are poorly
 ///   identified (see the fixtures' README) and numpy's vectorised `exp`
 ///   differs from libm's in the last bit.
 fn fitted_tolerance(name: &str) -> Option<f64> {
     match &name[..2] {
         "01" | "03" | "11" | "13" => None,
-        "05" => Some(1e-5),
         _ => Some(1e-6),
     }
 }
