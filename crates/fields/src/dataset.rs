@@ -362,11 +362,12 @@ fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), FieldsError> {
     let mut written = Vec::new();
     let result = (|| {
         for (path, bytes) in files {
+            // Errors name the file the user asked for, not the temporary.
             let tmp = tmp_name(path);
-            let mut f = std::fs::File::create(&tmp).map_err(|e| FieldsError::io(&tmp, e))?;
+            let mut f = std::fs::File::create(&tmp).map_err(|e| FieldsError::io(path, e))?;
             written.push(tmp.clone());
-            f.write_all(bytes).map_err(|e| FieldsError::io(&tmp, e))?;
-            f.sync_all().map_err(|e| FieldsError::io(&tmp, e))?;
+            f.write_all(bytes).map_err(|e| FieldsError::io(path, e))?;
+            f.sync_all().map_err(|e| FieldsError::io(path, e))?;
         }
         for (path, _) in files {
             std::fs::rename(tmp_name(path), path).map_err(|e| FieldsError::io(path, e))?;

@@ -47,13 +47,7 @@ pub fn read_mote_locations(path: &Path) -> Result<BTreeMap<u32, [f64; 2]>, Field
                 format!("expected 3 fields `moteid x y`, found {}", t.len()),
             ));
         }
-        let id: u32 = t[0].parse().map_err(|_| {
-            FieldsError::parse(
-                path,
-                line_no,
-                format!("mote id {:?} is not a positive integer", t[0]),
-            )
-        })?;
+        let id = mote_id(path, line_no, t[0])?;
         let x = finite(path, line_no, "x", t[1])?;
         let y = finite(path, line_no, "y", t[2])?;
         if out.insert(id, [x, y]).is_some() {
@@ -68,6 +62,16 @@ pub fn read_mote_locations(path: &Path) -> Result<BTreeMap<u32, [f64; 2]>, Field
         return Err(FieldsError::invalid(path, "no mote locations"));
     }
     Ok(out)
+}
+
+fn mote_id(path: &Path, line: usize, tok: &str) -> Result<u32, FieldsError> {
+    tok.parse().map_err(|_| {
+        FieldsError::parse(
+            path,
+            line,
+            format!("mote id {tok:?} is not a positive integer"),
+        )
+    })
 }
 
 fn finite(path: &Path, line: usize, what: &str, tok: &str) -> Result<f64, FieldsError> {
@@ -375,13 +379,7 @@ pub fn read_raw_log(
                 ),
             )
         })?;
-        let mote: u32 = t[3].parse().map_err(|_| {
-            FieldsError::parse(
-                path,
-                line_no,
-                format!("mote id {:?} is not a positive integer", t[3]),
-            )
-        })?;
+        let mote = mote_id(path, line_no, t[3])?;
         let temp = finite(path, line_no, "temperature", t[4])?;
         let hum = finite(path, line_no, "humidity", t[5])?;
         if !locations.contains_key(&mote) || temp > 100.0 || !(0.0..=100.0).contains(&hum) {

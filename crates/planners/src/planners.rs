@@ -296,8 +296,8 @@ impl Planner for GsTsp {
                 let me = var[cell.1 * nx + cell.0];
                 let mut unvisited = 0usize;
                 let mut above = 0usize;
-                for (k, &v) in var.iter().enumerate() {
-                    if !episode.is_visited((k % nx, k / nx)) {
+                for (&v, &seen) in var.iter().zip(episode.visited()) {
+                    if !seen {
                         unvisited += 1;
                         if v > me {
                             above += 1;

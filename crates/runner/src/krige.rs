@@ -213,31 +213,8 @@ pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
     write_atomic(output, &serde_json::to_vec(&out)?)
 }
 
-/// Writes `bytes` to a temporary file beside `path`, then renames it over
-/// `path`, so a reader never sees a half-written file.
+/// Writes `bytes` atomically (ipp-fields' temp file + rename); a failure
+/// names the file and is a user-input error (exit status 2).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    use anyhow::Context;
-    use std::io::Write;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| InputError(format!("{}: not a file path", path.display())))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
+    ipp_fields::write_atomic(path, bytes).map_err(|e| InputError(e.to_string()).into())
 }
