@@ -10,10 +10,12 @@
 //! initialisation) is seeded from the config, and every other random choice
 //! (exploration, minibatches) draws from a `StdRng` seeded from it too.
 
+mod checkpoint;
 mod net;
 mod replay;
 mod train;
 
+pub use checkpoint::Resumed;
 pub use net::{QNet, QNetConfig};
 pub use replay::Replay;
 pub use train::{Dqn, DqnConfig, DqnError, EpisodeLog};

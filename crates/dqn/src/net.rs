@@ -13,7 +13,8 @@ use burn::prelude::*;
 /// concatenated into `Linear(1032, 1024)` + LeakyReLU and `Linear(1024,
 /// |A|)`. With `conv` empty the planes are flattened directly (tiny test
 /// networks, non-image observations).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct QNetConfig {
     /// Input planes.
     pub channels: usize,

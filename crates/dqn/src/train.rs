@@ -6,14 +6,23 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use ipp_rl::{Env, EnvError, Observation};
-use rand::{RngExt, SeedableRng, rngs::StdRng};
+use rand::{Rng, RngExt, SeedableRng, rngs::StdRng};
+use serde::{Deserialize, Serialize};
 
 use crate::net::{QNet, QNetConfig};
 use crate::replay::Replay;
 
 /// DQN settings; the defaults are stable-baselines3's (2.3 and later).
-#[derive(Clone, Debug, PartialEq)]
+///
+/// Deserialises from a TOML/JSON table in which every field is optional
+/// (missing ones take these defaults) and unknown ones are errors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DqnConfig {
+    /// Environment steps of the run (SB3's `learn(total_timesteps)`): the
+    /// horizon of the epsilon schedule and where [`Dqn::learn`] stops
+    /// (after the episode that reaches it).
+    pub total_timesteps: u64,
     /// Adam's learning rate (SB3: 1e-4).
     pub learning_rate: f64,
     /// Replay capacity in transitions (SB3: 1e6; storage grows as needed).
@@ -48,6 +57,7 @@ pub struct DqnConfig {
 impl Default for DqnConfig {
     fn default() -> Self {
         DqnConfig {
+            total_timesteps: 100_000,
             learning_rate: 1e-4,
             buffer_size: 1_000_000,
             learning_starts: 100,
@@ -63,6 +73,44 @@ impl Default for DqnConfig {
             double_dqn: false,
             seed: 0,
         }
+    }
+}
+
+impl DqnConfig {
+    /// Checks the settings; the message names the offending field.
+    pub fn validate(&self) -> Result<(), DqnError> {
+        let bad =
+            |field: &str, want: &str| Err(DqnError::Config(format!("{field}: expected {want}")));
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return bad("learning_rate", "a positive number");
+        }
+        if self.buffer_size == 0 {
+            return bad("buffer_size", "at least 1");
+        }
+        if self.batch_size == 0 {
+            return bad("batch_size", "at least 1");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return bad("gamma", "a number in [0, 1]");
+        }
+        if self.train_freq == 0 || self.target_update_interval == 0 {
+            return bad("train_freq / target_update_interval", "at least 1");
+        }
+        if !(self.exploration_fraction > 0.0 && self.exploration_fraction <= 1.0) {
+            return bad("exploration_fraction", "a number in (0, 1]");
+        }
+        for (f, v) in [
+            ("exploration_initial_eps", self.exploration_initial_eps),
+            ("exploration_final_eps", self.exploration_final_eps),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(f, "a number in [0, 1]");
+            }
+        }
+        if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
+            return bad("max_grad_norm", "a positive number");
+        }
+        Ok(())
     }
 }
 
@@ -84,36 +132,76 @@ pub enum DqnError {
     /// A tensor could not be read back.
     #[error("tensor read-back: {0}")]
     Data(String),
+    /// Settings out of range.
+    #[error("dqn settings: {0}")]
+    Config(String),
+    /// A checkpoint or weights file could not be written or read.
+    #[error("{path}: {msg}")]
+    File {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        msg: String,
+    },
 }
 
 /// One finished training episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeLog {
     /// Episode number, from 0.
-    pub episode: usize,
+    pub episode: u64,
     /// Environment steps so far.
     pub timesteps: u64,
+    /// Steps of this episode.
+    pub steps: u64,
     /// Sum of rewards.
     pub reward: f64,
-    /// Epsilon at the episode's end.
+    /// Epsilon at the episode's last step.
     pub epsilon: f64,
     /// Mean loss of the gradient steps during the episode (NaN if none).
     pub loss: f64,
 }
 
+/// Random streams: every draw at counter `n` of kind `kind` comes from its
+/// own generator, so a run's randomness is a function of its counters and
+/// a checkpoint needs no generator state.
+pub(crate) fn stream(seed: u64, kind: u64, n: u64) -> StdRng {
+    StdRng::seed_from_u64(splitmix(
+        splitmix(seed ^ kind.wrapping_mul(0x9e37_79b9_7f4a_7c15)) ^ n,
+    ))
+}
+
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+const STREAM_ACT: u64 = 1;
+const STREAM_RESET: u64 = 2;
+const STREAM_BATCH: u64 = 3;
+
 /// A DQN agent: online and target networks, optimizer, replay, counters.
+///
+/// Randomness: burn's RNG (seeded from [`DqnConfig::seed`]) draws the
+/// initial weights; exploration at step `t`, the reset seed of episode `e`
+/// and the minibatch of gradient step `g` come from generators seeded by
+/// (seed, t), (seed, e) and (seed, g). A run is therefore a function of its
+/// config, and a checkpoint (weights, optimizer, counters, optionally the
+/// replay buffer) resumes it bit-identically.
 pub struct Dqn {
-    cfg: DqnConfig,
-    net: QNetConfig,
-    device: Device,
-    ad: Device,
-    online: QNet,
-    target: QNet,
-    optim: ModuleOptimizer,
-    replay: Replay,
-    rng: StdRng,
-    timesteps: u64,
-    total: u64,
+    pub(crate) cfg: DqnConfig,
+    pub(crate) net: QNetConfig,
+    pub(crate) device: Device,
+    pub(crate) ad: Device,
+    pub(crate) online: QNet,
+    pub(crate) target: QNet,
+    pub(crate) optim: ModuleOptimizer,
+    pub(crate) replay: Replay,
+    pub(crate) timesteps: u64,
+    pub(crate) episodes: u64,
+    pub(crate) grad_steps: u64,
 }
 
 impl Dqn {
@@ -128,7 +216,6 @@ impl Dqn {
             .init();
         Dqn {
             replay: Replay::new(cfg.buffer_size),
-            rng: StdRng::seed_from_u64(cfg.seed ^ 0x9e37_79b9_7f4a_7c15),
             cfg,
             net,
             device,
@@ -137,8 +224,19 @@ impl Dqn {
             target,
             optim,
             timesteps: 0,
-            total: 1,
+            episodes: 0,
+            grad_steps: 0,
         }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DqnConfig {
+        &self.cfg
+    }
+
+    /// The network's shape.
+    pub fn net_config(&self) -> &QNetConfig {
+        &self.net
     }
 
     /// Environment steps taken.
@@ -146,15 +244,31 @@ impl Dqn {
         self.timesteps
     }
 
+    /// Training episodes finished.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
+    /// Gradient steps taken.
+    pub fn gradient_steps(&self) -> u64 {
+        self.grad_steps
+    }
+
     /// The replay buffer.
     pub fn replay(&self) -> &Replay {
         &self.replay
     }
 
-    /// Epsilon now (linear decay over `exploration_fraction` of the run).
+    /// True once the run has reached `total_timesteps`.
+    pub fn finished(&self) -> bool {
+        self.timesteps >= self.cfg.total_timesteps
+    }
+
+    /// Epsilon now (linear decay over `exploration_fraction` of
+    /// `total_timesteps`).
     pub fn epsilon(&self) -> f64 {
         let c = &self.cfg;
-        let progress = self.timesteps as f64 / self.total.max(1) as f64;
+        let progress = self.timesteps as f64 / c.total_timesteps.max(1) as f64;
         let frac = (progress / c.exploration_fraction.max(1e-12)).min(1.0);
         c.exploration_initial_eps + frac * (c.exploration_final_eps - c.exploration_initial_eps)
     }
@@ -208,43 +322,70 @@ impl Dqn {
             .map_err(|e| DqnError::Data(format!("{e:?}")))
     }
 
-    /// An epsilon-greedy action (`epsilon = 0`: greedy).
-    pub fn act(&mut self, o: &Observation, epsilon: f64) -> Result<usize, DqnError> {
-        if self.rng.random::<f64>() < epsilon {
-            return Ok(self.rng.random_range(0..self.net.actions));
-        }
-        let q = self.q_values(o)?;
-        Ok(argmax(&q))
+    /// The greedy action (ties to the lowest index).
+    pub fn greedy(&self, o: &Observation) -> Result<usize, DqnError> {
+        Ok(argmax(&self.q_values(o)?))
     }
 
-    /// Trains for `timesteps` environment steps; `on_episode` sees every
-    /// finished episode.
+    /// An epsilon-greedy action drawn with `rng` (`epsilon = 0`: greedy).
+    pub fn act(
+        &self,
+        o: &Observation,
+        epsilon: f64,
+        rng: &mut impl Rng,
+    ) -> Result<usize, DqnError> {
+        if epsilon > 0.0 && rng.random::<f64>() < epsilon {
+            return Ok(rng.random_range(0..self.net.actions));
+        }
+        self.greedy(o)
+    }
+
+    /// Trains until `total_timesteps` (finishing the episode that reaches
+    /// it); `on_episode` sees every finished episode.
     pub fn learn(
         &mut self,
         env: &mut dyn Env,
-        timesteps: u64,
         mut on_episode: impl FnMut(&EpisodeLog),
     ) -> Result<(), DqnError> {
-        self.total = self.timesteps + timesteps;
-        let end = self.total;
-        let mut obs = env.reset(self.rng.random())?;
+        while !self.finished() {
+            let log = self.train_episode(env)?;
+            on_episode(&log);
+        }
+        Ok(())
+    }
+
+    /// Runs one training episode: epsilon-greedy acting, storing every
+    /// transition, a gradient step every `train_freq` steps after
+    /// `learning_starts`, hard target updates every
+    /// `target_update_interval` steps.
+    pub fn train_episode(&mut self, env: &mut dyn Env) -> Result<EpisodeLog, DqnError> {
+        let reset_seed = stream(self.cfg.seed, STREAM_RESET, self.episodes).random();
+        let mut obs = env.reset(reset_seed)?;
         self.check(&obs)?;
         let mut seq = self.replay.push_obs(obs.clone());
-        let (mut ep_reward, mut losses, mut episode) = (0.0, Vec::new(), 0usize);
-        while self.timesteps < end {
-            let eps = self.epsilon();
-            let a = self.act(&obs, eps)?;
+        let (mut reward, mut loss_sum, mut n_loss, mut steps) = (0.0, 0.0, 0u64, 0);
+        let mut eps;
+        loop {
+            eps = self.epsilon();
+            let a = self.act(
+                &obs,
+                eps,
+                &mut stream(self.cfg.seed, STREAM_ACT, self.timesteps),
+            )?;
             let step = env.step(a)?;
+            self.check(&step.observation)?;
             let next = self.replay.push_obs(step.observation.clone());
             self.replay.push(seq, a, step.reward, next, step.terminated);
-            ep_reward += step.reward;
+            reward += step.reward;
+            steps += 1;
             self.timesteps += 1;
             if self.timesteps > self.cfg.learning_starts
                 && self.timesteps.is_multiple_of(self.cfg.train_freq.max(1))
             {
                 for _ in 0..self.cfg.gradient_steps {
                     if let Some(l) = self.train_step()? {
-                        losses.push(l);
+                        loss_sum += l;
+                        n_loss += 1;
                     }
                 }
             }
@@ -255,65 +396,61 @@ impl Dqn {
                 self.target = self.online.valid();
             }
             if step.terminated || step.truncated {
-                let loss = if losses.is_empty() {
-                    f64::NAN
-                } else {
-                    losses.iter().sum::<f64>() / losses.len() as f64
-                };
-                on_episode(&EpisodeLog {
-                    episode,
-                    timesteps: self.timesteps,
-                    reward: ep_reward,
-                    epsilon: eps,
-                    loss,
-                });
-                episode += 1;
-                ep_reward = 0.0;
-                losses.clear();
-                obs = env.reset(self.rng.random())?;
-                seq = self.replay.push_obs(obs.clone());
-            } else {
-                obs = step.observation;
-                seq = next;
+                break;
             }
+            obs = step.observation;
+            seq = next;
         }
-        Ok(())
+        let log = EpisodeLog {
+            episode: self.episodes,
+            timesteps: self.timesteps,
+            steps,
+            reward,
+            epsilon: eps,
+            loss: if n_loss == 0 {
+                f64::NAN
+            } else {
+                loss_sum / n_loss as f64
+            },
+        };
+        self.episodes += 1;
+        Ok(log)
+    }
+
+    /// Plays one episode with `epsilon`-greedy actions (0: greedy), without
+    /// learning or storing anything; returns the sum of rewards and the
+    /// steps. Exploration draws from a generator seeded by `seed`, and the
+    /// environment is reset with `seed`.
+    pub fn evaluate(
+        &self,
+        env: &mut dyn Env,
+        seed: u64,
+        epsilon: f64,
+    ) -> Result<(f64, u64), DqnError> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut obs = env.reset(seed)?;
+        let (mut reward, mut steps) = (0.0, 0);
+        loop {
+            let a = self.act(&obs, epsilon, &mut rng)?;
+            let s = env.step(a)?;
+            reward += s.reward;
+            steps += 1;
+            if s.terminated || s.truncated {
+                return Ok((reward, steps));
+            }
+            obs = s.observation;
+        }
     }
 
     /// Saves the online network's weights to `path` (burnpack), through a
     /// temporary file and a rename.
     pub fn save_weights(&self, path: &std::path::Path) -> Result<(), DqnError> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        self.online
-            .valid()
-            .save_file(&tmp)
-            .map_err(|e| DqnError::Data(format!("{}: {e:?}", tmp.display())))?;
-        // burn may add its extension; find what it wrote.
-        let written = if tmp.exists() {
-            tmp.clone()
-        } else {
-            tmp.with_extension(format!(
-                "{}.bpk",
-                tmp.extension()
-                    .map(|e| e.to_string_lossy())
-                    .unwrap_or_default()
-            ))
-        };
-        std::fs::rename(&written, path)
-            .map_err(|e| DqnError::Data(format!("{}: {e}", path.display())))
+        crate::checkpoint::save_module(&self.online.valid(), path)
     }
 
     /// Loads weights saved by [`Dqn::save_weights`] into both networks.
     pub fn load_weights(&mut self, path: &std::path::Path) -> Result<(), DqnError> {
-        let online = self
-            .net
-            .init(&self.ad)
-            .try_load_file(path)
-            .map_err(|e| DqnError::Data(format!("{}: {e:?}", path.display())))?;
+        let online = crate::checkpoint::load_module(&self.net, &self.ad, path)?;
         self.target = online.valid();
         self.online = online;
         Ok(())
@@ -348,7 +485,9 @@ impl Dqn {
         if self.replay.len() < b {
             return Ok(None);
         }
-        let batch = self.replay.sample(b, &mut self.rng);
+        let mut rng = stream(self.cfg.seed, STREAM_BATCH, self.grad_steps);
+        self.grad_steps += 1;
+        let batch = self.replay.sample(b, &mut rng);
         if batch.len() < b {
             return Ok(None);
         }

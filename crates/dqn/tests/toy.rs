@@ -13,7 +13,7 @@ fn greedy_return(agent: &mut Dqn, env: &mut Corridor, episodes: u64) -> f64 {
     for e in 0..episodes {
         let mut obs = env.reset(1000 + e).unwrap();
         loop {
-            let a = agent.act(&obs, 0.0).unwrap();
+            let a = agent.greedy(&obs).unwrap();
             let s = env.step(a).unwrap();
             total += s.reward;
             if s.terminated || s.truncated {
@@ -63,11 +63,12 @@ fn learns_the_corridor() {
         exploration_fraction: 0.3,
         gamma: 0.95,
         seed: 1,
+        total_timesteps: 4000,
         ..DqnConfig::default()
     };
     let mut agent = Dqn::new(net, cfg, Device::flex());
     let mut episodes = 0;
-    agent.learn(&mut env, 4000, |_| episodes += 1).unwrap();
+    agent.learn(&mut env, |_| episodes += 1).unwrap();
     assert!(episodes > 50);
     let greedy = greedy_return(&mut agent, &mut env, 30);
     let random = random_return(&mut env, 30);
@@ -136,4 +137,138 @@ fn weights_round_trip() {
     b.load_weights(&path).unwrap();
     assert_eq!(a.q_values(&obs).unwrap(), b.q_values(&obs).unwrap());
     assert!(b.load_weights(&dir.join("missing.bpk")).is_err());
+}
+
+fn toy_agent(seed: u64) -> (Dqn, Corridor) {
+    let len = 6;
+    let net = QNetConfig {
+        channels: 1,
+        height: 1,
+        width: len,
+        scalars: 1,
+        conv: vec![],
+        scalar_width: 4,
+        hidden: 16,
+        actions: 2,
+    };
+    let cfg = DqnConfig {
+        learning_rate: 1e-3,
+        buffer_size: 400,
+        learning_starts: 50,
+        target_update_interval: 100,
+        exploration_fraction: 0.5,
+        total_timesteps: 900,
+        seed,
+        ..DqnConfig::default()
+    };
+    (Dqn::new(net, cfg, Device::flex()), Corridor::new(len))
+}
+
+fn bits(logs: &[ipp_dqn::EpisodeLog]) -> Vec<(u64, u64, u64, u64, u64)> {
+    logs.iter()
+        .map(|l| {
+            (
+                l.episode,
+                l.timesteps,
+                l.reward.to_bits(),
+                l.loss.to_bits(),
+                l.epsilon.to_bits(),
+            )
+        })
+        .collect()
+}
+
+fn tmp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ipp-dqn-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn resume_with_replay_is_bit_identical() {
+    let dir = tmp_dir("resume");
+    let probe = Corridor::new(6).reset(7).unwrap();
+    // Reference: one uninterrupted run, checkpointed half way.
+    let (mut a, mut env) = toy_agent(11);
+    while a.timesteps() < 450 {
+        a.train_episode(&mut env).unwrap();
+    }
+    let at = a.timesteps();
+    a.save_checkpoint(&dir, true).unwrap();
+    let mut rest_a = Vec::new();
+    a.learn(&mut env, |l| rest_a.push(l.clone())).unwrap();
+    // The buffer was full and wrapping (capacity 400) when saved.
+    assert!(a.replay().len() == 400);
+
+    let (mut b, resumed) = Dqn::resume(&dir, Device::flex()).unwrap();
+    assert!(resumed.replay_restored);
+    assert_eq!(b.timesteps(), at);
+    let mut env = Corridor::new(6);
+    let mut rest_b = Vec::new();
+    b.learn(&mut env, |l| rest_b.push(l.clone())).unwrap();
+    assert!(rest_a.iter().any(|l| l.loss.is_finite()));
+    assert_eq!(bits(&rest_a), bits(&rest_b));
+    assert_eq!(a.q_values(&probe).unwrap(), b.q_values(&probe).unwrap());
+    assert_eq!(a.gradient_steps(), b.gradient_steps());
+    assert_eq!(a.replay(), b.replay());
+
+    // A second checkpoint replaces the first; `latest` names it.
+    b.save_checkpoint(&dir, false).unwrap();
+    let latest = std::fs::read_to_string(dir.join("latest")).unwrap();
+    let ckpts: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with("ckpt-"))
+        .collect();
+    assert_eq!(ckpts.len(), 1);
+    assert_eq!(ckpts[0].file_name().to_string_lossy(), latest.trim());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn resume_without_replay_starts_empty_and_continues() {
+    let dir = tmp_dir("noreplay");
+    let probe = Corridor::new(6).reset(7).unwrap();
+    let (mut a, mut env) = toy_agent(12);
+    while a.timesteps() < 300 {
+        a.train_episode(&mut env).unwrap();
+    }
+    a.save_checkpoint(&dir, false).unwrap();
+    assert!(
+        !std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .any(|e| e.path().join("replay.bin").exists())
+    );
+    let (mut b, resumed) = Dqn::resume(&dir, Device::flex()).unwrap();
+    assert!(!resumed.replay_restored);
+    assert!(b.replay().is_empty());
+    // Same weights and counters, so the same greedy values.
+    assert_eq!(a.q_values(&probe).unwrap(), b.q_values(&probe).unwrap());
+    assert_eq!((a.timesteps(), a.episodes()), (b.timesteps(), b.episodes()));
+    let mut env = Corridor::new(6);
+    b.learn(&mut env, |_| {}).unwrap();
+    assert!(b.finished());
+    assert!(b.replay().len() > 32);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_checkpoints_are_errors() {
+    let dir = tmp_dir("bad");
+    assert!(Dqn::resume(&dir, Device::flex()).is_err());
+    let (a, _) = toy_agent(13);
+    let ck = a.save_checkpoint(&dir, true).unwrap();
+    // A truncated replay buffer and a corrupt state file are errors.
+    let rp = ck.join("replay.bin");
+    let bytes = std::fs::read(&rp).unwrap();
+    std::fs::write(&rp, &bytes[..bytes.len() / 2]).unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(e.contains("replay.bin"), "{e}");
+    std::fs::write(ck.join("state.json"), "{").unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(e.contains("state.json"), "{e}");
+    std::fs::write(dir.join("latest"), "../x").unwrap();
+    assert!(Dqn::resume(&dir, Device::flex()).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -213,7 +213,7 @@ pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> a
     let t0 = Instant::now();
     for k in 0..env_steps.max(1) {
         let ta = Instant::now();
-        let a = agent.act(&obs, 0.0)?;
+        let a = agent.greedy(&obs)?;
         act_time += ta.elapsed().as_secs_f64();
         let s = env.step(a)?;
         agent.remember(&obs, a, s.reward, &s.observation, s.terminated);
@@ -226,8 +226,9 @@ pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> a
     let env_s = t0.elapsed().as_secs_f64() / env_steps.max(1) as f64;
     let act_us = act_time / env_steps.max(1) as f64 * 1e6;
     // Enough transitions for a batch of 32.
+    let mut fill_rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(3);
     while agent.replay().len() < 32 {
-        let a = agent.act(&obs, 1.0)?;
+        let a = agent.act(&obs, 1.0, &mut fill_rng)?;
         let s = env.step(a)?;
         agent.remember(&obs, a, s.reward, &s.observation, s.terminated);
         obs = if s.terminated {

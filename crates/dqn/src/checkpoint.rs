@@ -1,0 +1,216 @@
+//! Checkpoints: weights, optimizer, counters and (optionally) the replay
+//! buffer, written atomically.
+//!
+//! A run folder holds checkpoints `ckpt-<timesteps>/` and a file `latest`
+//! naming the newest. A checkpoint is first written to a hidden temporary
+//! folder, renamed into place, and only then named in `latest` (itself
+//! written to a temporary file and renamed); older checkpoints are removed
+//! afterwards. A crash at any point leaves `latest` naming a complete
+//! checkpoint. Each checkpoint holds `online.bpk` and `target.bpk`
+//! (burnpack weights), `optim.bpk` (Adam's moments and step counts),
+//! `state.json` (settings and counters) and, when asked, `replay.bin`.
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::net::{QNet, QNetConfig};
+use crate::replay::Replay;
+use crate::train::{Dqn, DqnConfig, DqnError};
+
+const FORMAT: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct State {
+    format: u32,
+    net: QNetConfig,
+    dqn: DqnConfig,
+    timesteps: u64,
+    episodes: u64,
+    grad_steps: u64,
+    replay: bool,
+}
+
+fn file_err(path: &Path, msg: impl std::fmt::Display) -> DqnError {
+    DqnError::File {
+        path: path.to_path_buf(),
+        msg: msg.to_string(),
+    }
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DqnError> {
+    let tmp = tmp_name(path);
+    std::fs::write(&tmp, bytes).map_err(|e| file_err(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
+}
+
+/// Saves a module's weights (burnpack) to `path` atomically.
+pub(crate) fn save_module(module: &QNet, path: &Path) -> Result<(), DqnError> {
+    let tmp = tmp_name(path).with_extension("bpk");
+    module
+        .clone()
+        .save_file(&tmp)
+        .map_err(|e| file_err(&tmp, format!("{e:?}")))?;
+    std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
+}
+
+/// A network of shape `net` on `device` with the weights in `path`.
+pub(crate) fn load_module(
+    net: &QNetConfig,
+    device: &Device,
+    path: &Path,
+) -> Result<QNet, DqnError> {
+    if !path.is_file() {
+        return Err(file_err(path, "no such weights file"));
+    }
+    net.init(device)
+        .try_load_file(path)
+        .map_err(|e| file_err(path, format!("not weights of this network: {e:?}")))
+}
+
+/// What [`Dqn::resume`] found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Resumed {
+    /// The checkpoint folder read.
+    pub checkpoint: PathBuf,
+    /// Whether the replay buffer was restored (else it starts empty).
+    pub replay_restored: bool,
+}
+
+impl Dqn {
+    /// Writes a checkpoint into `run_dir` (created if missing) and returns
+    /// its folder; with `with_replay` the replay buffer is saved too, so
+    /// that [`Dqn::resume`] continues bit-identically. Earlier checkpoints
+    /// in `run_dir` are removed once the new one is complete.
+    pub fn save_checkpoint(&self, run_dir: &Path, with_replay: bool) -> Result<PathBuf, DqnError> {
+        std::fs::create_dir_all(run_dir).map_err(|e| file_err(run_dir, e))?;
+        let name = format!("ckpt-{:012}", self.timesteps);
+        let tmp = run_dir.join(format!(".{name}.tmp{}", std::process::id()));
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
+        }
+        std::fs::create_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
+        self.online
+            .valid()
+            .save_file(tmp.join("online.bpk"))
+            .map_err(|e| file_err(&tmp.join("online.bpk"), format!("{e:?}")))?;
+        self.target
+            .clone()
+            .save_file(tmp.join("target.bpk"))
+            .map_err(|e| file_err(&tmp.join("target.bpk"), format!("{e:?}")))?;
+        self.optim
+            .save(tmp.join("optim.bpk"))
+            .map_err(|e| file_err(&tmp.join("optim.bpk"), format!("{e:?}")))?;
+        if with_replay {
+            let p = tmp.join("replay.bin");
+            let f = std::fs::File::create(&p).map_err(|e| file_err(&p, e))?;
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+            self.replay
+                .write_to(&mut w)
+                .and_then(|()| std::io::Write::flush(&mut w))
+                .map_err(|e| file_err(&p, e))?;
+        }
+        let state = State {
+            format: FORMAT,
+            net: self.net.clone(),
+            dqn: self.cfg.clone(),
+            timesteps: self.timesteps,
+            episodes: self.episodes,
+            grad_steps: self.grad_steps,
+            replay: with_replay,
+        };
+        let json = serde_json::to_vec_pretty(&state).map_err(|e| file_err(&tmp, e))?;
+        std::fs::write(tmp.join("state.json"), json)
+            .map_err(|e| file_err(&tmp.join("state.json"), e))?;
+        let dir = run_dir.join(&name);
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(|e| file_err(&dir, e))?;
+        }
+        std::fs::rename(&tmp, &dir).map_err(|e| file_err(&dir, e))?;
+        write_atomic(&run_dir.join("latest"), format!("{name}\n").as_bytes())?;
+        // Older checkpoints go only after `latest` names the new one.
+        if let Ok(entries) = std::fs::read_dir(run_dir) {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if n.starts_with("ckpt-") && n != name && e.path().is_dir() {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        Ok(dir)
+    }
+
+    /// The agent of the newest checkpoint in `run_dir`, on `device`. Without
+    /// a saved replay buffer it starts with an empty one
+    /// ([`Resumed::replay_restored`] says which).
+    pub fn resume(run_dir: &Path, device: Device) -> Result<(Dqn, Resumed), DqnError> {
+        let latest = run_dir.join("latest");
+        let name = std::fs::read_to_string(&latest)
+            .map_err(|e| file_err(&latest, format!("no checkpoint to resume ({e})")))?;
+        let name = name.trim();
+        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+            return Err(file_err(
+                &latest,
+                "expected the name of a checkpoint folder",
+            ));
+        }
+        let dir = run_dir.join(name);
+        let sp = dir.join("state.json");
+        let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?;
+        let state: State = serde_json::from_str(&text).map_err(|e| file_err(&sp, e))?;
+        if state.format != FORMAT {
+            return Err(file_err(
+                &sp,
+                format!("format {}: expected {FORMAT}", state.format),
+            ));
+        }
+        state
+            .dqn
+            .validate()
+            .map_err(|e| file_err(&sp, e.to_string()))?;
+        let mut agent = Dqn::new(state.net.clone(), state.dqn.clone(), device);
+        agent.online = load_module(&state.net, &agent.ad, &dir.join("online.bpk"))?;
+        agent.target = load_module(&state.net, &agent.device, &dir.join("target.bpk"))?;
+        let op = dir.join("optim.bpk");
+        if !op.is_file() {
+            return Err(file_err(&op, "no such optimizer file"));
+        }
+        agent.optim = agent
+            .optim
+            .load(&op)
+            .map_err(|e| file_err(&op, format!("{e:?}")))?;
+        let rp = dir.join("replay.bin");
+        let replay_restored = state.replay && rp.is_file();
+        if replay_restored {
+            let f = std::fs::File::open(&rp).map_err(|e| file_err(&rp, e))?;
+            let mut r = std::io::BufReader::with_capacity(1 << 20, f);
+            agent.replay = Replay::read_from(&mut r).map_err(|e| file_err(&rp, e))?;
+        } else if state.replay {
+            return Err(file_err(
+                &rp,
+                "state.json says the replay buffer was saved; missing",
+            ));
+        }
+        agent.timesteps = state.timesteps;
+        agent.episodes = state.episodes;
+        agent.grad_steps = state.grad_steps;
+        Ok((
+            agent,
+            Resumed {
+                checkpoint: dir,
+                replay_restored,
+            },
+        ))
+    }
+}
