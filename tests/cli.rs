@@ -552,3 +552,175 @@ fn bad_eval_configs_exit_2() {
         assert!(!out.exists(), "{name}");
     }
 }
+
+/// A tiny training config (two 2-filter convolutions, 96 steps).
+fn tiny_train_config(dir: &Path, extra: &str) -> PathBuf {
+    let p = dir.join("tiny.toml");
+    std::fs::write(
+        &p,
+        format!(
+            "dataset = \"datasets/intel-lab\"\nactions = [2, 1]\nvalidation_fields = 2\n\
+             validate_every = 24\ncheckpoint_every = 36\n{extra}\n[network]\nconv = [2, 2]\n\
+             scalar_width = 2\nhidden = 8\n[dqn]\ntotal_timesteps = 96\nlearning_starts = 20\n\
+             buffer_size = 1000\nlearning_rate = 0.01\nseed = 5\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
+    let dir = tmpdir("train");
+    let cfg = tiny_train_config(&dir, "");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let r = ipp(&["train", "--config", &s(&cfg), "--out", &s(&a)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let csv = read(&a.join("train.csv"));
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        rows[0],
+        "episode,timesteps,reward,final_rmse,final_distance,epsilon,loss"
+    );
+    assert_eq!(rows.len(), 1 + 8, "96 steps = 8 episodes of 12 decisions");
+    for row in &rows[1..] {
+        let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!(v[2].is_finite() && v[3] > 0.0 && v[4] > 0.0, "{row}");
+    }
+    assert!(rows.last().unwrap().split(',').nth(6).unwrap() != "NaN");
+    assert_eq!(read(&a.join("validation.csv")).lines().count(), 1 + 4);
+    assert!(a.join("model.bpk").is_file() && a.join("model.json").is_file());
+    assert_eq!(read(&a.join("latest")).trim(), "ckpt-000000000096");
+
+    // A new run never overwrites an existing one.
+    let r = ipp(&["train", "--config", &s(&cfg), "--out", &s(&a)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--resume"));
+
+    // Stopped at 40 steps (after episode 4) and resumed: the same files.
+    let r = ipp(&[
+        "train",
+        "--config",
+        &s(&cfg),
+        "--out",
+        &s(&b),
+        "--until",
+        "40",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!b.join("model.bpk").exists());
+    assert_eq!(read(&b.join("train.csv")).lines().count(), 1 + 4);
+    let r = ipp(&["train", "--resume", &s(&b)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in ["train.csv", "validation.csv"] {
+        assert_eq!(read(&a.join(f)), read(&b.join(f)), "{f}");
+    }
+    assert_eq!(
+        std::fs::read(a.join("model.bpk")).unwrap(),
+        std::fs::read(b.join("model.bpk")).unwrap()
+    );
+    assert!(read(&b.join("train.log")).contains("replay buffer restored (48 transitions)"));
+
+    // The trained policy is a method of `ipp eval`.
+    let ev = dir.join("eval.toml");
+    std::fs::write(
+        &ev,
+        format!(
+            "dataset = \"datasets/intel-lab\"\nlimit = 3\nruns = 2\nseed = 0\nreferences = [\"LS-2\"]\n\
+             [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
+             [[method]]\nname = \"RL-tiny\"\nkind = \"rl\"\nweights = \"{}\"\n",
+            s(&a.join("model.bpk"))
+        ),
+    )
+    .unwrap();
+    let out = dir.join("ev");
+    let r = ipp(&["eval", "--config", &s(&ev), "--out", &s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let summary = read(&out.join("summary.csv"));
+    assert!(
+        summary.lines().any(|l| l.starts_with("RL-tiny,")),
+        "{summary}"
+    );
+
+    // A missing weights file or model card: exit 2 naming it.
+    let bad = dir.join("bad_eval.toml");
+    std::fs::write(
+        &bad,
+        read(&ev).replace(&s(&a.join("model.bpk")), &s(&dir.join("none.bpk"))),
+    )
+    .unwrap();
+    let r = ipp(&["eval", "--config", &s(&bad)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("none.json"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn train_resume_without_replay_says_the_buffer_is_empty() {
+    let dir = tmpdir("train-noreplay");
+    let cfg = tiny_train_config(&dir, "save_replay = false");
+    let run = dir.join("run");
+    let _ = std::fs::remove_dir_all(&run);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let r = ipp(&[
+        "train",
+        "--config",
+        &s(&cfg),
+        "--out",
+        &s(&run),
+        "--until",
+        "30",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = ipp(&["train", "--resume", &s(&run)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("EMPTY buffer"));
+    assert!(read(&run.join("train.log")).contains("EMPTY buffer"));
+    assert_eq!(read(&run.join("train.csv")).lines().count(), 1 + 8);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_train_configs_exit_2() {
+    let dir = tmpdir("train-bad");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    for (name, text, want) in [
+        (
+            "unknown",
+            "actions = [2, 1]\n[dqn]\nlearnin_rate = 1.0\n",
+            "learnin_rate",
+        ),
+        ("noactions", "actions = []\n", "actions"),
+        ("gamma", "actions = [2, 1]\n[dqn]\ngamma = 2.0\n", "gamma"),
+        (
+            "val",
+            "actions = [2, 1]\nvalidation_fields = 1000\n",
+            "validation_fields",
+        ),
+        (
+            "conv",
+            "actions = [2, 1]\n[network]\nconv = [0]\n",
+            "network.conv",
+        ),
+    ] {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, format!("dataset = \"datasets/intel-lab\"\n{text}")).unwrap();
+        let r = ipp(&["train", "--config", &s(&p), "--out", &s(&dir.join(name))]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(want) && err.contains(&s(&p)), "{name}: {err}");
+        assert_eq!(err.lines().count(), 1, "{name}: {err}");
+    }
+    let r = ipp(&["train", "--resume", &s(&dir.join("nothing"))]);
+    assert_eq!(r.status.code(), Some(2));
+    let r = ipp(&["train"]);
+    assert_eq!(r.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,10 +12,12 @@
 
 mod checkpoint;
 mod net;
+mod policy;
 mod replay;
 mod train;
 
 pub use checkpoint::Resumed;
 pub use net::{QNet, QNetConfig};
+pub use policy::GreedyPolicy;
 pub use replay::Replay;
 pub use train::{Dqn, DqnConfig, DqnError, EpisodeLog};

@@ -73,7 +73,7 @@ impl QNetConfig {
             );
             c_in = c;
         }
-        QNet {
+        let net = QNet {
             convs,
             pool: MaxPool2dConfig::new([2, 2]).init(),
             act: LeakyReluConfig::new().init(),
@@ -81,7 +81,25 @@ impl QNetConfig {
             hidden: LinearConfig::new(self.features() + self.scalar_width, self.hidden)
                 .init(device),
             out: LinearConfig::new(self.hidden, self.actions).init(device),
-        }
+        };
+        // burn draws parameter ids from a process-wide generator; number
+        // them in traversal order instead, so that saved weights are
+        // byte-identical across runs of the same config.
+        net.map(&mut NumberParams(0))
+    }
+}
+
+/// Gives parameters the ids 1, 2, ... in traversal order.
+struct NumberParams(u64);
+
+impl burn::module::ModuleMapper for NumberParams {
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        let (_, value, mapper) = param.consume();
+        self.0 += 1;
+        burn::module::Param::from_mapped_value(burn::module::ParamId::from(self.0), value, mapper)
     }
 }
 

@@ -534,7 +534,7 @@ impl Dqn {
     }
 }
 
-fn argmax(q: &[f32]) -> usize {
+pub(crate) fn argmax(q: &[f32]) -> usize {
     let mut best = 0;
     for (i, v) in q.iter().enumerate() {
         if *v > q[best] {

@@ -36,8 +36,13 @@
 //! C = 3 on none, with rewards 7e-6..0.12. The default is therefore
 //! normalised RMSE with C = 3.
 
-use ipp_planners::{Episode, EpisodeConfig, LocalSearch, VisitOrigin, noisy_kv};
-use ipp_rl::{Env, EnvError, Observation, Step};
+use std::sync::Arc;
+
+use ipp_planners::{
+    Cell, Episode, EpisodeConfig, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv,
+};
+use ipp_rl::{Env, EnvError, Observation, Policy, Step};
+use rand::rngs::StdRng as Rng;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 
 /// Reward settings.
@@ -122,6 +127,10 @@ pub struct StepInfo {
     pub delta: f64,
     /// Field index (into the fields given).
     pub field: usize,
+    /// The action taken.
+    pub action: usize,
+    /// The robot's travelled distance after the step (cells).
+    pub distance: f64,
 }
 
 /// The planner-selection environment over a set of fields.
@@ -180,27 +189,34 @@ impl<'a> IppEnv<'a> {
     }
 
     fn observe(&self, ep: &Episode<'_>) -> Observation {
-        let cells = self.nx * self.ny;
-        let mut planes = vec![0.0f32; 3 * cells];
-        let m = ep.mean();
-        let mean = m.iter().sum::<f64>() / cells as f64;
-        let sd = (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / cells as f64)
-            .sqrt()
-            .max(1e-6);
-        let vmax = ep.variance().iter().copied().fold(0.0, f64::max).max(1e-12);
-        for k in 0..cells {
-            planes[k] = ((m[k] - mean) / sd) as f32;
-            planes[cells + k] = (ep.variance()[k].max(0.0) / vmax) as f32;
-        }
-        let (x, y) = ep.robot();
-        planes[2 * cells + y * self.nx + x] = 1.0;
-        Observation {
-            channels: 3,
-            height: self.ny,
-            width: self.nx,
-            planes,
-            scalars: vec![(ep.samples() as f64 / self.cfg.episode.budget as f64) as f32],
-        }
+        observe(ep, self.cfg.episode.budget)
+    }
+}
+
+/// The observation of an episode (see the crate docs): standardised mean,
+/// variance over its maximum, one-hot robot, and `t' = samples / budget`.
+pub fn observe(ep: &Episode<'_>, budget: usize) -> Observation {
+    let (nx, ny) = ep.size();
+    let cells = nx * ny;
+    let mut planes = vec![0.0f32; 3 * cells];
+    let m = ep.mean();
+    let mean = m.iter().sum::<f64>() / cells as f64;
+    let sd = (m.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / cells as f64)
+        .sqrt()
+        .max(1e-6);
+    let vmax = ep.variance().iter().copied().fold(0.0, f64::max).max(1e-12);
+    for k in 0..cells {
+        planes[k] = ((m[k] - mean) / sd) as f32;
+        planes[cells + k] = (ep.variance()[k].max(0.0) / vmax) as f32;
+    }
+    let (x, y) = ep.robot();
+    planes[2 * cells + y * nx + x] = 1.0;
+    Observation {
+        channels: 3,
+        height: ny,
+        width: nx,
+        planes,
+        scalars: vec![(ep.samples() as f64 / budget.max(1) as f64) as f32],
     }
 }
 
@@ -276,6 +292,8 @@ impl Env for IppEnv<'_> {
             rho: rho[action],
             delta: if delta.is_finite() { delta } else { 0.0 },
             field,
+            action,
+            distance: next.records().last().map_or(0.0, |r| r.distance),
         });
         let obs = self.observe(&next);
         let terminated = next.done();
@@ -288,5 +306,88 @@ impl Env for IppEnv<'_> {
             terminated,
             truncated: false,
         })
+    }
+}
+
+/// A planner that lets a [`Policy`] pick, at every sample, which of its LS
+/// planners chooses the next cell (a trained RL-21 acting greedily, or with
+/// probability `epsilon` uniformly at random). It sees the observation the
+/// environment would give, so a policy trained on [`IppEnv`] runs as one
+/// of the baselines.
+#[derive(Clone)]
+pub struct Selector {
+    planners: Vec<LocalSearch>,
+    budget: usize,
+    policy: Arc<dyn Policy>,
+    epsilon: f64,
+    chosen: Vec<usize>,
+}
+
+impl Selector {
+    /// A selector over LS radii `actions` (the policy's action order) for
+    /// episodes of `budget` samples; `epsilon` in `[0, 1]`.
+    pub fn new(
+        actions: &[f64],
+        budget: usize,
+        policy: Arc<dyn Policy>,
+        epsilon: f64,
+    ) -> Result<Self, EnvError> {
+        if actions.len() != policy.n_actions() {
+            return Err(EnvError::Failed(format!(
+                "the policy chooses among {} actions, the selector has {}",
+                policy.n_actions(),
+                actions.len()
+            )));
+        }
+        if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
+        }
+        if !(0.0..=1.0).contains(&epsilon) {
+            return Err(EnvError::Failed(
+                "epsilon: expected a number in [0, 1]".into(),
+            ));
+        }
+        Ok(Selector {
+            planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
+            budget,
+            policy,
+            epsilon,
+            chosen: Vec::new(),
+        })
+    }
+
+    /// The actions chosen so far, in order.
+    pub fn chosen(&self) -> &[usize] {
+        &self.chosen
+    }
+}
+
+impl Planner for Selector {
+    fn reset(&mut self, _episode: &Episode<'_>, _rng: &mut Rng) -> Result<(), PlanError> {
+        self.chosen.clear();
+        Ok(())
+    }
+
+    fn next(
+        &mut self,
+        episode: &Episode<'_>,
+        rng: &mut Rng,
+    ) -> Result<(Cell, VisitOrigin), PlanError> {
+        use rand::RngExt as _;
+        let a = if self.epsilon > 0.0 && rng.random::<f64>() < self.epsilon {
+            rng.random_range(0..self.planners.len())
+        } else {
+            let obs = observe(episode, self.budget);
+            self.policy
+                .action(&obs)
+                .map_err(|e| PlanError::Config(format!("policy: {e}")))?
+        };
+        let n = self.planners.len();
+        let planner = self
+            .planners
+            .get_mut(a)
+            .ok_or_else(|| PlanError::Config(format!("policy chose action {a} of {}", n)))?;
+        self.chosen.push(a);
+        planner.next(episode, rng)
     }
 }

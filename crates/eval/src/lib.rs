@@ -54,6 +54,36 @@ pub enum MethodKind {
         /// TSP solver.
         solver: ipp_tsp::Solver,
     },
+    /// A planner the caller builds (a trained policy, say), one per episode.
+    Custom(Factory),
+}
+
+/// Builds one planner per episode, for methods this crate does not know.
+pub trait PlannerFactory: Send + Sync {
+    /// A fresh planner.
+    fn planner(&self) -> Box<dyn Planner>;
+}
+
+/// A shared [`PlannerFactory`] with a description; two are equal when they
+/// are the same factory.
+#[derive(Clone)]
+pub struct Factory {
+    /// What it builds (for messages).
+    pub description: String,
+    /// The factory.
+    pub factory: std::sync::Arc<dyn PlannerFactory>,
+}
+
+impl std::fmt::Debug for Factory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Factory({})", self.description)
+    }
+}
+
+impl PartialEq for Factory {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.factory, &other.factory)
+    }
 }
 
 impl Method {
@@ -68,6 +98,7 @@ impl Method {
                 policy,
                 solver,
             } => Box::new(GsTsp::new(*initial, *policy, *solver)),
+            MethodKind::Custom(f) => f.factory.planner(),
         }
     }
 

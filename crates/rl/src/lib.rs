@@ -11,6 +11,9 @@
 //!   `truncated` (cut short, e.g. by a time limit).
 //! * [`Observation`]: a flat `f32` tensor plus a few scalar features, the
 //!   shape a convolutional Q-network reads.
+//! * [`Policy`]: anything that maps an observation to an action (a trained
+//!   network acting greedily), so that evaluators can run a learner's
+//!   result without knowing the learner.
 //! * [`toy::Corridor`]: a tiny task with a known optimal policy, for tests.
 
 pub mod toy;
@@ -82,4 +85,13 @@ pub trait Env {
 
     /// Applies `action`.
     fn step(&mut self, action: usize) -> Result<Step, EnvError>;
+}
+
+/// A decision rule: an action for an observation.
+pub trait Policy: Send + Sync {
+    /// Number of actions it chooses among.
+    fn n_actions(&self) -> usize;
+
+    /// The action for `observation`.
+    fn action(&self, observation: &Observation) -> Result<usize, EnvError>;
 }

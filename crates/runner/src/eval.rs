@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use ipp_eval::report::Report;
 use ipp_eval::stats::TTest;
-use ipp_eval::{Fields, Method, MethodKind};
+use std::sync::Arc;
+
+use ipp_eval::{Factory, Fields, Method, MethodKind, PlannerFactory};
 use ipp_fields::Dataset;
 use ipp_planners::{EpisodeConfig, QueuePolicy};
 use serde::Deserialize;
@@ -79,9 +81,24 @@ pub struct MethodConfig {
     pub queue: Option<String>,
     /// GS-TSP: `two-opt` (default), `exact`, `nearest`, `or-opt`, `annealing`.
     pub solver: Option<String>,
+    /// RL: the weights file written by `ipp train` (`model.bpk`, or a copy
+    /// under `models/`); its model card is the same path with extension
+    /// `.json`.
+    pub weights: Option<PathBuf>,
+    /// RL: probability of a uniformly random action (default 0: greedy).
+    pub epsilon: Option<f64>,
 }
 
-fn method(m: &MethodConfig, path: &Path) -> anyhow::Result<Method> {
+/// One [`ipp_env::Selector`] per episode, cloned from a prototype.
+struct SelectorFactory(ipp_env::Selector);
+
+impl PlannerFactory for SelectorFactory {
+    fn planner(&self) -> Box<dyn ipp_planners::Planner> {
+        Box::new(self.0.clone())
+    }
+}
+
+fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method> {
     let bad = |msg: String| -> anyhow::Error {
         InputError(format!("{}: method {:?}: {msg}", path.display(), m.name)).into()
     };
@@ -96,6 +113,8 @@ fn method(m: &MethodConfig, path: &Path) -> anyhow::Result<Method> {
             ("initial", m.initial.is_some()),
             ("queue", m.queue.is_some()),
             ("solver", m.solver.is_some()),
+            ("weights", m.weights.is_some()),
+            ("epsilon", m.epsilon.is_some()),
         ] {
             if set && !allowed.contains(&key) {
                 return Err(bad(format!("`{key}` does not apply to kind {:?}", m.kind)));
@@ -145,7 +164,43 @@ fn method(m: &MethodConfig, path: &Path) -> anyhow::Result<Method> {
                 solver,
             }
         }
-        k => return Err(bad(format!("kind {k:?}, expected rand, gs, ls or gs-tsp"))),
+        "rl" => {
+            only(&["weights", "epsilon"])?;
+            let weights = m
+                .weights
+                .as_ref()
+                .ok_or_else(|| bad("kind \"rl\" needs `weights`".into()))?;
+            let epsilon = m.epsilon.unwrap_or(0.0);
+            if !(0.0..=1.0).contains(&epsilon) {
+                return Err(bad(format!(
+                    "epsilon = {epsilon}, expected a number in [0, 1]"
+                )));
+            }
+            let card = crate::train::ModelCard::read(&weights.with_extension("json"))?;
+            if card.budget != budget {
+                return Err(bad(format!(
+                    "the policy was trained with budget {}, the evaluation uses {budget}",
+                    card.budget
+                )));
+            }
+            let policy = ipp_dqn::GreedyPolicy::load(
+                card.net.clone(),
+                weights,
+                burn::prelude::Device::flex(),
+            )
+            .map_err(|e| bad(e.to_string()))?;
+            let selector = ipp_env::Selector::new(&card.actions, budget, Arc::new(policy), epsilon)
+                .map_err(|e| bad(e.to_string()))?;
+            MethodKind::Custom(Factory {
+                description: format!("policy {} over LS {:?}", weights.display(), card.actions),
+                factory: Arc::new(SelectorFactory(selector)),
+            })
+        }
+        k => {
+            return Err(bad(format!(
+                "kind {k:?}, expected rand, gs, ls, gs-tsp or rl"
+            )));
+        }
     };
     Ok(Method {
         name: m.name.clone(),
@@ -162,7 +217,7 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     let methods = cfg
         .method
         .iter()
-        .map(|m| method(m, config))
+        .map(|m| method(m, config, cfg.budget))
         .collect::<anyhow::Result<Vec<_>>>()?;
     if methods.is_empty() {
         return Err(bad("no [[method]]".into()));

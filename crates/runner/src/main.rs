@@ -7,7 +7,9 @@
 //! * `ipp dataset build --config C [--out DIR]`, `ipp dataset synth --config
 //!   C [--out DIR]`, `ipp dataset show [--dataset DIR] --instance K [--png
 //!   FILE]`: field datasets (see [`dataset`]);
-//! * `ipp bench krige --points N --reps R`: times fit + 32x32 prediction.
+//! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`: DQN
+//!   training of a planner-selection policy (see [`train`]);
+//! * `ipp bench krige|episode|reward-ablation|dqn`: timings and ablations.
 //!
 //! Exit status: 0 on success, 2 for bad input (one line on stderr naming
 //! the file and the field), 1 for anything else.
@@ -30,6 +32,7 @@ mod bench;
 mod dataset;
 mod eval;
 mod krige;
+mod train;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -68,6 +71,23 @@ enum Command {
         /// Output folder (default `results/<config name>/`).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Train a planner-selection policy (DQN) from a config, or resume a run.
+    Train {
+        /// TOML config of a new run (e.g. configs/rl/rl21.toml).
+        #[arg(long, conflicts_with = "resume")]
+        config: Option<PathBuf>,
+        /// Run folder to continue from its newest checkpoint (its
+        /// config.toml is used).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// Run folder of a new run (default `runs/<config name>/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Stop (with a checkpoint) after the episode that reaches this many
+        /// environment steps; `--resume` continues later.
+        #[arg(long)]
+        until: Option<u64>,
     },
     /// Benchmarks.
     Bench {
@@ -193,6 +213,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
         },
         Command::Eval { config, out } => eval::run(&config, out.as_deref()),
+        Command::Train {
+            config,
+            resume,
+            out,
+            until,
+        } => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
         Command::Bench {
             what:
                 BenchCommand::Dqn {

@@ -1,0 +1,68 @@
+//! A trained network as an [`ipp_rl::Policy`].
+
+use std::path::Path;
+
+use burn::prelude::*;
+use burn::tensor::TensorData;
+use ipp_rl::{EnvError, Observation, Policy};
+
+use crate::net::{QNet, QNetConfig};
+use crate::train::DqnError;
+
+/// Greedy actions of a Q-network (weights from [`crate::Dqn::save_weights`]
+/// or a checkpoint), on a plain device.
+#[derive(Debug)]
+pub struct GreedyPolicy {
+    net: QNetConfig,
+    model: QNet,
+    device: Device,
+}
+
+impl GreedyPolicy {
+    /// The network of shape `net` with the weights in `path`.
+    pub fn load(net: QNetConfig, path: &Path, device: Device) -> Result<Self, DqnError> {
+        let model = crate::checkpoint::load_module(&net, &device, path)?;
+        Ok(GreedyPolicy { net, model, device })
+    }
+
+    /// The network's shape.
+    pub fn net_config(&self) -> &QNetConfig {
+        &self.net
+    }
+
+    /// Q-values of one observation.
+    pub fn q_values(&self, o: &Observation) -> Result<Vec<f32>, DqnError> {
+        let n = &self.net;
+        let want = [n.channels, n.height, n.width, n.scalars];
+        let got = [o.channels, o.height, o.width, o.scalars.len()];
+        if got != want || o.planes.len() != o.channels * o.height * o.width {
+            return Err(DqnError::Shape { got, want });
+        }
+        let planes = Tensor::<4>::from_data(
+            TensorData::new(o.planes.clone(), [1, n.channels, n.height, n.width]),
+            &self.device,
+        );
+        let mut s = o.scalars.clone();
+        s.resize(n.scalars.max(1), 0.0);
+        let scalars =
+            Tensor::<2>::from_data(TensorData::new(s, [1, n.scalars.max(1)]), &self.device);
+        self.model
+            .forward(planes, scalars)
+            .into_data()
+            .try_to_vec::<f32>()
+            .map_err(|e| DqnError::Data(format!("{e:?}")))
+    }
+}
+
+impl Policy for GreedyPolicy {
+    fn n_actions(&self) -> usize {
+        self.net.actions
+    }
+
+    fn action(&self, observation: &Observation) -> Result<usize, EnvError> {
+        let q = self
+            .q_values(observation)
+            .map_err(|e| EnvError::Failed(e.to_string()))?;
+        Ok(crate::train::argmax(&q))
+    }
+}

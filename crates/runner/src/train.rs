@@ -1,0 +1,529 @@
+//! `ipp train --config C [--out DIR]` and `ipp train --resume DIR`: DQN
+//! training of a planner-selection policy.
+//!
+//! A run folder (default `runs/<config name>/`) holds:
+//! * `config.toml`: the config, copied at the start (a resume reads it);
+//! * `train.csv`: one row per training episode (episode, timesteps,
+//!   reward, final_rmse, final_distance, epsilon, loss);
+//! * `validation.csv`: every `validate_every` steps, the greedy policy on
+//!   each validation field (timesteps, episodes, mean_reward,
+//!   mean_final_rmse, mean_final_distance);
+//! * `train.log`: events with wall-clock times (start, validation,
+//!   checkpoints, resumes and whether the replay buffer was restored);
+//! * `ckpt-<timesteps>/` and `latest`: the newest checkpoint;
+//! * `model.bpk` + `model.json`: the final weights and their model card
+//!   (network shape, actions, budget), what `ipp eval` loads.
+//!
+//! The CSVs are a function of the config (same config and seed, same
+//! rows); `train.log` is not (it has times). A resume truncates both CSVs
+//! to the checkpoint, so a resumed run's files equal an uninterrupted one's
+//! when the replay buffer was saved.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use ipp_dqn::{Dqn, DqnConfig, QNetConfig};
+use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
+use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
+use serde::{Deserialize, Serialize};
+
+use crate::InputError;
+use crate::dataset::read_config;
+
+/// `configs/rl/*.toml`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Dataset folder; training uses its default split's train fields.
+    pub dataset: PathBuf,
+    /// The actions, as LS radii (RL-21: `[2, 1]`).
+    pub actions: Vec<f64>,
+    /// Samples per episode, seeds included (default 15).
+    #[serde(default = "default_budget")]
+    pub budget: usize,
+    /// Seed cells (default `[[1, 1], [2, 2], [3, 3]]`).
+    #[serde(default = "default_seeds")]
+    pub seeds: Vec<[usize; 2]>,
+    /// Train fields held out for validation (drawn with the DQN seed;
+    /// default 12, a tenth of the shipped train split).
+    #[serde(default = "default_validation")]
+    pub validation_fields: usize,
+    /// Environment steps between validations (default 5000).
+    #[serde(default = "default_every")]
+    pub validate_every: u64,
+    /// Environment steps between checkpoints (default 5000).
+    #[serde(default = "default_every")]
+    pub checkpoint_every: u64,
+    /// Save the replay buffer in checkpoints, for a bit-identical resume
+    /// (default true; about 12 KB per stored observation).
+    #[serde(default = "default_true")]
+    pub save_replay: bool,
+    /// The reward.
+    #[serde(default)]
+    pub reward: RewardToml,
+    /// The network's widths.
+    #[serde(default)]
+    pub network: NetworkToml,
+    /// DQN settings (stable-baselines3's defaults when absent).
+    #[serde(default)]
+    pub dqn: DqnConfig,
+}
+
+fn default_budget() -> usize {
+    15
+}
+fn default_seeds() -> Vec<[usize; 2]> {
+    vec![[1, 1], [2, 2], [3, 3]]
+}
+fn default_validation() -> usize {
+    12
+}
+fn default_every() -> u64 {
+    5000
+}
+fn default_true() -> bool {
+    true
+}
+
+/// `[reward]`: defaults of [`RewardConfig::default`].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardToml {
+    /// C.
+    pub c: f64,
+    /// beta.
+    pub beta: f64,
+    /// Normalise RMSE by the RMSE after the seeds.
+    pub normalise: bool,
+}
+
+impl Default for RewardToml {
+    fn default() -> Self {
+        let r = RewardConfig::default();
+        RewardToml {
+            c: r.c,
+            beta: r.beta,
+            normalise: r.normalise,
+        }
+    }
+}
+
+/// `[network]`: the paper's widths by default.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkToml {
+    /// Convolution widths.
+    pub conv: Vec<usize>,
+    /// Width of the t' branch.
+    pub scalar_width: usize,
+    /// Hidden width.
+    pub hidden: usize,
+}
+
+impl Default for NetworkToml {
+    fn default() -> Self {
+        let p = QNetConfig::paper(3, 2);
+        NetworkToml {
+            conv: p.conv,
+            scalar_width: p.scalar_width,
+            hidden: p.hidden,
+        }
+    }
+}
+
+/// `model.json` beside a weights file: what `ipp eval` needs to run it.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelCard {
+    /// The network's shape.
+    pub net: QNetConfig,
+    /// LS radii, in the network's action order.
+    pub actions: Vec<f64>,
+    /// Episode budget of the observation's t' = t / budget.
+    pub budget: usize,
+    /// Environment steps trained.
+    pub timesteps: u64,
+    /// Gradient steps taken.
+    pub gradient_steps: u64,
+}
+
+impl ModelCard {
+    /// Reads `path` (JSON), naming the file in errors.
+    pub fn read(path: &Path) -> anyhow::Result<ModelCard> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            InputError(format!(
+                "{}: cannot read the model card: {e}",
+                path.display()
+            ))
+        })?;
+        serde_json::from_str(&text)
+            .map_err(|e| InputError(format!("{}: {e}", path.display())).into())
+    }
+}
+
+/// The network of a config.
+fn net_config(cfg: &TrainConfig) -> QNetConfig {
+    QNetConfig {
+        conv: cfg.network.conv.clone(),
+        scalar_width: cfg.network.scalar_width,
+        hidden: cfg.network.hidden,
+        ..QNetConfig::paper(3, cfg.actions.len())
+    }
+}
+
+fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
+    let bad =
+        |msg: String| -> anyhow::Error { InputError(format!("{}: {msg}", path.display())).into() };
+    if cfg.actions.is_empty() || cfg.actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(bad(
+            "actions: expected a non-empty list of LS radii R > 0".into()
+        ));
+    }
+    if cfg.validate_every == 0 || cfg.checkpoint_every == 0 {
+        return Err(bad(
+            "validate_every / checkpoint_every: expected at least 1".into(),
+        ));
+    }
+    if cfg.network.conv.len() > 5 || cfg.network.conv.contains(&0) {
+        return Err(bad(
+            "network.conv: expected at most 5 positive widths (32 x 32 planes)".into(),
+        ));
+    }
+    if cfg.network.hidden == 0 || cfg.network.scalar_width == 0 {
+        return Err(bad(
+            "network.hidden / network.scalar_width: expected at least 1".into(),
+        ));
+    }
+    if !(cfg.reward.c.is_finite() && cfg.reward.beta.is_finite() && cfg.reward.beta > 0.0) {
+        return Err(bad("reward: expected finite c and beta > 0".into()));
+    }
+    cfg.dqn.validate().map_err(|e| {
+        bad(format!(
+            "[dqn] {}",
+            e.to_string().trim_start_matches("dqn settings: ")
+        ))
+    })
+}
+
+/// Runs `ipp train`.
+pub fn run(
+    config: Option<&Path>,
+    resume: Option<&Path>,
+    out: Option<&Path>,
+    until: Option<u64>,
+) -> anyhow::Result<()> {
+    let (run_dir, cfg_path, resuming) = match (config, resume) {
+        (Some(c), None) => {
+            let dir = match out {
+                Some(o) => o.to_path_buf(),
+                None => PathBuf::from("runs").join(
+                    c.file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_else(|| "train".into()),
+                ),
+            };
+            (dir, c.to_path_buf(), false)
+        }
+        (None, Some(d)) => {
+            if out.is_some() {
+                return Err(InputError(
+                    "--out does not apply to --resume (the run folder is DIR)".into(),
+                )
+                .into());
+            }
+            (d.to_path_buf(), d.join("config.toml"), true)
+        }
+        _ => {
+            return Err(InputError(
+                "give either --config C (a new run) or --resume DIR (continue one)".into(),
+            )
+            .into());
+        }
+    };
+    let cfg: TrainConfig = read_config(&cfg_path)?;
+    check(&cfg, &cfg_path)?;
+    let net = net_config(&cfg);
+    let device = burn::prelude::Device::flex();
+
+    let (mut agent, note) = if resuming {
+        let (agent, r) = Dqn::resume(&run_dir, device).map_err(|e| InputError(e.to_string()))?;
+        if agent.net_config() != &net || agent.config() != &cfg.dqn {
+            return Err(InputError(format!(
+                "{}: the config no longer matches the checkpoint's settings ({})",
+                cfg_path.display(),
+                r.checkpoint.join("state.json").display()
+            ))
+            .into());
+        }
+        let note = format!(
+            "resumed from {} at {} steps; replay buffer {}",
+            r.checkpoint.display(),
+            agent.timesteps(),
+            if r.replay_restored {
+                format!("restored ({} transitions)", agent.replay().len())
+            } else {
+                "not saved: continuing with an EMPTY buffer (not bit-identical to an uninterrupted run)".into()
+            }
+        );
+        (agent, note)
+    } else {
+        if run_dir.join("latest").exists() || run_dir.join("train.csv").exists() {
+            return Err(InputError(format!(
+                "{}: already holds a run; continue it with --resume {} or choose another --out",
+                run_dir.display(),
+                run_dir.display()
+            ))
+            .into());
+        }
+        std::fs::create_dir_all(&run_dir).with_context(|| run_dir.display().to_string())?;
+        let text = std::fs::read(&cfg_path).with_context(|| cfg_path.display().to_string())?;
+        ipp_fields::write_atomic(&run_dir.join("config.toml"), &text)?;
+        (
+            Dqn::new(net.clone(), cfg.dqn.clone(), device),
+            "started".to_string(),
+        )
+    };
+
+    // Fields: the train split, less a validation subset drawn with the seed.
+    let (ds, meta) =
+        ipp_fields::Dataset::load(&cfg.dataset).map_err(|e| InputError(e.to_string()))?;
+    let mut train_ids = meta.train.clone();
+    if cfg.validation_fields >= train_ids.len() {
+        return Err(InputError(format!(
+            "{}: validation_fields = {}, but the train split has {} fields",
+            cfg_path.display(),
+            cfg.validation_fields,
+            train_ids.len()
+        ))
+        .into());
+    }
+    train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
+    let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
+    train_ids.sort_unstable();
+    let field = |k: usize| ds.field(k).unwrap_or_default();
+    let env_cfg = IppEnvConfig {
+        episode: ipp_planners::EpisodeConfig {
+            budget: cfg.budget,
+            seeds: cfg.seeds.iter().map(|s| (s[0], s[1])).collect(),
+        },
+        actions: cfg.actions.clone(),
+        reward: RewardConfig {
+            c: cfg.reward.c,
+            beta: cfg.reward.beta,
+            normalise: cfg.reward.normalise,
+        },
+    };
+    let mut env = IppEnv::new(
+        train_ids.iter().map(|&k| field(k)).collect(),
+        ds.nx(),
+        ds.ny(),
+        env_cfg.clone(),
+    )?;
+    let mut val_envs = val_ids
+        .iter()
+        .map(|&k| IppEnv::new(vec![field(k)], ds.nx(), ds.ny(), env_cfg.clone()))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Logs: truncated to the checkpoint on a resume.
+    let train_csv = run_dir.join("train.csv");
+    let val_csv = run_dir.join("validation.csv");
+    let episodes = agent.episodes();
+    let steps = agent.timesteps();
+    prepare_csv(
+        &train_csv,
+        "episode,timesteps,reward,final_rmse,final_distance,epsilon,loss",
+        |row| {
+            row.split(',')
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .is_some_and(|e| e < episodes)
+        },
+    )?;
+    prepare_csv(
+        &val_csv,
+        "timesteps,episodes,mean_reward,mean_final_rmse,mean_final_distance",
+        |row| {
+            row.split(',')
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .is_some_and(|t| t <= steps)
+        },
+    )?;
+    let mut train_log = append(&train_csv)?;
+    let mut val_log = append(&val_csv)?;
+    let mut events = append(&run_dir.join("train.log"))?;
+    let t0 = Instant::now();
+    let mut event = |msg: &str| -> anyhow::Result<()> {
+        let stamp = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        writeln!(
+            events,
+            "[unix {stamp}, +{:.0} s] {msg}",
+            t0.elapsed().as_secs_f64()
+        )?;
+        events.flush()?;
+        Ok(())
+    };
+    event(&format!(
+        "{note}; {} train fields, {} validation fields {:?}; {} threads",
+        train_ids.len(),
+        val_ids.len(),
+        val_ids,
+        rayon::current_num_threads()
+    ))?;
+    if resuming {
+        eprintln!("ipp train: {note}");
+    }
+
+    let total = cfg.dqn.total_timesteps;
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} steps, {per_sec} ({elapsed}, eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_prefix("ipp train");
+    bar.set_position(agent.timesteps());
+    bar.reset_eta();
+    let mut last_val = None;
+    while !agent.finished() {
+        let before = agent.timesteps();
+        let log = agent.train_episode(&mut env)?;
+        let info = env.last_step().cloned();
+        let (rmse, dist) = info
+            .as_ref()
+            .map_or((f64::NAN, f64::NAN), |i| (i.rmse[i.action], i.distance));
+        writeln!(
+            train_log,
+            "{},{},{},{},{},{},{}",
+            log.episode, log.timesteps, log.reward, rmse, dist, log.epsilon, log.loss
+        )?;
+        bar.set_position(agent.timesteps());
+        bar.set_message(format!(
+            "ep {} reward {:.3e} rmse {rmse:.3}",
+            log.episode, log.reward
+        ));
+        let now = agent.timesteps();
+        let crossed = |every: u64| before / every != now / every || agent.finished();
+        if crossed(cfg.validate_every) {
+            let v = validate(&agent, &mut val_envs, &val_ids)?;
+            writeln!(
+                val_log,
+                "{now},{},{},{},{}",
+                agent.episodes(),
+                v.0,
+                v.1,
+                v.2
+            )?;
+            val_log.flush()?;
+            last_val = Some(v);
+            event(&format!(
+                "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
+                v.0, v.1, v.2
+            ))?;
+        }
+        let stop = until.is_some_and(|u| now >= u) && !agent.finished();
+        if crossed(cfg.checkpoint_every) || stop {
+            train_log.flush()?;
+            let dir = agent.save_checkpoint(&run_dir, cfg.save_replay)?;
+            event(&format!(
+                "checkpoint {} ({} steps, {} gradient steps{})",
+                dir.display(),
+                now,
+                agent.gradient_steps(),
+                if cfg.save_replay {
+                    ", replay saved"
+                } else {
+                    ", replay not saved"
+                }
+            ))?;
+        }
+        if stop {
+            bar.finish_and_clear();
+            event(&format!("stopped at {now} steps (--until)"))?;
+            say!(
+                "stopped at {now} steps ({} episodes); continue with: ipp train --resume {}",
+                agent.episodes(),
+                run_dir.display()
+            );
+            return Ok(());
+        }
+    }
+    train_log.flush()?;
+    bar.finish_and_clear();
+    agent.save_weights(&run_dir.join("model.bpk"))?;
+    let card = ModelCard {
+        net,
+        actions: cfg.actions.clone(),
+        budget: cfg.budget,
+        timesteps: agent.timesteps(),
+        gradient_steps: agent.gradient_steps(),
+    };
+    ipp_fields::write_atomic(
+        &run_dir.join("model.json"),
+        &serde_json::to_vec_pretty(&card)?,
+    )?;
+    event(&format!("finished at {} steps", agent.timesteps()))?;
+    say!(
+        "trained {} steps ({} episodes, {} gradient steps) in {:.1} s this session; last validation: {}",
+        agent.timesteps(),
+        agent.episodes(),
+        agent.gradient_steps(),
+        t0.elapsed().as_secs_f64(),
+        last_val.map_or("none".to_string(), |v| format!(
+            "final RMSE {:.4}, distance {:.1}",
+            v.1, v.2
+        ))
+    );
+    say!("weights: {}", run_dir.join("model.bpk").display());
+    Ok(())
+}
+
+/// Greedy episodes on every validation field: mean reward, final RMSE and
+/// distance. Field `k`'s episode is reset with seed `k`, so validations
+/// differ only by the weights.
+fn validate(
+    agent: &Dqn,
+    envs: &mut [IppEnv<'_>],
+    ids: &[usize],
+) -> anyhow::Result<(f64, f64, f64)> {
+    let (mut r, mut rmse, mut dist) = (0.0, 0.0, 0.0);
+    for (env, &k) in envs.iter_mut().zip(ids) {
+        let (reward, _) = agent.evaluate(env, k as u64, 0.0)?;
+        r += reward;
+        if let Some(i) = env.last_step() {
+            rmse += i.rmse[i.action];
+            dist += i.distance;
+        }
+    }
+    let n = envs.len().max(1) as f64;
+    Ok((r / n, rmse / n, dist / n))
+}
+
+/// Makes `path` a CSV with `header` and the existing rows that `keep`
+/// accepts (all of them on a fresh run: there are none), atomically.
+fn prepare_csv(path: &Path, header: &str, keep: impl Fn(&str) -> bool) -> anyhow::Result<()> {
+    let mut text = format!("{header}\n");
+    if let Ok(old) = std::fs::read_to_string(path) {
+        for row in old.lines().skip(1).filter(|r| keep(r)) {
+            text.push_str(row);
+            text.push('\n');
+        }
+    }
+    ipp_fields::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+fn append(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| path.display().to_string())?;
+    Ok(std::io::BufWriter::new(f))
+}
