@@ -119,7 +119,10 @@ impl QNet {
     pub fn forward(&self, planes: Tensor<4>, scalars: Tensor<2>) -> Tensor<2> {
         let mut x = planes;
         for conv in &self.convs {
-            x = self.pool.forward(self.act.forward(conv.forward(x)));
+            // LeakyReLU is increasing, so it commutes with max pooling:
+            // pool(act(x)) == act(pool(x)) exactly, on a quarter of the
+            // values (and of the backward pass).
+            x = self.act.forward(self.pool.forward(conv.forward(x)));
         }
         let x: Tensor<2> = x.flatten(1, 3);
         let s = self.act.forward(self.scalar.forward(scalars));
