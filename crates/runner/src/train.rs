@@ -403,6 +403,9 @@ pub fn run(
             "{},{},{},{},{},{},{}",
             log.episode, log.timesteps, log.reward, rmse, dist, log.epsilon, log.loss
         )?;
+        // One row per episode (a second or more apart): flushed so that
+        // `tail -f train.csv` follows a run.
+        train_log.flush()?;
         bar.set_position(agent.timesteps());
         bar.set_message(format!(
             "ep {} reward {:.3e} rmse {rmse:.3}",
