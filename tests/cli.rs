@@ -634,7 +634,9 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         &ev,
         format!(
             "dataset = \"datasets/intel-lab\"\nlimit = 3\nruns = 2\nseed = 0\nreferences = [\"LS-2\"]\n\
+             [cf_comparison]\npolicy = \"RL-tiny\"\nbaseline = \"CF-tiny\"\nruns = 3\n\
              [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
+             [[method]]\nname = \"CF-tiny\"\nkind = \"cf\"\npolicy = \"RL-tiny\"\n\
              [[method]]\nname = \"RL-tiny\"\nkind = \"rl\"\nweights = \"{}\"\n",
             s(&a.join("model.bpk"))
         ),
@@ -647,6 +649,43 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert!(
         summary.lines().any(|l| l.starts_with("RL-tiny,")),
         "{summary}"
+    );
+    assert!(
+        summary.lines().any(|l| l.starts_with("CF-tiny,")),
+        "{summary}"
+    );
+    // Choices: 2 runs x 3 fields x 12 decisions per selector method.
+    let choices = read(&out.join("choices.csv"));
+    assert_eq!(
+        choices
+            .lines()
+            .filter(|l| l.starts_with("RL-tiny,"))
+            .count(),
+        72
+    );
+    assert_eq!(
+        choices
+            .lines()
+            .filter(|l| l.starts_with("CF-tiny,"))
+            .count(),
+        72
+    );
+    let first = read(&out.join("first_decision.csv"));
+    let share = |m: &str, col: usize| -> f64 {
+        first
+            .lines()
+            .filter(|l| l.starts_with(m))
+            .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap())
+            .sum()
+    };
+    assert!((share("RL-tiny,", 2) - 1.0).abs() < 1e-12);
+    assert!((share("RL-tiny,", 3) - 1.0).abs() < 1e-12);
+    assert!(out.join("fig5_actions_rl-tiny.png").is_file());
+    let test = read(&out.join("cf_test.csv"));
+    assert_eq!(test.lines().count(), 1 + 3, "{test}");
+    assert_eq!(
+        read(&out.join("cf_comparison.csv")).lines().count(),
+        1 + 2 * 3
     );
 
     // A missing weights file or model card: exit 2 naming it.

@@ -318,9 +318,18 @@ impl Env for IppEnv<'_> {
 pub struct Selector {
     planners: Vec<LocalSearch>,
     budget: usize,
-    policy: Arc<dyn Policy>,
-    epsilon: f64,
+    chooser: Chooser,
     chosen: Vec<usize>,
+}
+
+#[derive(Clone)]
+enum Chooser {
+    Policy {
+        policy: Arc<dyn Policy>,
+        epsilon: f64,
+    },
+    /// Context-free: action `a` with probability `p[a]` (cumulative here).
+    Frequencies(Vec<f64>),
 }
 
 impl Selector {
@@ -350,8 +359,51 @@ impl Selector {
         Ok(Selector {
             planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
             budget,
-            policy,
-            epsilon,
+            chooser: Chooser::Policy { policy, epsilon },
+            chosen: Vec::new(),
+        })
+    }
+
+    /// A context-free selector (the paper's CF baseline): at every sample,
+    /// action `a` with probability `frequencies[a]` (normalised), whatever
+    /// the episode looks like.
+    ///
+    /// ```
+    /// use ipp_env::Selector;
+    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[0.62, 0.38]).is_ok());
+    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[1.0]).is_err());
+    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[0.0, 0.0]).is_err());
+    /// ```
+    pub fn context_free(
+        actions: &[f64],
+        budget: usize,
+        frequencies: &[f64],
+    ) -> Result<Self, EnvError> {
+        if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
+        }
+        let total: f64 = frequencies.iter().sum();
+        if frequencies.len() != actions.len()
+            || frequencies.iter().any(|f| !(f.is_finite() && *f >= 0.0))
+            || !(total.is_finite() && total > 0.0)
+        {
+            return Err(EnvError::Failed(format!(
+                "frequencies: expected {} non-negative numbers with a positive sum",
+                actions.len()
+            )));
+        }
+        let mut acc = 0.0;
+        let cumulative = frequencies
+            .iter()
+            .map(|f| {
+                acc += f / total;
+                acc
+            })
+            .collect();
+        Ok(Selector {
+            planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
+            budget,
+            chooser: Chooser::Frequencies(cumulative),
             chosen: Vec::new(),
         })
     }
@@ -359,6 +411,11 @@ impl Selector {
     /// The actions chosen so far, in order.
     pub fn chosen(&self) -> &[usize] {
         &self.chosen
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.planners.len()
     }
 }
 
@@ -374,13 +431,22 @@ impl Planner for Selector {
         rng: &mut Rng,
     ) -> Result<(Cell, VisitOrigin), PlanError> {
         use rand::RngExt as _;
-        let a = if self.epsilon > 0.0 && rng.random::<f64>() < self.epsilon {
-            rng.random_range(0..self.planners.len())
-        } else {
-            let obs = observe(episode, self.budget);
-            self.policy
-                .action(&obs)
-                .map_err(|e| PlanError::Config(format!("policy: {e}")))?
+        let a = match &self.chooser {
+            Chooser::Policy { epsilon, .. } if *epsilon > 0.0 && rng.random::<f64>() < *epsilon => {
+                rng.random_range(0..self.planners.len())
+            }
+            Chooser::Policy { policy, .. } => {
+                let obs = observe(episode, self.budget);
+                policy
+                    .action(&obs)
+                    .map_err(|e| PlanError::Config(format!("policy: {e}")))?
+            }
+            Chooser::Frequencies(cum) => {
+                let u = rng.random::<f64>();
+                cum.iter()
+                    .position(|&c| u < c)
+                    .unwrap_or(cum.len().saturating_sub(1))
+            }
         };
         let n = self.planners.len();
         let planner = self
@@ -389,5 +455,9 @@ impl Planner for Selector {
             .ok_or_else(|| PlanError::Config(format!("policy chose action {a} of {}", n)))?;
         self.chosen.push(a);
         planner.next(episode, rng)
+    }
+
+    fn choices(&self) -> &[usize] {
+        &self.chosen
     }
 }

@@ -70,6 +70,9 @@ pub trait PlannerFactory: Send + Sync {
 pub struct Factory {
     /// What it builds (for messages).
     pub description: String,
+    /// Names of the choices its planners report (e.g. `["LS-2", "LS-1"]`),
+    /// for the choice tables.
+    pub choice_labels: Vec<String>,
     /// The factory.
     pub factory: std::sync::Arc<dyn PlannerFactory>,
 }
@@ -137,6 +140,9 @@ pub struct EpisodeResult {
     pub run: usize,
     /// The records, one per sample.
     pub records: Vec<StepRecord>,
+    /// The planner's choices (see [`Planner::choices`]; empty for the
+    /// baselines).
+    pub choices: Vec<usize>,
 }
 
 /// Errors of the evaluation.
@@ -221,6 +227,7 @@ pub fn run_suite(
                 field: f,
                 run: r,
                 records,
+                choices: planner.choices().to_vec(),
             })
         })
         .collect()

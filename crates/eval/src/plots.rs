@@ -378,3 +378,74 @@ pub fn field_heatmap(
         Ok(())
     })
 }
+
+/// The paper's Fig. 5 for one method with choices: fields (rows, in
+/// evaluation order) by decisions (columns, samples seeds+1..budget),
+/// coloured by the share of runs choosing the method's first choice
+/// (e.g. LS-2 for RL-21), with a colour bar.
+pub fn choices(report: &Report<'_>, method: usize, path: &Path) -> Result<(), EvalError> {
+    let labels = report.choice_labels(method).to_vec();
+    let shares = report.choice_shares(method);
+    let nd = shares.first().map_or(0, |r| r.len());
+    let nf = shares.len();
+    if labels.is_empty() || nd == 0 || nf == 0 {
+        return Err(err(path, "the method reports no choices"));
+    }
+    let (cw, ch) = (28u32, (480 / nf as u32).clamp(2, 12));
+    let (ox, oy) = (60i32, 40i32);
+    let w = ox as u32 + cw * nd as u32 + 120;
+    let h = oy as u32 + ch * nf as u32 + 40;
+    let name = report.methods[method].name.clone();
+    let seeds = report.seeds;
+    atomic_png(path, (w, h), |root| {
+        root.draw(&Text::new(
+            format!(
+                "{name}: share of runs choosing {} (rows: fields)",
+                labels[0]
+            ),
+            (10, 10),
+            ("sans-serif", 15).into_font(),
+        ))?;
+        for (f, rows) in shares.iter().enumerate() {
+            for (d, row) in rows.iter().enumerate() {
+                let x0 = ox + (cw * d as u32) as i32;
+                let y0 = oy + (ch * f as u32) as i32;
+                let c = ViridisRGB::get_color_normalized(row[0] as f32, 0.0, 1.0);
+                root.draw(&Rectangle::new(
+                    [(x0, y0), (x0 + cw as i32, y0 + ch as i32)],
+                    c.filled(),
+                ))?;
+            }
+        }
+        let base = oy + (ch * nf as u32) as i32 + 4;
+        for d in 0..nd {
+            root.draw(&Text::new(
+                format!("{}", seeds + 1 + d),
+                (ox + (cw * d as u32) as i32 + 6, base),
+                ("sans-serif", 12).into_font(),
+            ))?;
+        }
+        root.draw(&Text::new(
+            "sample".to_string(),
+            (ox, base + 16),
+            ("sans-serif", 12).into_font(),
+        ))?;
+        let bx = ox + (cw * nd as u32) as i32 + 16;
+        let bh = ch * nf as u32;
+        for i in 0..bh {
+            let v = 1.0 - i as f64 / (bh - 1).max(1) as f64;
+            root.draw(&Rectangle::new(
+                [(bx, oy + i as i32), (bx + 14, oy + i as i32 + 1)],
+                ViridisRGB::get_color_normalized(v as f32, 0.0, 1.0).filled(),
+            ))?;
+        }
+        for (v, y) in [(1.0, oy), (0.0, oy + bh as i32 - 10)] {
+            root.draw(&Text::new(
+                format!("{v:.0}"),
+                (bx + 18, y),
+                ("sans-serif", 12).into_font(),
+            ))?;
+        }
+        Ok(())
+    })
+}

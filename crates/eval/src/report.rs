@@ -1,5 +1,7 @@
 //! Tables: `steps.csv`, `summary.csv`, `summary.md`, `curves.csv`,
-//! `ls_wins.csv`, `gstsp.csv`.
+//! `ls_wins.csv`, `gstsp.csv`, and for methods that report choices (RL
+//! selectors, CF baselines) `choices.csv`, `actions.csv` (the paper's
+//! Fig. 5 data) and `first_decision.csv`.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -154,8 +156,100 @@ impl Report<'_> {
             .collect()
     }
 
+    /// Labels of a method's choices (empty for methods without choices).
+    pub fn choice_labels(&self, method: usize) -> &[String] {
+        match &self.methods[method].kind {
+            crate::MethodKind::Custom(f) => &f.choice_labels,
+            _ => &[],
+        }
+    }
+
+    /// For a method with choices: `share[field][decision][action]`, the
+    /// share of runs that chose `action` at `decision` (0-based; sample
+    /// `seeds + 1 + decision`) on each field.
+    pub fn choice_shares(&self, method: usize) -> Vec<Vec<Vec<f64>>> {
+        let na = self.choice_labels(method).len();
+        let nd = self.budget.saturating_sub(self.seeds);
+        let mut share = vec![vec![vec![0.0; na]; nd]; self.field_ids.len()];
+        let mut runs = vec![0usize; self.field_ids.len()];
+        for r in self.results.iter().filter(|r| r.method == method) {
+            runs[r.field] += 1;
+            for (d, &a) in r.choices.iter().enumerate().take(nd) {
+                if a < na {
+                    share[r.field][d][a] += 1.0;
+                }
+            }
+        }
+        for (f, rows) in share.iter_mut().enumerate() {
+            for v in rows.iter_mut().flatten() {
+                *v /= runs[f].max(1) as f64;
+            }
+        }
+        share
+    }
+
+    /// Pooled frequency of each choice of `method` over all its episodes
+    /// and decisions (what a context-free baseline draws from).
+    pub fn choice_frequencies(&self, method: usize) -> Vec<f64> {
+        pooled_frequencies(self.results, method, self.choice_labels(method).len())
+    }
+
+    fn write_choice_tables(&self, dir: &Path) -> Result<(), EvalError> {
+        let mut c = String::from("method,field,run,sample,action\n");
+        let mut a = String::from("method,field,sample,action,share\n");
+        let mut first = String::from("method,action,share_first_decision,share_all_decisions\n");
+        for (m, method) in self.methods.iter().enumerate() {
+            let labels = self.choice_labels(m);
+            if labels.is_empty() {
+                continue;
+            }
+            for r in self.results.iter().filter(|r| r.method == m) {
+                for (d, &k) in r.choices.iter().enumerate() {
+                    let _ = writeln!(
+                        c,
+                        "{},{},{},{},{}",
+                        method.name,
+                        self.field_ids[r.field],
+                        r.run,
+                        self.seeds + 1 + d,
+                        labels.get(k).map_or("?", |s| s.as_str())
+                    );
+                }
+            }
+            let shares = self.choice_shares(m);
+            for (f, rows) in shares.iter().enumerate() {
+                for (d, row) in rows.iter().enumerate() {
+                    for (k, v) in row.iter().enumerate() {
+                        let _ = writeln!(
+                            a,
+                            "{},{},{},{},{v}",
+                            method.name,
+                            self.field_ids[f],
+                            self.seeds + 1 + d,
+                            labels[k]
+                        );
+                    }
+                }
+            }
+            let pooled = self.choice_frequencies(m);
+            for (k, label) in labels.iter().enumerate() {
+                let at_first = mean(
+                    &shares
+                        .iter()
+                        .filter_map(|rows| rows.first().map(|r| r[k]))
+                        .collect::<Vec<_>>(),
+                );
+                let _ = writeln!(first, "{},{label},{at_first},{}", method.name, pooled[k]);
+            }
+        }
+        write(dir, "choices.csv", &c)?;
+        write(dir, "actions.csv", &a)?;
+        write(dir, "first_decision.csv", &first)
+    }
+
     /// Writes every table into `dir`.
     pub fn write_tables(&self, dir: &Path) -> Result<(), EvalError> {
+        self.write_choice_tables(dir)?;
         let refs: Vec<String> = self
             .references
             .iter()
@@ -278,6 +372,20 @@ impl Report<'_> {
         }
         write(dir, "gstsp.csv", &g)
     }
+}
+
+/// Pooled frequency of each of `n` choices of `method` over its episodes.
+pub fn pooled_frequencies(results: &[EpisodeResult], method: usize, n: usize) -> Vec<f64> {
+    let mut counts = vec![0.0; n];
+    for r in results.iter().filter(|r| r.method == method) {
+        for &k in &r.choices {
+            if k < n {
+                counts[k] += 1.0;
+            }
+        }
+    }
+    let total: f64 = counts.iter().sum();
+    counts.iter().map(|c| c / total.max(1.0)).collect()
 }
 
 /// Writes `name` in `dir` through a temporary file and a rename.

@@ -82,6 +82,28 @@ pub fn p_value(a: &[f64], b: &[f64], test: TTest) -> f64 {
     }
 }
 
+/// Welch's t-test of `a` against `b`: `(t, degrees of freedom, two-sided
+/// p)`; `None` with fewer than two values on a side or no variance.
+///
+/// ```
+/// use ipp_eval::stats::welch;
+/// let (t, df, p) = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
+/// assert!((t + 3.674).abs() < 1e-3 && (df - 4.0).abs() < 1e-9 && p < 0.05);
+/// ```
+pub fn welch(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
+    let (na, nb) = (a.len() as f64, b.len() as f64);
+    if na < 2.0 || nb < 2.0 {
+        return None;
+    }
+    let (va, vb) = (sample_std(a).powi(2) / na, sample_std(b).powi(2) / nb);
+    if va + vb == 0.0 {
+        return None;
+    }
+    let df = (va + vb).powi(2) / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
+    let t = (mean(a) - mean(b)) / (va + vb).sqrt();
+    Some((t, df, two_sided(t, df)))
+}
+
 /// Per-method, per-field means over runs of a record quantity at sample
 /// `step` (1-based): `out[method][field]`.
 pub fn per_field_means(

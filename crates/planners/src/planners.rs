@@ -18,6 +18,12 @@ pub trait Planner: Send {
         episode: &Episode<'_>,
         rng: &mut StdRng,
     ) -> Result<(Cell, VisitOrigin), PlanError>;
+
+    /// For planners that choose among sub-planners (an RL selector): the
+    /// index chosen at each `next` of the episode so far; empty otherwise.
+    fn choices(&self) -> &[usize] {
+        &[]
+    }
 }
 
 /// Standard deviation of the KV tie-breaking noise (variance 1e-12).

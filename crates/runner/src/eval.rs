@@ -45,8 +45,30 @@ pub struct EvalConfig {
     /// The field drawn in fig2_paths.png (a dataset instance; default the
     /// first evaluated field).
     pub figure_field: Option<usize>,
+    /// The paper's RL-vs-CF comparison (optional).
+    pub cf_comparison: Option<CfComparison>,
     /// The methods.
     pub method: Vec<MethodConfig>,
+}
+
+/// `[cf_comparison]`: `runs` runs of a policy and its context-free
+/// baseline over the fields; per-run mean RMSE, Welch's t-test across runs.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CfComparison {
+    /// The RL method (e.g. "RL-21").
+    pub policy: String,
+    /// Its CF method (e.g. "CF-21").
+    pub baseline: String,
+    /// Runs (the paper: 10).
+    pub runs: usize,
+    /// Samples at which to compare (default [13, 14, 15]).
+    #[serde(default = "default_cf_samples")]
+    pub samples: Vec<usize>,
+}
+
+fn default_cf_samples() -> Vec<usize> {
+    vec![13, 14, 15]
 }
 
 fn default_split() -> String {
@@ -87,6 +109,19 @@ pub struct MethodConfig {
     pub weights: Option<PathBuf>,
     /// RL: probability of a uniformly random action (default 0: greedy).
     pub epsilon: Option<f64>,
+    /// CF: the RL method whose pooled action frequencies (on these fields,
+    /// in this evaluation) the context-free baseline draws from.
+    pub policy: Option<String>,
+}
+
+fn ls_labels(radii: &[f64]) -> Vec<String> {
+    radii.iter().map(|r| format!("LS-{r}")).collect()
+}
+
+/// The LS radii of an `rl` method's model card.
+fn rl_actions(m: &MethodConfig) -> anyhow::Result<Vec<f64>> {
+    let w = m.weights.clone().unwrap_or_default();
+    Ok(crate::train::ModelCard::read(&w.with_extension("json"))?.actions)
 }
 
 /// One [`ipp_env::Selector`] per episode, cloned from a prototype.
@@ -115,6 +150,7 @@ fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method
             ("solver", m.solver.is_some()),
             ("weights", m.weights.is_some()),
             ("epsilon", m.epsilon.is_some()),
+            ("policy", m.policy.is_some()),
         ] {
             if set && !allowed.contains(&key) {
                 return Err(bad(format!("`{key}` does not apply to kind {:?}", m.kind)));
@@ -193,8 +229,14 @@ fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method
                 .map_err(|e| bad(e.to_string()))?;
             MethodKind::Custom(Factory {
                 description: format!("policy {} over LS {:?}", weights.display(), card.actions),
+                choice_labels: ls_labels(&card.actions),
                 factory: Arc::new(SelectorFactory(selector)),
             })
+        }
+        "cf" => {
+            // Built after the policy has run (see `run`).
+            only(&["policy"])?;
+            return Err(bad("internal: cf methods are built in two phases".into()));
         }
         k => {
             return Err(bad(format!(
@@ -214,24 +256,46 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     let bad = |msg: String| -> anyhow::Error {
         InputError(format!("{}: {msg}", config.display())).into()
     };
-    let methods = cfg
-        .method
-        .iter()
-        .map(|m| method(m, config, cfg.budget))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if methods.is_empty() {
+    if cfg.method.is_empty() {
         return Err(bad("no [[method]]".into()));
     }
-    for (i, m) in methods.iter().enumerate() {
-        if methods[..i].iter().any(|o| o.name == m.name) {
+    for (i, m) in cfg.method.iter().enumerate() {
+        if cfg.method[..i].iter().any(|o| o.name == m.name) {
             return Err(bad(format!("method name {:?} used twice", m.name)));
+        }
+    }
+    // Phase 1: every method but the context-free ones, which draw from a
+    // policy's action frequencies measured in phase 1.
+    let is_cf = |m: &MethodConfig| m.kind == "cf";
+    let phase1: Vec<Method> = cfg
+        .method
+        .iter()
+        .filter(|m| !is_cf(m))
+        .map(|m| method(m, config, cfg.budget))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for m in cfg.method.iter().filter(|m| is_cf(m)) {
+        let p = m
+            .policy
+            .as_deref()
+            .ok_or_else(|| bad(format!("method {:?}: kind \"cf\" needs `policy`", m.name)))?;
+        if m.r.is_some() || m.weights.is_some() || m.epsilon.is_some() || m.initial.is_some() {
+            return Err(bad(format!(
+                "method {:?}: kind \"cf\" takes only `policy`",
+                m.name
+            )));
+        }
+        if !cfg.method.iter().any(|o| o.name == p && o.kind == "rl") {
+            return Err(bad(format!(
+                "method {:?}: policy {p:?} is not an rl method of this config",
+                m.name
+            )));
         }
     }
     let references = cfg
         .references
         .iter()
         .map(|r| {
-            methods
+            cfg.method
                 .iter()
                 .position(|m| &m.name == r)
                 .ok_or_else(|| bad(format!("references: no method named {r:?}")))
@@ -290,7 +354,7 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
         nx: ds.nx(),
         ny: ds.ny(),
     };
-    let total = methods.len() * ids.len() * cfg.runs;
+    let total = cfg.method.len() * ids.len() * cfg.runs;
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -300,9 +364,53 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     );
     bar.set_prefix("ipp eval");
     let t0 = std::time::Instant::now();
-    let results = ipp_eval::run_suite(&methods, fields, cfg.runs, cfg.seed, &episode, &|| {
+    let first = ipp_eval::run_suite(&phase1, fields, cfg.runs, cfg.seed, &episode, &|| {
         bar.inc(1)
     })?;
+    // Phase 2: the CF baselines, from the pooled frequencies of phase 1.
+    let mut phase2 = Vec::new();
+    for m in cfg.method.iter().filter(|m| is_cf(m)) {
+        let p = m.policy.as_deref().unwrap_or_default();
+        let pi = phase1.iter().position(|o| o.name == p).unwrap_or(0);
+        let actions = rl_actions(cfg.method.iter().find(|o| o.name == p).unwrap_or(m))?;
+        let freq = ipp_eval::report::pooled_frequencies(&first, pi, actions.len());
+        let selector = ipp_env::Selector::context_free(&actions, cfg.budget, &freq)
+            .map_err(|e| bad(format!("method {:?}: {e}", m.name)))?;
+        phase2.push(Method {
+            name: m.name.clone(),
+            kind: MethodKind::Custom(Factory {
+                description: format!("context-free over LS {actions:?} with P = {freq:?}"),
+                choice_labels: ls_labels(&actions),
+                factory: Arc::new(SelectorFactory(selector)),
+            }),
+        });
+    }
+    let second = ipp_eval::run_suite(&phase2, fields, cfg.runs, cfg.seed, &episode, &|| {
+        bar.inc(1)
+    })?;
+    // Back into config order.
+    let mut methods = Vec::with_capacity(cfg.method.len());
+    let (mut map1, mut map2) = (Vec::new(), Vec::new());
+    let (mut it1, mut it2) = (phase1.iter(), phase2.iter());
+    for m in &cfg.method {
+        let next = if is_cf(m) {
+            map2.push(methods.len());
+            it2.next()
+        } else {
+            map1.push(methods.len());
+            it1.next()
+        };
+        methods.extend(next.cloned());
+    }
+    let mut results = first;
+    for r in &mut results {
+        r.method = map1[r.method];
+    }
+    results.extend(second.into_iter().map(|mut r| {
+        r.method = map2[r.method];
+        r
+    }));
+    results.sort_by_key(|r| (r.method, r.field, r.run));
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
@@ -350,6 +458,18 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
         &format!("field {fig_field}: ground truth and final predictions with paths (red: seeds)"),
         &panels,
     )?;
+    for (i, m) in methods.iter().enumerate() {
+        if !report.choice_labels(i).is_empty() && !m.name.starts_with("CF") {
+            let file = format!(
+                "fig5_actions_{}.png",
+                m.name.to_lowercase().replace(' ', "_")
+            );
+            ipp_eval::plots::choices(&report, i, &out.join(file))?;
+        }
+    }
+    if let Some(cmp) = &cfg.cf_comparison {
+        cf_comparison(cmp, &methods, fields, cfg.seed, &episode, &out, config)?;
+    }
     say!(
         "{}",
         std::fs::read_to_string(out.join("summary.md")).unwrap_or_default()
@@ -359,5 +479,84 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
         rayon::current_num_threads(),
         out.display()
     );
+    Ok(())
+}
+
+/// `[cf_comparison]`: `runs` runs of the policy and of its CF baseline on
+/// every field; per-run mean RMSE at the given samples and Welch's t-test
+/// across runs (the paper's t(18) for 10 runs each). Writes
+/// `cf_comparison.csv` (per run) and `cf_test.csv` (per sample).
+fn cf_comparison(
+    cmp: &CfComparison,
+    methods: &[Method],
+    fields: Fields<'_>,
+    seed: u64,
+    episode: &EpisodeConfig,
+    out: &Path,
+    config: &Path,
+) -> anyhow::Result<()> {
+    let bad = |msg: String| -> anyhow::Error {
+        InputError(format!("{}: cf_comparison: {msg}", config.display())).into()
+    };
+    let pick = |name: &str| {
+        methods
+            .iter()
+            .find(|m| m.name == name && matches!(m.kind, MethodKind::Custom(_)))
+            .cloned()
+            .ok_or_else(|| bad(format!("no rl or cf method named {name:?}")))
+    };
+    let pair = vec![pick(&cmp.policy)?, pick(&cmp.baseline)?];
+    if cmp.runs < 2 {
+        return Err(bad(format!("runs = {}, expected at least 2", cmp.runs)));
+    }
+    if let Some(s) = cmp.samples.iter().find(|&&s| s == 0 || s > episode.budget) {
+        return Err(bad(format!("sample {s} outside 1..={}", episode.budget)));
+    }
+    let results = ipp_eval::run_suite(&pair, fields, cmp.runs, seed, episode, &|| {})?;
+    let mut per_run = String::from("method,run");
+    for s in &cmp.samples {
+        per_run.push_str(&format!(",mean_rmse_at_{s}"));
+    }
+    per_run.push('\n');
+    let mut table = String::from(
+        "sample,policy,policy_mean,policy_sd,baseline,baseline_mean,baseline_sd,t,df,p\n",
+    );
+    let mut means = vec![vec![vec![0.0; cmp.runs]; 2]; cmp.samples.len()];
+    for (si, &s) in cmp.samples.iter().enumerate() {
+        for (m, row) in means[si].iter_mut().enumerate() {
+            for (run, v) in row.iter_mut().enumerate() {
+                let rs: Vec<f64> = results
+                    .iter()
+                    .filter(|r| r.method == m && r.run == run)
+                    .filter_map(|r| r.records.get(s - 1).map(|x| x.rmse))
+                    .collect();
+                *v = ipp_eval::stats::mean(&rs);
+            }
+        }
+    }
+    for (m, method) in pair.iter().enumerate() {
+        for run in 0..cmp.runs {
+            per_run.push_str(&format!("{},{run}", method.name));
+            for row in &means {
+                per_run.push_str(&format!(",{}", row[m][run]));
+            }
+            per_run.push('\n');
+        }
+    }
+    for (si, &s) in cmp.samples.iter().enumerate() {
+        let (a, b) = (&means[si][0], &means[si][1]);
+        let (t, df, p) = ipp_eval::stats::welch(a, b).unwrap_or((0.0, 0.0, 1.0));
+        table.push_str(&format!(
+            "{s},{},{},{},{},{},{},{t},{df},{p}\n",
+            pair[0].name,
+            ipp_eval::stats::mean(a),
+            ipp_eval::stats::sample_std(a),
+            pair[1].name,
+            ipp_eval::stats::mean(b),
+            ipp_eval::stats::sample_std(b),
+        ));
+    }
+    ipp_eval::report::write(out, "cf_comparison.csv", &per_run)?;
+    ipp_eval::report::write(out, "cf_test.csv", &table)?;
     Ok(())
 }
