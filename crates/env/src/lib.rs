@@ -54,6 +54,10 @@ pub struct RewardConfig {
     pub beta: f64,
     /// Divide RMSE by the RMSE after the seeds (per field).
     pub normalise: bool,
+    /// A constant factor on every reward (1: the paper's reward). It does
+    /// not change which policy is optimal, only the size of the Q-values
+    /// the network has to fit (with C = 3 a step's reward is about 1e-4).
+    pub scale: f64,
 }
 
 impl Default for RewardConfig {
@@ -64,6 +68,7 @@ impl Default for RewardConfig {
             c: 3.0,
             beta: 4.0 * std::f64::consts::E,
             normalise: true,
+            scale: 1.0,
         }
     }
 }
@@ -73,7 +78,7 @@ impl Default for RewardConfig {
 ///
 /// ```
 /// use ipp_env::{RewardConfig, reward};
-/// let cfg = RewardConfig { c: 1.5, beta: 2.0, normalise: true };
+/// let cfg = RewardConfig { c: 1.5, beta: 2.0, normalise: true, scale: 1.0 };
 /// // Better than the alternative: positive; worse: negative; a tie: positive.
 /// assert!((reward(0.5, 0.5, &[0.6], &cfg).unwrap() - 0.5).abs() < 1e-12);
 /// assert!(reward(0.5, 0.5, &[0.4], &cfg).unwrap() < 0.0);
@@ -96,7 +101,7 @@ pub fn reward(
             cfg.c
         )));
     }
-    let r = t_frac / gap.powf(cfg.beta) * sign;
+    let r = cfg.scale * t_frac / gap.powf(cfg.beta) * sign;
     if !r.is_finite() {
         return Err(EnvError::Failed(format!(
             "reward is {r} (t' = {t_frac}, RMSE = {taken})"
@@ -160,9 +165,15 @@ impl<'a> IppEnv<'a> {
         if cfg.actions.is_empty() || cfg.actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
             return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
         }
-        if !(cfg.reward.c.is_finite() && cfg.reward.beta.is_finite() && cfg.reward.beta > 0.0) {
+        let r = &cfg.reward;
+        if !(r.c.is_finite()
+            && r.beta.is_finite()
+            && r.beta > 0.0
+            && r.scale.is_finite()
+            && r.scale > 0.0)
+        {
             return Err(EnvError::Failed(
-                "reward: C and beta must be finite, beta > 0".into(),
+                "reward: C, beta and scale must be finite, beta > 0 and scale > 0".into(),
             ));
         }
         Ok(IppEnv {

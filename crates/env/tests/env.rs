@@ -39,9 +39,13 @@ fn reward_follows_the_formula() {
         c: 1.5,
         beta: 4.0 * std::f64::consts::E,
         normalise: true,
+        scale: 1.0,
     };
     let r = reward(0.6, 0.8, &[0.9, 1.0], &cfg).unwrap();
     assert!((r - 0.6 / 0.7f64.powf(cfg.beta)).abs() < 1e-12 * r.abs());
+    let scaled = RewardConfig { scale: 1e4, ..cfg };
+    let rs = reward(0.6, 0.8, &[0.9, 1.0], &scaled).unwrap();
+    assert!((rs - 1e4 * r).abs() < 1e-12 * rs.abs(), "scale multiplies");
     let r = reward(0.6, 0.8, &[0.7, 1.0], &cfg).unwrap();
     assert!(
         (r + 0.6 / 0.7f64.powf(cfg.beta)).abs() < 1e-12 * r.abs(),

@@ -449,3 +449,130 @@ pub fn choices(report: &Report<'_>, method: usize, path: &Path) -> Result<(), Ev
         Ok(())
     })
 }
+
+/// The learning curve (the paper's Fig. 4b): left, every training
+/// episode's reward (grey) and its rolling mean over `window` episodes
+/// against environment steps; right, the rolling mean of the training
+/// episodes' final RMSE and the greedy validation's mean final RMSE.
+/// `episodes` holds `(timesteps, reward, final_rmse)`, `validation`
+/// `(timesteps, mean_final_rmse)`.
+pub fn learning_curve(
+    path: &Path,
+    title: &str,
+    episodes: &[(f64, f64, f64)],
+    validation: &[(f64, f64)],
+    window: usize,
+) -> Result<(), EvalError> {
+    if episodes.is_empty() {
+        return Err(err(path, "no episodes to plot"));
+    }
+    let rolling = |k: usize| -> Vec<(f64, f64)> {
+        let w = window.max(1);
+        let mut sum = 0.0;
+        let mut out = Vec::with_capacity(episodes.len());
+        for (i, e) in episodes.iter().enumerate() {
+            let v = if k == 0 { e.1 } else { e.2 };
+            sum += v;
+            if i >= w {
+                sum -= if k == 0 {
+                    episodes[i - w].1
+                } else {
+                    episodes[i - w].2
+                };
+            }
+            out.push((e.0, sum / (i + 1).min(w) as f64));
+        }
+        out
+    };
+    let (reward_mean, rmse_mean) = (rolling(0), rolling(1));
+    let x1 = episodes.last().map_or(1.0, |e| e.0).max(1.0);
+    atomic_png(path, (1200, 480), |root| {
+        let (top, body) = root.split_vertically(30);
+        top.draw(&Text::new(
+            title.to_string(),
+            (12, 6),
+            ("sans-serif", 18).into_font(),
+        ))?;
+        let panels = body.split_evenly((1, 2));
+        // Rewards: the grey cloud is clipped to the rolling mean's range
+        // widened 3x, so rare huge rewards do not flatten the curve.
+        let (lo, hi) = bounds(reward_mean.iter().map(|p| p.1));
+        let pad = (hi - lo).max(1e-12);
+        let (lo, hi) = (lo - pad, hi + pad);
+        let mut chart = ChartBuilder::on(&panels[0])
+            .caption("Reward per episode", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..x1, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("episode reward")
+            .draw()?;
+        chart.draw_series(
+            episodes
+                .iter()
+                .filter(|e| e.1 >= lo && e.1 <= hi)
+                .map(|e| Circle::new((e.0, e.1), 1, RGBColor(190, 190, 190).filled())),
+        )?;
+        chart
+            .draw_series(LineSeries::new(reward_mean, colour(0).stroke_width(2)))?
+            .label(format!("rolling mean ({window} episodes)"))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour(0).stroke_width(2))
+            });
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+        let (lo, hi) = bounds(
+            rmse_mean
+                .iter()
+                .map(|p| p.1)
+                .chain(validation.iter().map(|v| v.1)),
+        );
+        let mut chart = ChartBuilder::on(&panels[1])
+            .caption("Final RMSE", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..x1, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("RMSE after the last sample")
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(rmse_mean, colour(1).stroke_width(2)))?
+            .label(format!("training episodes (rolling mean, {window})"))
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour(1).stroke_width(2))
+            });
+        chart
+            .draw_series(LineSeries::new(
+                validation.iter().copied(),
+                colour(2).stroke_width(2),
+            ))?
+            .label("greedy on the validation fields")
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], colour(2).stroke_width(2))
+            });
+        chart.draw_series(
+            validation
+                .iter()
+                .map(|v| Circle::new(*v, 3, colour(2).filled())),
+        )?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+        Ok(())
+    })
+}

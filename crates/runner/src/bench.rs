@@ -122,6 +122,7 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
             c: 1e9,
             beta: 1.0,
             normalise,
+            scale: 1.0,
         },
     };
     let mut rows = Vec::new();

@@ -88,6 +88,10 @@ enum Command {
         /// environment steps; `--resume` continues later.
         #[arg(long)]
         until: Option<u64>,
+        /// Only redraw DIR/learning_curve.png from a run's CSVs (a run in
+        /// progress included) and exit.
+        #[arg(long, conflicts_with_all = ["config", "resume", "until", "out"])]
+        plot: Option<PathBuf>,
     },
     /// Benchmarks.
     Bench {
@@ -218,7 +222,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             resume,
             out,
             until,
-        } => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
+            plot,
+        } => match plot {
+            Some(dir) => train::plot_learning_curve(&dir).map(|p| say!("{}", p.display())),
+            None => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
+        },
         Command::Bench {
             what:
                 BenchCommand::Dqn {

@@ -12,7 +12,10 @@
 //!   checkpoints, resumes and whether the replay buffer was restored);
 //! * `ckpt-<timesteps>/` and `latest`: the newest checkpoint;
 //! * `model.bpk` + `model.json`: the final weights and their model card
-//!   (network shape, actions, budget), what `ipp eval` loads.
+//!   (network shape, actions, budget), what `ipp eval` loads;
+//! * `learning_curve.png`: episode rewards with their rolling mean, and
+//!   final RMSE of training and validation (redrawn at every checkpoint;
+//!   `ipp train --plot DIR` redraws it from the CSVs).
 //!
 //! The CSVs are a function of the config (same config and seed, same
 //! rows); `train.log` is not (it has times). A resume truncates both CSVs
@@ -97,6 +100,8 @@ pub struct RewardToml {
     pub beta: f64,
     /// Normalise RMSE by the RMSE after the seeds.
     pub normalise: bool,
+    /// Factor on every reward (default 1, the paper's reward).
+    pub scale: f64,
 }
 
 impl Default for RewardToml {
@@ -106,6 +111,7 @@ impl Default for RewardToml {
             c: r.c,
             beta: r.beta,
             normalise: r.normalise,
+            scale: r.scale,
         }
     }
 }
@@ -196,8 +202,16 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
             "network.hidden / network.scalar_width: expected at least 1".into(),
         ));
     }
-    if !(cfg.reward.c.is_finite() && cfg.reward.beta.is_finite() && cfg.reward.beta > 0.0) {
-        return Err(bad("reward: expected finite c and beta > 0".into()));
+    let r = &cfg.reward;
+    if !(r.c.is_finite()
+        && r.beta.is_finite()
+        && r.beta > 0.0
+        && r.scale.is_finite()
+        && r.scale > 0.0)
+    {
+        return Err(bad(
+            "reward: expected finite c, beta > 0 and scale > 0".into()
+        ));
     }
     cfg.dqn.validate().map_err(|e| {
         bad(format!(
@@ -313,6 +327,7 @@ pub fn run(
             c: cfg.reward.c,
             beta: cfg.reward.beta,
             normalise: cfg.reward.normalise,
+            scale: cfg.reward.scale,
         },
     };
     let mut env = IppEnv::new(
@@ -434,6 +449,7 @@ pub fn run(
         if crossed(cfg.checkpoint_every) || stop {
             train_log.flush()?;
             let dir = agent.save_checkpoint(&run_dir, cfg.save_replay)?;
+            plot_learning_curve(&run_dir)?;
             event(&format!(
                 "checkpoint {} ({} steps, {} gradient steps{})",
                 dir.display(),
@@ -471,6 +487,7 @@ pub fn run(
         &run_dir.join("model.json"),
         &serde_json::to_vec_pretty(&card)?,
     )?;
+    plot_learning_curve(&run_dir)?;
     event(&format!("finished at {} steps", agent.timesteps()))?;
     say!(
         "trained {} steps ({} episodes, {} gradient steps) in {:.1} s this session; last validation: {}",
@@ -529,4 +546,46 @@ fn append(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
         .open(path)
         .with_context(|| path.display().to_string())?;
     Ok(std::io::BufWriter::new(f))
+}
+
+/// Draws `run_dir/learning_curve.png` from the run's CSVs (rolling mean
+/// over 100 episodes).
+pub fn plot_learning_curve(run_dir: &Path) -> anyhow::Result<PathBuf> {
+    let read = |name: &str| -> anyhow::Result<Vec<Vec<f64>>> {
+        let p = run_dir.join(name);
+        let text = std::fs::read_to_string(&p)
+            .map_err(|e| InputError(format!("{}: cannot read: {e}", p.display())))?;
+        Ok(text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse::<f64>().unwrap_or(f64::NAN))
+                    .collect()
+            })
+            .collect())
+    };
+    let episodes: Vec<(f64, f64, f64)> = read("train.csv")?
+        .iter()
+        .filter(|r| r.len() >= 4 && r[1].is_finite() && r[2].is_finite() && r[3].is_finite())
+        .map(|r| (r[1], r[2], r[3]))
+        .collect();
+    let validation: Vec<(f64, f64)> = read("validation.csv")?
+        .iter()
+        .filter(|r| r.len() >= 4 && r[0].is_finite() && r[3].is_finite())
+        .map(|r| (r[0], r[3]))
+        .collect();
+    let name = run_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let out = run_dir.join("learning_curve.png");
+    ipp_eval::plots::learning_curve(
+        &out,
+        &format!("{name}: learning curve ({} episodes)", episodes.len()),
+        &episodes,
+        &validation,
+        100,
+    )?;
+    Ok(out)
 }
