@@ -455,12 +455,15 @@ pub fn choices(report: &Report<'_>, method: usize, path: &Path) -> Result<(), Ev
 /// against environment steps; right, the rolling mean of the training
 /// episodes' final RMSE and the greedy validation's mean final RMSE.
 /// `episodes` holds `(timesteps, reward, final_rmse)`, `validation`
-/// `(timesteps, mean_final_rmse)`.
+/// `(timesteps, mean_final_rmse)`; `references` are drawn as dashed
+/// horizontal lines on the RMSE panel (e.g. each LS planner alone on the
+/// validation fields).
 pub fn learning_curve(
     path: &Path,
     title: &str,
     episodes: &[(f64, f64, f64)],
     validation: &[(f64, f64)],
+    references: &[(String, f64)],
     window: usize,
 ) -> Result<(), EvalError> {
     if episodes.is_empty() {
@@ -533,7 +536,8 @@ pub fn learning_curve(
             rmse_mean
                 .iter()
                 .map(|p| p.1)
-                .chain(validation.iter().map(|v| v.1)),
+                .chain(validation.iter().map(|v| v.1))
+                .chain(references.iter().map(|r| r.1)),
         );
         let mut chart = ChartBuilder::on(&panels[1])
             .caption("Final RMSE", ("sans-serif", 20))
@@ -566,6 +570,18 @@ pub fn learning_curve(
                 .iter()
                 .map(|v| Circle::new(*v, 3, colour(2).filled())),
         )?;
+        for (i, (label, v)) in references.iter().enumerate() {
+            let c = colour(3 + i);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(0.0, *v), (x1, *v)],
+                    6,
+                    4,
+                    c.stroke_width(2),
+                ))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        }
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::LowerLeft)

@@ -8,6 +8,8 @@
 //! * `validation.csv`: every `validate_every` steps, the greedy policy on
 //!   each validation field (timesteps, episodes, mean_reward,
 //!   mean_final_rmse, mean_final_distance);
+//! * `validation_baselines.csv`: each action's LS planner alone on the
+//!   validation fields (mean final RMSE and distance), for reference;
 //! * `train.log`: events with wall-clock times (start, validation,
 //!   checkpoints, resumes and whether the replay buffer was restored);
 //! * `ckpt-<timesteps>/` and `latest`: the newest checkpoint;
@@ -366,6 +368,28 @@ pub fn run(
                 .is_some_and(|t| t <= steps)
         },
     )?;
+    // Reference: each action's LS planner alone on the validation fields.
+    let mut refs = String::from("planner,mean_final_rmse,mean_final_distance\n");
+    for &r in &cfg.actions {
+        let (mut rmse, mut dist) = (0.0, 0.0);
+        for &k in &val_ids {
+            let mut rng = StdRng::seed_from_u64(k as u64);
+            let recs = ipp_planners::run_episode(
+                field(k),
+                ds.nx(),
+                ds.ny(),
+                &env_cfg.episode,
+                &mut ipp_planners::LocalSearch::new(r),
+                &mut rng,
+            )?;
+            if let Some(last) = recs.last() {
+                rmse += last.rmse / val_ids.len() as f64;
+                dist += last.distance / val_ids.len() as f64;
+            }
+        }
+        refs.push_str(&format!("LS-{r},{rmse},{dist}\n"));
+    }
+    ipp_fields::write_atomic(&run_dir.join("validation_baselines.csv"), refs.as_bytes())?;
     let mut train_log = append(&train_csv)?;
     let mut val_log = append(&val_csv)?;
     let mut events = append(&run_dir.join("train.log"))?;
@@ -579,12 +603,24 @@ pub fn plot_learning_curve(run_dir: &Path) -> anyhow::Result<PathBuf> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let refs: Vec<(String, f64)> = std::fs::read_to_string(run_dir.join("validation_baselines.csv"))
+        .unwrap_or_default()
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut it = l.split(',');
+            let name = it.next()?.to_string();
+            let v = it.next()?.parse::<f64>().ok()?;
+            Some((format!("{name} on the validation fields"), v))
+        })
+        .collect();
     let out = run_dir.join("learning_curve.png");
     ipp_eval::plots::learning_curve(
         &out,
         &format!("{name}: learning curve ({} episodes)", episodes.len()),
         &episodes,
         &validation,
+        &refs,
         100,
     )?;
     Ok(out)
