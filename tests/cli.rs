@@ -569,6 +569,12 @@ fn tiny_train_config(dir: &Path, extra: &str) -> PathBuf {
     p
 }
 
+fn first_test_field() -> u64 {
+    let meta: serde_json::Value =
+        serde_json::from_str(&read(&root().join("datasets/intel-lab/meta.json"))).unwrap();
+    meta["test"][0].as_u64().unwrap()
+}
+
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -634,10 +640,12 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         &ev,
         format!(
             "dataset = \"datasets/intel-lab\"\nlimit = 3\nruns = 2\nseed = 0\nreferences = [\"LS-2\"]\n\
+             figure1 = {{ method = \"RL-tiny\", field = {} }}\n\
              [cf_comparison]\npolicy = \"RL-tiny\"\nbaseline = \"CF-tiny\"\nruns = 3\n\
              [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
              [[method]]\nname = \"CF-tiny\"\nkind = \"cf\"\npolicy = \"RL-tiny\"\n\
              [[method]]\nname = \"RL-tiny\"\nkind = \"rl\"\nweights = \"{}\"\n",
+            first_test_field(),
             s(&a.join("model.bpk"))
         ),
     )
@@ -681,6 +689,7 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert!((share("RL-tiny,", 2) - 1.0).abs() < 1e-12);
     assert!((share("RL-tiny,", 3) - 1.0).abs() < 1e-12);
     assert!(out.join("fig5_actions_rl-tiny.png").is_file());
+    assert!(out.join("fig1_episode.png").is_file());
     let test = read(&out.join("cf_test.csv"));
     assert_eq!(test.lines().count(), 1 + 3, "{test}");
     assert_eq!(

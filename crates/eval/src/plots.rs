@@ -580,7 +580,9 @@ pub fn learning_curve(
                     c.stroke_width(2),
                 ))?
                 .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -589,6 +591,113 @@ pub fn learning_curve(
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
             .draw()?;
+        Ok(())
+    })
+}
+
+/// The paper's Fig. 1: a field's ground truth, a method's final prediction
+/// with its path (red: seeds), and the kriging variance after chosen
+/// numbers of samples (`snapshots`: `(samples, variance)`), each with the
+/// path so far and, beside every planned sample, the label of the planner
+/// that chose it (`labels[k]` for visit `seeds + k`).
+#[allow(clippy::too_many_arguments)]
+pub fn figure1(
+    path: &Path,
+    title: &str,
+    truth: &[f64],
+    nx: usize,
+    ny: usize,
+    prediction: &[f64],
+    visits: &[Cell],
+    seeds: usize,
+    labels: &[String],
+    snapshots: &[(usize, Vec<f64>)],
+) -> Result<(), EvalError> {
+    let cell = 10u32;
+    let pw = cell * nx as u32 + 30;
+    let ph = cell * ny as u32 + 44;
+    let cols = (2 + snapshots.len()).div_ceil(2).max(1);
+    let (lo, hi) = bounds(truth.iter().copied());
+    atomic_png(path, (pw * cols as u32, ph * 2 + 30), |root| {
+        root.draw(&Text::new(
+            title.to_string(),
+            (10, 6),
+            ("sans-serif", 16).into_font(),
+        ))?;
+        let body = root.margin(30, 0, 0, 0);
+        let areas = body.split_evenly((2, cols));
+        let mut panels: Vec<(String, &[f64], f64, f64, usize, bool)> = vec![
+            ("ground truth".into(), truth, lo, hi, 0, false),
+            (
+                format!("prediction after {}", visits.len()),
+                prediction,
+                lo,
+                hi,
+                visits.len(),
+                false,
+            ),
+        ];
+        for (n, v) in snapshots {
+            let vmax = v.iter().copied().fold(0.0, f64::max).max(1e-12);
+            panels.push((
+                format!("kriging variance after {n}"),
+                v,
+                0.0,
+                vmax,
+                *n,
+                true,
+            ));
+        }
+        for (area, (name, field, a, b, upto, label)) in areas.iter().zip(panels) {
+            area.draw(&Text::new(name, (12, 4), ("sans-serif", 14).into_font()))?;
+            let (ox, oy) = (12i32, 24i32);
+            for y in 0..ny {
+                for x in 0..nx {
+                    let v = ((field[y * nx + x] - a) / (b - a).max(1e-12)).clamp(0.0, 1.0) as f32;
+                    let (x0, y0) = (ox + (cell * x as u32) as i32, oy + (cell * y as u32) as i32);
+                    area.draw(&Rectangle::new(
+                        [(x0, y0), (x0 + cell as i32, y0 + cell as i32)],
+                        ViridisRGB::get_color_normalized(v, 0.0, 1.0).filled(),
+                    ))?;
+                }
+            }
+            let centre = |c: &Cell| {
+                (
+                    ox + (cell * c.0 as u32 + cell / 2) as i32,
+                    oy + (cell * c.1 as u32 + cell / 2) as i32,
+                )
+            };
+            let shown = &visits[..upto.min(visits.len())];
+            if shown.len() > 1 {
+                area.draw(&PathElement::new(
+                    shown.iter().map(centre).collect::<Vec<_>>(),
+                    WHITE.stroke_width(2),
+                ))?;
+            }
+            for (k, c) in shown.iter().enumerate() {
+                let style = if k < seeds {
+                    RED.filled()
+                } else {
+                    WHITE.filled()
+                };
+                area.draw(&Circle::new(centre(c), 3, style))?;
+                if label && k >= seeds {
+                    if let Some(l) = labels.get(k - seeds) {
+                        let (x, y) = centre(c);
+                        // Above-right of the dot, or below / left of it at
+                        // the panel's top and right edges.
+                        let ty = if y - oy < 14 { y + 4 } else { y - 12 };
+                        let right = ox + (cell * nx as u32) as i32;
+                        let tx = if right - x < 34 { x - 32 } else { x + 4 };
+                        area.draw(&Text::new(
+                            l.clone(),
+                            (tx, ty),
+                            ("sans-serif", 11).into_font().color(&WHITE),
+                        ))?;
+                    }
+                }
+            }
+        }
         Ok(())
     })
 }

@@ -47,6 +47,8 @@ pub struct EvalConfig {
     pub figure_field: Option<usize>,
     /// The paper's RL-vs-CF comparison (optional).
     pub cf_comparison: Option<CfComparison>,
+    /// The paper's Fig. 1 (optional): `{ method = "RL-21", field = 30 }`.
+    pub figure1: Option<Figure1>,
     /// The methods.
     pub method: Vec<MethodConfig>,
 }
@@ -65,6 +67,24 @@ pub struct CfComparison {
     /// Samples at which to compare (default [13, 14, 15]).
     #[serde(default = "default_cf_samples")]
     pub samples: Vec<usize>,
+}
+
+/// `figure1`: which method and field (a dataset instance among those
+/// evaluated) Fig. 1 shows, run 0; the variance after `samples`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure1 {
+    /// Method name.
+    pub method: String,
+    /// Dataset instance.
+    pub field: usize,
+    /// Samples after which the variance is drawn (default [6, 9, 12, 15]).
+    #[serde(default = "default_fig1_samples")]
+    pub samples: Vec<usize>,
+}
+
+fn default_fig1_samples() -> Vec<usize> {
+    vec![6, 9, 12, 15]
 }
 
 fn default_cf_samples() -> Vec<usize> {
@@ -466,6 +486,70 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
             );
             ipp_eval::plots::choices(&report, i, &out.join(file))?;
         }
+    }
+    if let Some(f1) = &cfg.figure1 {
+        let bad1 = |msg: String| -> anyhow::Error {
+            InputError(format!("{}: figure1: {msg}", config.display())).into()
+        };
+        let m = methods
+            .iter()
+            .find(|m| m.name == f1.method)
+            .ok_or_else(|| bad1(format!("no method named {:?}", f1.method)))?;
+        let fi = ids.iter().position(|&k| k == f1.field).ok_or_else(|| {
+            bad1(format!(
+                "field {} is not among the evaluated fields",
+                f1.field
+            ))
+        })?;
+        if let Some(s) = f1.samples.iter().find(|&&s| s == 0 || s > cfg.budget) {
+            return Err(bad1(format!("sample {s} outside 1..={}", cfg.budget)));
+        }
+        let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(
+            ipp_planners::stream_seed(cfg.seed, &m.name, f1.field, 0),
+        );
+        let mut planner = m.planner();
+        let mut ep = ipp_planners::Episode::new(truths[fi], ds.nx(), ds.ny(), &episode)?;
+        planner.reset(&ep, &mut rng)?;
+        let mut snaps = Vec::new();
+        loop {
+            if f1.samples.contains(&ep.samples()) {
+                snaps.push((ep.samples(), ep.variance().to_vec()));
+            }
+            if ep.done() {
+                break;
+            }
+            let (c, o) = planner.next(&ep, &mut rng)?;
+            ep.sample(c, o)?;
+        }
+        let names = match &m.kind {
+            MethodKind::Custom(f) => f.choice_labels.clone(),
+            _ => Vec::new(),
+        };
+        let labels: Vec<String> = if names.is_empty() {
+            vec![m.name.clone(); cfg.budget]
+        } else {
+            planner
+                .choices()
+                .iter()
+                .map(|&k| names.get(k).cloned().unwrap_or_default())
+                .collect()
+        };
+        let visits: Vec<_> = ep.records().iter().map(|r| r.cell).collect();
+        ipp_eval::plots::figure1(
+            &out.join("fig1_episode.png"),
+            &format!(
+                "{} on field {} (run 0): ground truth, prediction and path; kriging variance",
+                m.name, f1.field
+            ),
+            truths[fi],
+            ds.nx(),
+            ds.ny(),
+            ep.mean(),
+            &visits,
+            episode.seeds.len(),
+            &labels,
+            &snaps,
+        )?;
     }
     if let Some(cmp) = &cfg.cf_comparison {
         cf_comparison(cmp, &methods, fields, cfg.seed, &episode, &out, config)?;

@@ -603,17 +603,18 @@ pub fn plot_learning_curve(run_dir: &Path) -> anyhow::Result<PathBuf> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let refs: Vec<(String, f64)> = std::fs::read_to_string(run_dir.join("validation_baselines.csv"))
-        .unwrap_or_default()
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let mut it = l.split(',');
-            let name = it.next()?.to_string();
-            let v = it.next()?.parse::<f64>().ok()?;
-            Some((format!("{name} on the validation fields"), v))
-        })
-        .collect();
+    let refs: Vec<(String, f64)> =
+        std::fs::read_to_string(run_dir.join("validation_baselines.csv"))
+            .unwrap_or_default()
+            .lines()
+            .skip(1)
+            .filter_map(|l| {
+                let mut it = l.split(',');
+                let name = it.next()?.to_string();
+                let v = it.next()?.parse::<f64>().ok()?;
+                Some((format!("{name} on the validation fields"), v))
+            })
+            .collect();
     let out = run_dir.join("learning_curve.png");
     ipp_eval::plots::learning_curve(
         &out,
