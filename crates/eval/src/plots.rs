@@ -626,7 +626,9 @@ pub fn figure1(
         ))?;
         let body = root.margin(30, 0, 0, 0);
         let areas = body.split_evenly((2, cols));
-        let mut panels: Vec<(String, &[f64], f64, f64, usize, bool)> = vec![
+        // (title, values, colour range low/high, visits shown, labelled)
+        type Panel<'a> = (String, &'a [f64], f64, f64, usize, bool);
+        let mut panels: Vec<Panel<'_>> = vec![
             ("ground truth".into(), truth, lo, hi, 0, false),
             (
                 format!("prediction after {}", visits.len()),
@@ -681,20 +683,21 @@ pub fn figure1(
                     WHITE.filled()
                 };
                 area.draw(&Circle::new(centre(c), 3, style))?;
-                if label && k >= seeds {
-                    if let Some(l) = labels.get(k - seeds) {
-                        let (x, y) = centre(c);
-                        // Above-right of the dot, or below / left of it at
-                        // the panel's top and right edges.
-                        let ty = if y - oy < 14 { y + 4 } else { y - 12 };
-                        let right = ox + (cell * nx as u32) as i32;
-                        let tx = if right - x < 34 { x - 32 } else { x + 4 };
-                        area.draw(&Text::new(
-                            l.clone(),
-                            (tx, ty),
-                            ("sans-serif", 11).into_font().color(&WHITE),
-                        ))?;
-                    }
+                if label
+                    && k >= seeds
+                    && let Some(l) = labels.get(k - seeds)
+                {
+                    let (x, y) = centre(c);
+                    // Above-right of the dot, or below / left of it at
+                    // the panel's top and right edges.
+                    let ty = if y - oy < 14 { y + 4 } else { y - 12 };
+                    let right = ox + (cell * nx as u32) as i32;
+                    let tx = if right - x < 34 { x - 32 } else { x + 4 };
+                    area.draw(&Text::new(
+                        l.clone(),
+                        (tx, ty),
+                        ("sans-serif", 11).into_font().color(&WHITE),
+                    ))?;
                 }
             }
         }
