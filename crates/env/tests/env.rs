@@ -119,3 +119,72 @@ fn same_seed_same_trajectory() {
     };
     assert_eq!(run(11), run(11));
 }
+
+/// A policy that always answers the same action, counting its calls.
+struct Always(usize, std::sync::atomic::AtomicUsize);
+
+impl ipp_rl::Policy for Always {
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn action(&self, o: &ipp_rl::Observation) -> Result<usize, EnvError> {
+        assert_eq!((o.channels, o.height, o.width), (3, 32, 32));
+        self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(self.0)
+    }
+}
+
+#[test]
+fn selector_with_a_constant_policy_is_that_planner() {
+    use ipp_planners::{LocalSearch, run_episode};
+    use rand::{SeedableRng, rngs::StdRng};
+    use std::sync::Arc;
+    let f = fields();
+    let cfg = EpisodeConfig::default();
+    for (action, r) in [(0, 2.0), (1, 1.0)] {
+        let policy = Arc::new(Always(action, Default::default()));
+        let mut sel = ipp_env::Selector::new(&[2.0, 1.0], 15, policy.clone(), 0.0).unwrap();
+        let a = run_episode(&f[0], 32, 32, &cfg, &mut sel, &mut StdRng::seed_from_u64(4)).unwrap();
+        let b = run_episode(
+            &f[0],
+            32,
+            32,
+            &cfg,
+            &mut LocalSearch::new(r),
+            &mut StdRng::seed_from_u64(4),
+        )
+        .unwrap();
+        assert_eq!(a, b, "action {action} = LS-{r}");
+        assert_eq!(sel.chosen(), &[action; 12]);
+        assert_eq!(policy.1.load(std::sync::atomic::Ordering::Relaxed), 12);
+    }
+    // A policy over the wrong number of actions, or a bad epsilon: errors.
+    let p = Arc::new(Always(0, Default::default()));
+    assert!(ipp_env::Selector::new(&[3.0, 2.0, 1.0], 15, p.clone(), 0.0).is_err());
+    assert!(ipp_env::Selector::new(&[2.0, 1.0], 15, p, 1.5).is_err());
+}
+
+#[test]
+fn context_free_selector_draws_with_the_frequencies() {
+    use ipp_planners::Planner;
+    use rand::{SeedableRng, rngs::StdRng};
+    let f = fields();
+    let cfg = EpisodeConfig::default();
+    let mut sel = ipp_env::Selector::context_free(&[2.0, 1.0], 15, &[0.62, 0.38]).unwrap();
+    let mut counts = [0usize; 2];
+    for seed in 0..40 {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut ep = ipp_planners::Episode::new(&f[1], 32, 32, &cfg).unwrap();
+        sel.reset(&ep, &mut rng).unwrap();
+        while !ep.done() {
+            let (c, o) = sel.next(&ep, &mut rng).unwrap();
+            ep.sample(c, o).unwrap();
+        }
+        for &a in sel.choices() {
+            counts[a] += 1;
+        }
+    }
+    // 480 draws: the share of action 0 within 4.5 sd (sd = 0.022) of 0.62.
+    let share = counts[0] as f64 / 480.0;
+    assert!((share - 0.62).abs() < 0.1, "share {share}");
+}
