@@ -124,3 +124,13 @@ fn bad_episodes_are_errors() {
     assert!(ep.sample((1, 1), VisitOrigin::Planned).is_err());
     assert!(ep.sample((40, 1), VisitOrigin::Planned).is_err());
 }
+
+#[test]
+fn local_search_with_a_radius_covering_the_grid_is_gs() {
+    for seed in 0..3 {
+        assert_eq!(
+            run(&mut LocalSearch::new(100.0), seed),
+            run(&mut GlobalSearch, seed)
+        );
+    }
+}
