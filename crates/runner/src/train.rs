@@ -162,7 +162,7 @@ impl ModelCard {
     pub fn read(path: &Path) -> anyhow::Result<ModelCard> {
         let text = std::fs::read_to_string(path).map_err(|e| {
             InputError(format!(
-                "{}: cannot read the model card: {e}",
+                "{}: cannot read the model card ({e}); `ipp train` writes it beside model.bpk (see scripts/reproduce.sh)",
                 path.display()
             ))
         })?;
