@@ -422,13 +422,14 @@ pub fn run(
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {pos}/{len} steps, {per_sec} ({elapsed}, eta {eta}) {msg}",
+            "{prefix} [{bar:30}] {pos}/{len} steps ({elapsed}, eta {eta}) {msg}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_prefix("ipp train");
     bar.set_position(agent.timesteps());
     bar.reset_eta();
+    let start_steps = agent.timesteps();
     let mut last_val = None;
     while !agent.finished() {
         let before = agent.timesteps();
@@ -446,8 +447,9 @@ pub fn run(
         // `tail -f train.csv` follows a run.
         train_log.flush()?;
         bar.set_position(agent.timesteps());
+        let rate = (agent.timesteps() - start_steps) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         bar.set_message(format!(
-            "ep {} reward {:.3e} rmse {rmse:.3}",
+            "{rate:.1} steps/s, ep {} reward {:.3e} rmse {rmse:.3}",
             log.episode, log.reward
         ));
         let now = agent.timesteps();
