@@ -6,7 +6,7 @@
 //! * `train.csv`: one row per training episode (episode, timesteps,
 //!   reward, final_rmse, final_distance, epsilon, loss);
 //! * `validation.csv`: every `validate_every` steps, the greedy policy on
-//!   each validation field (timesteps, episodes, mean_reward,
+//!   each validation field (`validation_runs` noise seeds each) (timesteps, episodes, mean_reward,
 //!   mean_final_rmse, mean_final_distance);
 //! * `validation_baselines.csv`: each action's LS planner alone on the
 //!   validation fields (mean final RMSE and distance), for reference;
@@ -55,6 +55,10 @@ pub struct TrainConfig {
     /// default 12, a tenth of the shipped train split).
     #[serde(default = "default_validation")]
     pub validation_fields: usize,
+    /// Greedy episodes per validation field, each with its own noise seed
+    /// (default 3; the validation's mean is over fields and runs).
+    #[serde(default = "default_validation_runs")]
+    pub validation_runs: usize,
     /// Environment steps between validations (default 5000).
     #[serde(default = "default_every")]
     pub validate_every: u64,
@@ -84,6 +88,9 @@ fn default_seeds() -> Vec<[usize; 2]> {
 }
 fn default_validation() -> usize {
     12
+}
+fn default_validation_runs() -> usize {
+    3
 }
 fn default_every() -> u64 {
     5000
@@ -188,6 +195,9 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
         return Err(bad(
             "actions: expected a non-empty list of LS radii R > 0".into()
         ));
+    }
+    if cfg.validation_runs == 0 {
+        return Err(bad("validation_runs: expected at least 1".into()));
     }
     if cfg.validate_every == 0 || cfg.checkpoint_every == 0 {
         return Err(bad(
@@ -372,19 +382,22 @@ pub fn run(
     let mut refs = String::from("planner,mean_final_rmse,mean_final_distance\n");
     for &r in &cfg.actions {
         let (mut rmse, mut dist) = (0.0, 0.0);
+        let n = (val_ids.len() * cfg.validation_runs) as f64;
         for &k in &val_ids {
-            let mut rng = StdRng::seed_from_u64(k as u64);
-            let recs = ipp_planners::run_episode(
-                field(k),
-                ds.nx(),
-                ds.ny(),
-                &env_cfg.episode,
-                &mut ipp_planners::LocalSearch::new(r),
-                &mut rng,
-            )?;
-            if let Some(last) = recs.last() {
-                rmse += last.rmse / val_ids.len() as f64;
-                dist += last.distance / val_ids.len() as f64;
+            for run in 0..cfg.validation_runs {
+                let mut rng = StdRng::seed_from_u64(validation_seed(k, run));
+                let recs = ipp_planners::run_episode(
+                    field(k),
+                    ds.nx(),
+                    ds.ny(),
+                    &env_cfg.episode,
+                    &mut ipp_planners::LocalSearch::new(r),
+                    &mut rng,
+                )?;
+                if let Some(last) = recs.last() {
+                    rmse += last.rmse / n;
+                    dist += last.distance / n;
+                }
             }
         }
         refs.push_str(&format!("LS-{r},{rmse},{dist}\n"));
@@ -455,7 +468,7 @@ pub fn run(
         let now = agent.timesteps();
         let crossed = |every: u64| before / every != now / every || agent.finished();
         if crossed(cfg.validate_every) {
-            let v = validate(&agent, &mut val_envs, &val_ids)?;
+            let v = validate(&agent, &mut val_envs, &val_ids, cfg.validation_runs)?;
             writeln!(
                 val_log,
                 "{now},{},{},{},{}",
@@ -530,24 +543,33 @@ pub fn run(
     Ok(())
 }
 
-/// Greedy episodes on every validation field: mean reward, final RMSE and
-/// distance. Field `k`'s episode is reset with seed `k`, so validations
-/// differ only by the weights.
+/// The noise seed of validation run `run` on dataset field `k` (run 0:
+/// `k`), shared by the greedy policy and the reference planners.
+fn validation_seed(k: usize, run: usize) -> u64 {
+    k as u64 + 1_000_003 * run as u64
+}
+
+/// Greedy episodes on every validation field, `runs` each: mean reward,
+/// final RMSE and distance. The seeds are fixed ([`validation_seed`]), so
+/// validations differ only by the weights.
 fn validate(
     agent: &Dqn,
     envs: &mut [IppEnv<'_>],
     ids: &[usize],
+    runs: usize,
 ) -> anyhow::Result<(f64, f64, f64)> {
     let (mut r, mut rmse, mut dist) = (0.0, 0.0, 0.0);
     for (env, &k) in envs.iter_mut().zip(ids) {
-        let (reward, _) = agent.evaluate(env, k as u64, 0.0)?;
-        r += reward;
-        if let Some(i) = env.last_step() {
-            rmse += i.rmse[i.action];
-            dist += i.distance;
+        for run in 0..runs {
+            let (reward, _) = agent.evaluate(env, validation_seed(k, run), 0.0)?;
+            r += reward;
+            if let Some(i) = env.last_step() {
+                rmse += i.rmse[i.action];
+                dist += i.distance;
+            }
         }
     }
-    let n = envs.len().max(1) as f64;
+    let n = (envs.len() * runs).max(1) as f64;
     Ok((r / n, rmse / n, dist / n))
 }
 
