@@ -50,6 +50,40 @@ impl QNetConfig {
         }
     }
 
+    /// Checks that `o` has this network's input shape.
+    pub(crate) fn check(&self, o: &ipp_rl::Observation) -> Result<(), crate::DqnError> {
+        let want = [self.channels, self.height, self.width, self.scalars];
+        let got = [o.channels, o.height, o.width, o.scalars.len()];
+        if got != want || o.planes.len() != o.channels * o.height * o.width {
+            return Err(crate::DqnError::Shape { got, want });
+        }
+        Ok(())
+    }
+
+    /// A batch of (checked) observations as the network's input tensors on
+    /// `device`; exactly `max(scalars, 1)` scalars per observation.
+    pub(crate) fn batch(
+        &self,
+        obs: &[&ipp_rl::Observation],
+        device: &Device,
+    ) -> (Tensor<4>, Tensor<2>) {
+        use burn::tensor::TensorData;
+        let b = obs.len();
+        let (c, h, w, s) = (self.channels, self.height, self.width, self.scalars.max(1));
+        let mut planes = Vec::with_capacity(b * c * h * w);
+        let mut scalars = Vec::with_capacity(b * s);
+        for o in obs {
+            planes.extend_from_slice(&o.planes);
+            for k in 0..s {
+                scalars.push(o.scalars.get(k).copied().unwrap_or(0.0));
+            }
+        }
+        (
+            Tensor::from_data(TensorData::new(planes, [b, c, h, w]), device),
+            Tensor::from_data(TensorData::new(scalars, [b, s]), device),
+        )
+    }
+
     fn features(&self) -> usize {
         if self.conv.is_empty() {
             return self.channels * self.height * self.width;

@@ -3,7 +3,6 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use burn::tensor::TensorData;
 use ipp_rl::{EnvError, Observation, Policy};
 
 use crate::net::{QNet, QNetConfig};
@@ -32,20 +31,8 @@ impl GreedyPolicy {
 
     /// Q-values of one observation.
     pub fn q_values(&self, o: &Observation) -> Result<Vec<f32>, DqnError> {
-        let n = &self.net;
-        let want = [n.channels, n.height, n.width, n.scalars];
-        let got = [o.channels, o.height, o.width, o.scalars.len()];
-        if got != want || o.planes.len() != o.channels * o.height * o.width {
-            return Err(DqnError::Shape { got, want });
-        }
-        let planes = Tensor::<4>::from_data(
-            TensorData::new(o.planes.clone(), [1, n.channels, n.height, n.width]),
-            &self.device,
-        );
-        let mut s = o.scalars.clone();
-        s.resize(n.scalars.max(1), 0.0);
-        let scalars =
-            Tensor::<2>::from_data(TensorData::new(s, [1, n.scalars.max(1)]), &self.device);
+        self.net.check(o)?;
+        let (planes, scalars) = self.net.batch(&[o], &self.device);
         self.model
             .forward(planes, scalars)
             .into_data()

@@ -274,40 +274,11 @@ impl Dqn {
     }
 
     fn check(&self, o: &Observation) -> Result<(), DqnError> {
-        let want = [
-            self.net.channels,
-            self.net.height,
-            self.net.width,
-            self.net.scalars,
-        ];
-        let got = [o.channels, o.height, o.width, o.scalars.len()];
-        if got != want || o.planes.len() != o.channels * o.height * o.width {
-            return Err(DqnError::Shape { got, want });
-        }
-        Ok(())
+        self.net.check(o)
     }
 
     fn batch(&self, obs: &[&Observation], device: &Device) -> (Tensor<4>, Tensor<2>) {
-        let b = obs.len();
-        let (c, h, w, s) = (
-            self.net.channels,
-            self.net.height,
-            self.net.width,
-            self.net.scalars.max(1),
-        );
-        let mut planes = Vec::with_capacity(b * c * h * w);
-        let mut scalars = Vec::with_capacity(b * s);
-        for o in obs {
-            planes.extend_from_slice(&o.planes);
-            // Exactly `s` scalars per observation (zeros if it has none).
-            for k in 0..s {
-                scalars.push(o.scalars.get(k).copied().unwrap_or(0.0));
-            }
-        }
-        (
-            Tensor::from_data(TensorData::new(planes, [b, c, h, w]), device),
-            Tensor::from_data(TensorData::new(scalars, [b, s]), device),
-        )
+        self.net.batch(obs, device)
     }
 
     /// Q-values of one observation (plain device, no gradients).

@@ -73,6 +73,34 @@ impl Default for RewardConfig {
     }
 }
 
+impl RewardConfig {
+    /// Checks the settings: C, beta and scale finite, beta > 0, scale > 0.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        let ok = self.c.is_finite()
+            && self.beta.is_finite()
+            && self.beta > 0.0
+            && self.scale.is_finite()
+            && self.scale > 0.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(EnvError::Failed(
+                "reward: expected finite c, beta > 0 and scale > 0".into(),
+            ))
+        }
+    }
+}
+
+/// Checks a list of actions: non-empty, every LS radius R finite and > 0.
+pub fn check_actions(actions: &[f64]) -> Result<(), EnvError> {
+    if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(EnvError::Failed(
+            "actions: expected a non-empty list of LS radii R > 0".into(),
+        ));
+    }
+    Ok(())
+}
+
 /// The reward for RMSE `taken` against the alternatives' RMSEs `others`
 /// (already normalised if the config says so), at progress `t_frac`.
 ///
@@ -162,20 +190,8 @@ impl<'a> IppEnv<'a> {
         if fields.is_empty() {
             return Err(EnvError::Failed("no fields".into()));
         }
-        if cfg.actions.is_empty() || cfg.actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
-        }
-        let r = &cfg.reward;
-        if !(r.c.is_finite()
-            && r.beta.is_finite()
-            && r.beta > 0.0
-            && r.scale.is_finite()
-            && r.scale > 0.0)
-        {
-            return Err(EnvError::Failed(
-                "reward: C, beta and scale must be finite, beta > 0 and scale > 0".into(),
-            ));
-        }
+        check_actions(&cfg.actions)?;
+        cfg.reward.validate()?;
         Ok(IppEnv {
             planners: cfg.actions.iter().map(|&r| LocalSearch::new(r)).collect(),
             fields,
@@ -359,9 +375,7 @@ impl Selector {
                 actions.len()
             )));
         }
-        if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
-        }
+        check_actions(actions)?;
         if !(0.0..=1.0).contains(&epsilon) {
             return Err(EnvError::Failed(
                 "epsilon: expected a number in [0, 1]".into(),
@@ -390,9 +404,7 @@ impl Selector {
         budget: usize,
         frequencies: &[f64],
     ) -> Result<Self, EnvError> {
-        if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-            return Err(EnvError::Failed("actions: expected LS radii R > 0".into()));
-        }
+        check_actions(actions)?;
         let total: f64 = frequencies.iter().sum();
         if frequencies.len() != actions.len()
             || frequencies.iter().any(|f| !(f.is_finite() && *f >= 0.0))

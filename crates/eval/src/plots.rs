@@ -248,6 +248,67 @@ pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
     })
 }
 
+/// Where a map panel's cells are: `cell` pixels each, from `(ox, oy)`.
+#[derive(Clone, Copy)]
+struct MapGrid {
+    nx: usize,
+    ny: usize,
+    cell: u32,
+    ox: i32,
+    oy: i32,
+}
+
+impl MapGrid {
+    fn centre(&self, c: &Cell) -> (i32, i32) {
+        (
+            self.ox + (self.cell * c.0 as u32 + self.cell / 2) as i32,
+            self.oy + (self.cell * c.1 as u32 + self.cell / 2) as i32,
+        )
+    }
+}
+
+/// One map panel: `field` as a viridis heatmap scaled to `range`, the path
+/// through `visits` in white, and a dot per visit (red for the first
+/// `seeds`).
+fn map_panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    g: &MapGrid,
+    field: &[f64],
+    range: (f64, f64),
+    visits: &[Cell],
+    seeds: usize,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let (lo, hi) = range;
+    for y in 0..g.ny {
+        for x in 0..g.nx {
+            let v = ((field[y * g.nx + x] - lo) / (hi - lo).max(1e-12)).clamp(0.0, 1.0) as f32;
+            let (x0, y0) = (
+                g.ox + (g.cell * x as u32) as i32,
+                g.oy + (g.cell * y as u32) as i32,
+            );
+            area.draw(&Rectangle::new(
+                [(x0, y0), (x0 + g.cell as i32, y0 + g.cell as i32)],
+                ViridisRGB::get_color_normalized(v, 0.0, 1.0).filled(),
+            ))?;
+        }
+    }
+    if visits.len() > 1 {
+        area.draw(&PathElement::new(
+            visits.iter().map(|c| g.centre(c)).collect::<Vec<_>>(),
+            WHITE.stroke_width(2),
+        ))?;
+    }
+    for (k, c) in visits.iter().enumerate() {
+        let style = if k < seeds {
+            RED.filled()
+        } else {
+            WHITE.filled()
+        };
+        area.draw(&Circle::new(g.centre(c), 3, style))?;
+    }
+    Ok(())
+}
+
 /// Fig. 2: one field's ground truth and each method's final prediction with
 /// its path (cells in visiting order; the seeds are the first three).
 pub fn paths(
@@ -273,35 +334,16 @@ pub fn paths(
         let areas = body.split_evenly((2, cols));
         let all = std::iter::once(("ground truth".to_string(), truth.to_vec(), Vec::new()))
             .chain(panels.iter().cloned());
+        let g = MapGrid {
+            nx,
+            ny,
+            cell,
+            ox: 12,
+            oy: 26,
+        };
         for (area, (name, field, visits)) in areas.iter().zip(all) {
             area.draw(&Text::new(name, (12, 4), ("sans-serif", 16).into_font()))?;
-            let (ox, oy) = (12i32, 26i32);
-            for y in 0..ny {
-                for x in 0..nx {
-                    let v = ((field[y * nx + x] - lo) / (hi - lo)).clamp(0.0, 1.0) as f32;
-                    let (x0, y0) = (ox + (cell * x as u32) as i32, oy + (cell * y as u32) as i32);
-                    area.draw(&Rectangle::new(
-                        [(x0, y0), (x0 + cell as i32, y0 + cell as i32)],
-                        ViridisRGB::get_color_normalized(v, 0.0, 1.0).filled(),
-                    ))?;
-                }
-            }
-            let centre = |c: &Cell| {
-                (
-                    ox + (cell * c.0 as u32 + cell / 2) as i32,
-                    oy + (cell * c.1 as u32 + cell / 2) as i32,
-                )
-            };
-            if visits.len() > 1 {
-                area.draw(&PathElement::new(
-                    visits.iter().map(centre).collect::<Vec<_>>(),
-                    WHITE.stroke_width(2),
-                ))?;
-            }
-            for (k, c) in visits.iter().enumerate() {
-                let style = if k < 3 { RED.filled() } else { WHITE.filled() };
-                area.draw(&Circle::new(centre(c), 3, style))?;
-            }
+            map_panel(area, &g, &field, (lo, hi), &visits, 3)?;
         }
         Ok(())
     })
@@ -650,55 +692,35 @@ pub fn figure1(
                 true,
             ));
         }
+        let g = MapGrid {
+            nx,
+            ny,
+            cell,
+            ox: 12,
+            oy: 24,
+        };
         for (area, (name, field, a, b, upto, label)) in areas.iter().zip(panels) {
             area.draw(&Text::new(name, (12, 4), ("sans-serif", 14).into_font()))?;
-            let (ox, oy) = (12i32, 24i32);
-            for y in 0..ny {
-                for x in 0..nx {
-                    let v = ((field[y * nx + x] - a) / (b - a).max(1e-12)).clamp(0.0, 1.0) as f32;
-                    let (x0, y0) = (ox + (cell * x as u32) as i32, oy + (cell * y as u32) as i32);
-                    area.draw(&Rectangle::new(
-                        [(x0, y0), (x0 + cell as i32, y0 + cell as i32)],
-                        ViridisRGB::get_color_normalized(v, 0.0, 1.0).filled(),
-                    ))?;
-                }
-            }
-            let centre = |c: &Cell| {
-                (
-                    ox + (cell * c.0 as u32 + cell / 2) as i32,
-                    oy + (cell * c.1 as u32 + cell / 2) as i32,
-                )
-            };
             let shown = &visits[..upto.min(visits.len())];
-            if shown.len() > 1 {
-                area.draw(&PathElement::new(
-                    shown.iter().map(centre).collect::<Vec<_>>(),
-                    WHITE.stroke_width(2),
-                ))?;
+            map_panel(area, &g, field, (a, b), shown, seeds)?;
+            if !label {
+                continue;
             }
-            for (k, c) in shown.iter().enumerate() {
-                let style = if k < seeds {
-                    RED.filled()
-                } else {
-                    WHITE.filled()
+            for (k, c) in shown.iter().enumerate().skip(seeds) {
+                let Some(l) = labels.get(k - seeds) else {
+                    continue;
                 };
-                area.draw(&Circle::new(centre(c), 3, style))?;
-                if label
-                    && k >= seeds
-                    && let Some(l) = labels.get(k - seeds)
-                {
-                    let (x, y) = centre(c);
-                    // Above-right of the dot, or below / left of it at
-                    // the panel's top and right edges.
-                    let ty = if y - oy < 14 { y + 4 } else { y - 12 };
-                    let right = ox + (cell * nx as u32) as i32;
-                    let tx = if right - x < 34 { x - 32 } else { x + 4 };
-                    area.draw(&Text::new(
-                        l.clone(),
-                        (tx, ty),
-                        ("sans-serif", 11).into_font().color(&WHITE),
-                    ))?;
-                }
+                let (x, y) = g.centre(c);
+                // Above-right of the dot, or below / left of it at the
+                // panel's top and right edges.
+                let ty = if y - g.oy < 14 { y + 4 } else { y - 12 };
+                let right = g.ox + (cell * nx as u32) as i32;
+                let tx = if right - x < 34 { x - 32 } else { x + 4 };
+                area.draw(&Text::new(
+                    l.clone(),
+                    (tx, ty),
+                    ("sans-serif", 11).into_font().color(&WHITE),
+                ))?;
             }
         }
         Ok(())

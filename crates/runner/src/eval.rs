@@ -138,12 +138,6 @@ fn ls_labels(radii: &[f64]) -> Vec<String> {
     radii.iter().map(|r| format!("LS-{r}")).collect()
 }
 
-/// The LS radii of an `rl` method's model card.
-fn rl_actions(m: &MethodConfig) -> anyhow::Result<Vec<f64>> {
-    let w = m.weights.clone().unwrap_or_default();
-    Ok(crate::train::ModelCard::read(&w.with_extension("json"))?.actions)
-}
-
 /// One [`ipp_env::Selector`] per episode, cloned from a prototype.
 struct SelectorFactory(ipp_env::Selector);
 
@@ -153,7 +147,9 @@ impl PlannerFactory for SelectorFactory {
     }
 }
 
-fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method> {
+/// A method from its config, with the LS radii it chooses among (`rl`
+/// methods; empty otherwise).
+fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<(Method, Vec<f64>)> {
     let bad = |msg: String| -> anyhow::Error {
         InputError(format!("{}: method {:?}: {msg}", path.display(), m.name)).into()
     };
@@ -178,6 +174,7 @@ fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method
         }
         Ok(())
     };
+    let mut radii = Vec::new();
     let kind = match m.kind.as_str() {
         "rand" => {
             only(&[])?;
@@ -247,6 +244,7 @@ fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method
             .map_err(|e| bad(e.to_string()))?;
             let selector = ipp_env::Selector::new(&card.actions, budget, Arc::new(policy), epsilon)
                 .map_err(|e| bad(e.to_string()))?;
+            radii = card.actions.clone();
             MethodKind::Custom(Factory {
                 description: format!("policy {} over LS {:?}", weights.display(), card.actions),
                 choice_labels: ls_labels(&card.actions),
@@ -264,10 +262,13 @@ fn method(m: &MethodConfig, path: &Path, budget: usize) -> anyhow::Result<Method
             )));
         }
     };
-    Ok(Method {
-        name: m.name.clone(),
-        kind,
-    })
+    Ok((
+        Method {
+            name: m.name.clone(),
+            kind,
+        },
+        radii,
+    ))
 }
 
 /// Runs `ipp eval`.
@@ -287,12 +288,14 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     // Phase 1: every method but the context-free ones, which draw from a
     // policy's action frequencies measured in phase 1.
     let is_cf = |m: &MethodConfig| m.kind == "cf";
-    let phase1: Vec<Method> = cfg
+    let (phase1, radii): (Vec<Method>, Vec<Vec<f64>>) = cfg
         .method
         .iter()
         .filter(|m| !is_cf(m))
         .map(|m| method(m, config, cfg.budget))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+        .collect::<anyhow::Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     for m in cfg.method.iter().filter(|m| is_cf(m)) {
         let p = m
             .policy
@@ -390,17 +393,18 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     // Phase 2: the CF baselines, from the pooled frequencies of phase 1.
     let mut phase2 = Vec::new();
     for m in cfg.method.iter().filter(|m| is_cf(m)) {
+        // Checked above: `policy` names an rl method of phase 1.
         let p = m.policy.as_deref().unwrap_or_default();
         let pi = phase1.iter().position(|o| o.name == p).unwrap_or(0);
-        let actions = rl_actions(cfg.method.iter().find(|o| o.name == p).unwrap_or(m))?;
+        let actions = &radii[pi];
         let freq = ipp_eval::report::pooled_frequencies(&first, pi, actions.len());
-        let selector = ipp_env::Selector::context_free(&actions, cfg.budget, &freq)
+        let selector = ipp_env::Selector::context_free(actions, cfg.budget, &freq)
             .map_err(|e| bad(format!("method {:?}: {e}", m.name)))?;
         phase2.push(Method {
             name: m.name.clone(),
             kind: MethodKind::Custom(Factory {
                 description: format!("context-free over LS {actions:?} with P = {freq:?}"),
-                choice_labels: ls_labels(&actions),
+                choice_labels: ls_labels(actions),
                 factory: Arc::new(SelectorFactory(selector)),
             }),
         });

@@ -178,6 +178,15 @@ impl ModelCard {
     }
 }
 
+fn reward_config(r: &RewardToml) -> RewardConfig {
+    RewardConfig {
+        c: r.c,
+        beta: r.beta,
+        normalise: r.normalise,
+        scale: r.scale,
+    }
+}
+
 /// The network of a config.
 fn net_config(cfg: &TrainConfig) -> QNetConfig {
     QNetConfig {
@@ -191,11 +200,7 @@ fn net_config(cfg: &TrainConfig) -> QNetConfig {
 fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
     let bad =
         |msg: String| -> anyhow::Error { InputError(format!("{}: {msg}", path.display())).into() };
-    if cfg.actions.is_empty() || cfg.actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-        return Err(bad(
-            "actions: expected a non-empty list of LS radii R > 0".into()
-        ));
-    }
+    ipp_env::check_actions(&cfg.actions).map_err(|e| bad(e.to_string()))?;
     if cfg.validation_runs == 0 {
         return Err(bad("validation_runs: expected at least 1".into()));
     }
@@ -214,17 +219,9 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
             "network.hidden / network.scalar_width: expected at least 1".into(),
         ));
     }
-    let r = &cfg.reward;
-    if !(r.c.is_finite()
-        && r.beta.is_finite()
-        && r.beta > 0.0
-        && r.scale.is_finite()
-        && r.scale > 0.0)
-    {
-        return Err(bad(
-            "reward: expected finite c, beta > 0 and scale > 0".into()
-        ));
-    }
+    reward_config(&cfg.reward)
+        .validate()
+        .map_err(|e| bad(e.to_string()))?;
     cfg.dqn.validate().map_err(|e| {
         bad(format!(
             "[dqn] {}",
@@ -335,12 +332,7 @@ pub fn run(
             seeds: cfg.seeds.iter().map(|s| (s[0], s[1])).collect(),
         },
         actions: cfg.actions.clone(),
-        reward: RewardConfig {
-            c: cfg.reward.c,
-            beta: cfg.reward.beta,
-            normalise: cfg.reward.normalise,
-            scale: cfg.reward.scale,
-        },
+        reward: reward_config(&cfg.reward),
     };
     let mut env = IppEnv::new(
         train_ids.iter().map(|&k| field(k)).collect(),
