@@ -610,7 +610,7 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("--resume"));
 
-    // Stopped at 40 steps (after episode 4) and resumed: the same files.
+    // Stopped by --until 40 (after episode 4, 48 steps) and resumed: the same files.
     let r = ipp(&[
         "train",
         "--config",
@@ -621,8 +621,20 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         "40",
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert!(!b.join("model.bpk").exists());
     assert_eq!(read(&b.join("train.csv")).lines().count(), 1 + 4);
+    // A stopped run's weights so far, with their card.
+    let card = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&read(&d.join("model.json"))).unwrap()
+    };
+    assert_eq!(card(&b)["timesteps"], 48);
+    let early = std::fs::read(b.join("model.bpk")).unwrap();
+    // --until at or below the checkpoint only exports its weights.
+    let r = ipp(&["train", "--resume", &s(&b), "--until", "10"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("no training"));
+    assert_eq!(read(&b.join("train.csv")).lines().count(), 1 + 4);
+    assert_eq!(std::fs::read(b.join("model.bpk")).unwrap(), early);
+    assert_eq!(card(&b)["timesteps"], 48);
     let r = ipp(&["train", "--resume", &s(&b)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     for f in ["train.csv", "validation.csv"] {

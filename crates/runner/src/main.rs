@@ -84,8 +84,10 @@ enum Command {
         /// Run folder of a new run (default `runs/<config name>/`).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Stop (with a checkpoint) after the episode that reaches this many
-        /// environment steps; `--resume` continues later.
+        /// Stop (with a checkpoint, and the weights so far in model.bpk +
+        /// model.json) after the episode that reaches this many environment
+        /// steps; `--resume` continues later. With `--resume` and a value at
+        /// or below the checkpoint's steps, only exports its weights.
         #[arg(long)]
         until: Option<u64>,
         /// Only redraw DIR/learning_curve.png from a run's CSVs (a run in

@@ -290,6 +290,25 @@ pub fn run(
                 "not saved: continuing with an EMPTY buffer (not bit-identical to an uninterrupted run)".into()
             }
         );
+        if let Some(u) = until.filter(|&u| u <= agent.timesteps()) {
+            // Nothing to train: export the checkpoint's weights.
+            write_model(&agent, &run_dir, &cfg)?;
+            let mut log = append(&run_dir.join("train.log"))?;
+            writeln!(
+                log,
+                "[unix {}] exported model.bpk at {} steps (--until {u})",
+                unix_now(),
+                agent.timesteps()
+            )?;
+            log.flush()?;
+            say!(
+                "{} holds {} steps (--until {u}): wrote {} and model.json, no training",
+                r.checkpoint.display(),
+                agent.timesteps(),
+                run_dir.join("model.bpk").display()
+            );
+            return Ok(());
+        }
         (agent, note)
     } else {
         if run_dir.join("latest").exists() || run_dir.join("train.csv").exists() {
@@ -304,7 +323,7 @@ pub fn run(
         let text = std::fs::read(&cfg_path).with_context(|| cfg_path.display().to_string())?;
         ipp_fields::write_atomic(&run_dir.join("config.toml"), &text)?;
         (
-            Dqn::new(net.clone(), cfg.dqn.clone(), device),
+            Dqn::new(net, cfg.dqn.clone(), device),
             "started".to_string(),
         )
     };
@@ -400,13 +419,10 @@ pub fn run(
     let mut events = append(&run_dir.join("train.log"))?;
     let t0 = Instant::now();
     let mut event = |msg: &str| -> anyhow::Result<()> {
-        let stamp = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0);
         writeln!(
             events,
-            "[unix {stamp}, +{:.0} s] {msg}",
+            "[unix {}, +{:.0} s] {msg}",
+            unix_now(),
             t0.elapsed().as_secs_f64()
         )?;
         events.flush()?;
@@ -495,10 +511,14 @@ pub fn run(
         }
         if stop {
             bar.finish_and_clear();
-            event(&format!("stopped at {now} steps (--until)"))?;
+            write_model(&agent, &run_dir, &cfg)?;
+            event(&format!(
+                "stopped at {now} steps (--until); model.bpk holds these weights"
+            ))?;
             say!(
-                "stopped at {now} steps ({} episodes); continue with: ipp train --resume {}",
+                "stopped at {now} steps ({} episodes), weights in {}; continue with: ipp train --resume {}",
                 agent.episodes(),
+                run_dir.join("model.bpk").display(),
                 run_dir.display()
             );
             return Ok(());
@@ -506,18 +526,7 @@ pub fn run(
     }
     train_log.flush()?;
     bar.finish_and_clear();
-    agent.save_weights(&run_dir.join("model.bpk"))?;
-    let card = ModelCard {
-        net,
-        actions: cfg.actions.clone(),
-        budget: cfg.budget,
-        timesteps: agent.timesteps(),
-        gradient_steps: agent.gradient_steps(),
-    };
-    ipp_fields::write_atomic(
-        &run_dir.join("model.json"),
-        &serde_json::to_vec_pretty(&card)?,
-    )?;
+    write_model(&agent, &run_dir, &cfg)?;
     plot_learning_curve(&run_dir)?;
     event(&format!("finished at {} steps", agent.timesteps()))?;
     say!(
@@ -577,6 +586,32 @@ fn prepare_csv(path: &Path, header: &str, keep: impl Fn(&str) -> bool) -> anyhow
     }
     ipp_fields::write_atomic(path, text.as_bytes())?;
     Ok(())
+}
+
+/// Writes the online network's weights to `run_dir/model.bpk` and its
+/// model card to `run_dir/model.json` (each atomically).
+fn write_model(agent: &Dqn, run_dir: &Path, cfg: &TrainConfig) -> anyhow::Result<()> {
+    agent.save_weights(&run_dir.join("model.bpk"))?;
+    let card = ModelCard {
+        net: agent.net_config().clone(),
+        actions: cfg.actions.clone(),
+        budget: cfg.budget,
+        timesteps: agent.timesteps(),
+        gradient_steps: agent.gradient_steps(),
+    };
+    ipp_fields::write_atomic(
+        &run_dir.join("model.json"),
+        &serde_json::to_vec_pretty(&card)?,
+    )?;
+    Ok(())
+}
+
+/// Seconds since the Unix epoch (0 if the clock is before it).
+fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
 }
 
 fn append(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
