@@ -15,12 +15,18 @@
 #   MODELS=dir       where the trained policies go (default models)
 #   PAPER=file       the evaluation config (default configs/paper.toml)
 #   SKIP_BASELINES=1 do not rerun step 1
+#   UNTIL=N          train each policy to N environment steps (default 50000,
+#                    where the shipped models stopped; their validation curves
+#                    had flattened, docs/rl-runs.md); UNTIL=100000 is the
+#                    paper's full 100K. A run already past N exports its newest
+#                    checkpoint's weights instead.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RL_CONFIGS=${RL_CONFIGS:-configs/rl}
 RUNS=${RUNS:-runs}
 MODELS=${MODELS:-models}
 PAPER=${PAPER:-configs/paper.toml}
+UNTIL=${UNTIL:-50000}
 cargo build --release -q -p ipp-runner
 IPP=./target/release/ipp
 
@@ -31,12 +37,10 @@ fi
 mkdir -p "$MODELS"
 for p in rl32 rl21 rl321; do
   run="$RUNS/$p"
-  if [ -f "$run/model.bpk" ]; then
-    echo "$p: already trained ($run/model.bpk)"
-  elif [ -f "$run/latest" ]; then
-    "$IPP" train --resume "$run"
+  if [ -f "$run/latest" ]; then
+    "$IPP" train --resume "$run" --until "$UNTIL"
   else
-    "$IPP" train --config "$RL_CONFIGS/$p.toml" --out "$run"
+    "$IPP" train --config "$RL_CONFIGS/$p.toml" --out "$run" --until "$UNTIL"
   fi
   cp "$run/model.bpk" "$MODELS/$p.bpk"
   cp "$run/model.json" "$MODELS/$p.json"
@@ -44,7 +48,7 @@ for p in rl32 rl21 rl321; do
   cp "$run/train.csv" "$MODELS/$p.train.csv"
   cp "$run/validation.csv" "$MODELS/$p.validation.csv"
   cp "$run/learning_curve.png" "$MODELS/$p.learning_curve.png"
-  grep -E "started|resumed|finished" "$run/train.log" > "$MODELS/$p.train.log" || true
+  grep -E "started|resumed|stopped|exported|finished" "$run/train.log" > "$MODELS/$p.train.log" || true
 done
 
 OUT=results/paper

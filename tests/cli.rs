@@ -784,3 +784,74 @@ fn bad_train_configs_exit_2() {
     assert_eq!(r.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_readme_paper_config_runs_on_the_shipped_models() {
+    // configs/paper.toml (the README's main command) on 2 test fields, 1 run:
+    // every shipped model loads with its card and acts.
+    let dir = tmpdir("paper");
+    let text = read(&root().join("configs/paper.toml"))
+        .replace("runs = 3\n", "runs = 1\nlimit = 2\n")
+        .replace("runs = 10\n", "runs = 2\n");
+    let cfg = dir.join("paper.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let r = ipp(&["eval", "--config", &s(&cfg), "--out", &s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let summary = read(&out.join("summary.csv"));
+    for m in ["GS", "LS-2", "RL-32", "RL-21", "RL-321", "CF-21"] {
+        assert!(
+            summary.lines().any(|l| l.starts_with(&format!("{m},"))),
+            "{m}: {summary}"
+        );
+    }
+    assert!(out.join("fig1_episode.png").is_file());
+    assert_eq!(read(&out.join("cf_test.csv")).lines().count(), 1 + 3);
+    for m in ["rl32", "rl21", "rl321"] {
+        let size = std::fs::metadata(root().join(format!("models/{m}.bpk")))
+            .unwrap()
+            .len();
+        assert!(size < 20 << 20, "models/{m}.bpk: {size} bytes");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn every_shipped_train_config_checks() {
+    let mut configs = Vec::new();
+    for dir in ["configs/rl", "configs/rl/ablation"] {
+        for e in std::fs::read_dir(root().join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                configs.push(format!(
+                    "{dir}/{}",
+                    p.file_name().unwrap().to_str().unwrap()
+                ));
+            }
+        }
+    }
+    assert!(configs.len() >= 3, "{configs:?}");
+    for c in &configs {
+        let r = ipp(&["train", "--config", c, "--check"]);
+        assert!(
+            r.status.success(),
+            "{c}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(String::from_utf8_lossy(&r.stdout).contains(": ok"), "{c}");
+    }
+    // A bad one exits 2 naming the field, and --check writes nothing.
+    let dir = tmpdir("check");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "dataset = \"datasets/intel-lab\"\nactions = [2, 1]\n[dqn]\ngamma = 2.0\n",
+    )
+    .unwrap();
+    let r = ipp(&["train", "--config", bad.to_str().unwrap(), "--check"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("gamma"));
+    assert!(!root().join("runs/bad").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

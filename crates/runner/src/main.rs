@@ -90,6 +90,9 @@ enum Command {
         /// or below the checkpoint's steps, only exports its weights.
         #[arg(long)]
         until: Option<u64>,
+        /// Only check the config (and its dataset) and exit; trains nothing.
+        #[arg(long, requires = "config", conflicts_with_all = ["resume", "until", "out"])]
+        check: bool,
         /// Only redraw DIR/learning_curve.png from a run's CSVs (a run in
         /// progress included) and exit.
         #[arg(long, conflicts_with_all = ["config", "resume", "until", "out"])]
@@ -224,10 +227,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             resume,
             out,
             until,
+            check,
             plot,
-        } => match plot {
-            Some(dir) => train::plot_learning_curve(&dir).map(|p| say!("{}", p.display())),
-            None => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
+        } => match (plot, config.as_deref()) {
+            (Some(dir), _) => train::plot_learning_curve(&dir).map(|p| say!("{}", p.display())),
+            (None, Some(c)) if check => train::check_only(c),
+            (None, _) => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
         },
         Command::Bench {
             what:

@@ -230,6 +230,47 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
     })
 }
 
+/// The dataset, its train fields and the validation fields: the train
+/// split, less a validation subset drawn with the seed.
+fn load_fields(
+    cfg: &TrainConfig,
+    cfg_path: &Path,
+) -> anyhow::Result<(ipp_fields::Dataset, Vec<usize>, Vec<usize>)> {
+    let (ds, meta) =
+        ipp_fields::Dataset::load(&cfg.dataset).map_err(|e| InputError(e.to_string()))?;
+    let mut train_ids = meta.train.clone();
+    if cfg.validation_fields >= train_ids.len() {
+        return Err(InputError(format!(
+            "{}: validation_fields = {}, but the train split has {} fields",
+            cfg_path.display(),
+            cfg.validation_fields,
+            train_ids.len()
+        ))
+        .into());
+    }
+    train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
+    let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
+    train_ids.sort_unstable();
+    Ok((ds, train_ids, val_ids))
+}
+
+/// `ipp train --config C --check`: reads and checks the config and its
+/// dataset without training or writing anything.
+pub fn check_only(config: &Path) -> anyhow::Result<()> {
+    let cfg: TrainConfig = read_config(config)?;
+    check(&cfg, config)?;
+    let (_, train_ids, val_ids) = load_fields(&cfg, config)?;
+    say!(
+        "{}: ok (actions {:?}, {} train fields, {} validation fields, {} steps)",
+        config.display(),
+        cfg.actions,
+        train_ids.len(),
+        val_ids.len(),
+        cfg.dqn.total_timesteps
+    );
+    Ok(())
+}
+
 /// Runs `ipp train`.
 pub fn run(
     config: Option<&Path>,
@@ -328,22 +369,7 @@ pub fn run(
         )
     };
 
-    // Fields: the train split, less a validation subset drawn with the seed.
-    let (ds, meta) =
-        ipp_fields::Dataset::load(&cfg.dataset).map_err(|e| InputError(e.to_string()))?;
-    let mut train_ids = meta.train.clone();
-    if cfg.validation_fields >= train_ids.len() {
-        return Err(InputError(format!(
-            "{}: validation_fields = {}, but the train split has {} fields",
-            cfg_path.display(),
-            cfg.validation_fields,
-            train_ids.len()
-        ))
-        .into());
-    }
-    train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
-    let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
-    train_ids.sort_unstable();
+    let (ds, train_ids, val_ids) = load_fields(&cfg, &cfg_path)?;
     let field = |k: usize| ds.field(k).unwrap_or_default();
     let env_cfg = IppEnvConfig {
         episode: ipp_planners::EpisodeConfig {
