@@ -786,6 +786,7 @@ fn bad_train_configs_exit_2() {
 }
 
 #[test]
+#[ignore = "until models/ holds the three trained policies (issue 6)"]
 fn the_readme_paper_config_runs_on_the_shipped_models() {
     // configs/paper.toml (the README's main command) on 2 test fields, 1 run:
     // every shipped model loads with its card and acts.
