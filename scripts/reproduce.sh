@@ -48,7 +48,8 @@ for p in rl32 rl21 rl321; do
   cp "$run/train.csv" "$MODELS/$p.train.csv"
   cp "$run/validation.csv" "$MODELS/$p.validation.csv"
   cp "$run/learning_curve.png" "$MODELS/$p.learning_curve.png"
-  grep -E "started|resumed|stopped|exported|finished" "$run/train.log" > "$MODELS/$p.train.log" || true
+  cp "$run/train.log" "$MODELS/$p.train.log"
+  cp "$run/validation_baselines.csv" "$MODELS/$p.validation_baselines.csv"
 done
 
 OUT=results/paper
@@ -73,6 +74,22 @@ first_ls2=$(awk -F, '$1=="RL-21" && $2=="LS-2"{print $3}' "$OUT/first_decision.c
 cf15=$(awk -F, '$1==15' "$OUT/cf_test.csv")
 cfrow() { awk -F, -v s="$1" -v c="$2" '$1==s{print $c}' "$OUT/cf_test.csv"; }
 
+# Training time: per process (a resume starts one), the seconds to its last
+# checkpoint; work after a process's last checkpoint was redone.
+train_hours() {
+  awk '/ resumed from | started;/{t+=last; last=0} / checkpoint /{sub(/.*, \+/,""); last=$1}
+       END{printf "%.2f", (t+last)/3600}' "$1"
+}
+trained_rows() {
+  for p in rl32 rl21 rl321; do
+    steps=$(awk -F'[:,]' '/"timesteps"/{gsub(/ /,"",$2); print $2}' "$MODELS/$p.json")
+    grads=$(awk -F'[:,]' '/"gradient_steps"/{gsub(/ /,"",$2); print $2}' "$MODELS/$p.json")
+    val=$(awk -F, -v s="$steps" '$1==s{printf "%.3f at %.1f", $4, $5}' "$MODELS/$p.validation.csv")
+    refs=$(awk -F, 'NR>1{printf "%s%s %.3f at %.1f", sep, $1, $2, $3; sep="; "}' "$MODELS/$p.validation_baselines.csv")
+    echo "| ${p/rl/RL-} | $steps | $grads | $(train_hours "$MODELS/$p.train.log") | $val | $refs |"
+  done
+}
+
 # Drop an earlier RL section, then append this one.
 awk '/^# Results: the paper with RL/{exit} {print}' docs/results.md > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
@@ -90,6 +107,14 @@ action frequencies on these test fields. 3 runs per field, paired t-tests
 over the 120 per-field means.
 
 $(tail -n 1 "$OUT/wall.txt")
+
+Trained policies (one rayon thread each; validation: greedy final RMSE at
+distance on each policy's 12 held-out train fields, 3 noise seeds, beside
+each of its actions alone on the same fields and seeds):
+
+| policy | steps | gradient steps | training time (h) | validation at the end | its actions alone |
+| --- | --- | --- | --- | --- | --- |
+$(trained_rows)
 
 $(cat "$OUT/summary.md")
 
