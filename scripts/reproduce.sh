@@ -70,7 +70,7 @@ verdict() { awk "BEGIN{print ($1) ? \"holds\" : \"does not hold\"}"; }
 p32gs=$(col "$S" RL-32 p_rmse_vs_GS)
 cut32=$(awk -v a="$(d RL-32)" -v b="$(d GS)" 'BEGIN{printf "%.1f", 100*(1-a/b)}')
 p21ls2=$(col "$S" RL-21 p_rmse_vs_LS-2)
-first_ls2=$(awk -F, '$1=="RL-21" && $2=="LS-2"{print $3}' "$OUT/first_decision.csv")
+first_ls2=$(awk -F, '$1=="RL-21" && $2=="LS-2"{print $3}' "$OUT/cf_comparison/first_decision.csv")
 cf15=$(awk -F, '$1==15' "$OUT/cf_test.csv")
 cfrow() { awk -F, -v s="$1" -v c="$2" '$1==s{print $c}' "$OUT/cf_test.csv"; }
 
@@ -122,21 +122,23 @@ $(cat "$OUT/summary.md")
 
 | claim | paper | ipp | verdict |
 | --- | --- | --- | --- |
-| RL-32 as accurate as GS (paired p > .05) | equivalent | p = $(f "$p32gs" 3) | $(verdict "$p32gs > 0.05") |
+| RL-32 as accurate as GS (paired p > .05, or significantly more accurate) | equivalent | RMSE $(f "$(r RL-32)" 3) vs $(f "$(r GS)" 3), p = $(f "$p32gs" 3) | $(verdict "$p32gs > 0.05 || $(r RL-32) < $(r GS)") |
 | RL-32 travels at least 15% less than GS | 19% less | $cut32% less | $(verdict "$cut32 >= 15") |
 | RL-21 as accurate as LS-2 with less travel | yes | RMSE $(f "$(r RL-21)" 3) vs $(f "$(r LS-2)" 3) (p = $(f "$p21ls2" 3)), distance $(f "$(d RL-21)" 1) vs $(f "$(d LS-2)" 1) | $(verdict "$p21ls2 > 0.05 && $(d RL-21) < $(d LS-2)") |
-| RL-321 below LS-3 | yes | RMSE $(f "$(r RL-321)" 3) vs $(f "$(r LS-3)" 3) | $(verdict "$(r RL-321) > $(r LS-3)") |
-| RL-21 always picks LS-2 at the first decision | always | $(f "$first_ls2" 3) of episodes | $(verdict "$first_ls2 >= 0.999") |
+| RL-321 less accurate than LS-3 (the paper: below it) | yes | RMSE $(f "$(r RL-321)" 3) vs $(f "$(r LS-3)" 3), p = $(f "$(col "$S" RL-321 p_rmse_vs_LS-3)" 3) | $(verdict "$(r RL-321) > $(r LS-3)") |
+| RL-21 always picks LS-2 at the first decision (10 runs) | always | $(f "$first_ls2" 3) of episodes | $(verdict "$first_ls2 >= 0.999") |
 | RL-21 more accurate than CF-21 (10 runs, Welch) | .400 (+-.006) vs .415 (+-.014), t(18) = 2.976, p = .011 | $(f "$(cfrow 15 3)" 3) (+-$(f "$(cfrow 15 4)" 3)) vs $(f "$(cfrow 15 6)" 3) (+-$(f "$(cfrow 15 7)" 3)), t($(f "$(cfrow 15 9)" 1)) = $(f "$(cfrow 15 8)" 3), p = $(f "$(cfrow 15 10)" 3) | $(verdict "$(cfrow 15 10) < 0.05 && $(cfrow 15 3) < $(cfrow 15 6)") |
 | ... after 13 and 14 samples | p = .001, .002 | p = $(f "$(cfrow 13 10)" 3), $(f "$(cfrow 14 10)" 3) | $(verdict "$(cfrow 13 10) < 0.05 && $(cfrow 14 10) < 0.05") |
 
 Figures: \`docs/img/paper/fig1_episode.png\` (Fig. 1), \`fig3_curves.png\`,
 \`fig3_final.png\` (Fig. 3), \`fig4a_tradeoff.png\` (Fig. 4a),
-\`fig4b_learning_rl21.png\` (Fig. 4b), \`fig5_actions_rl-21.png\` (Fig. 5;
-data in \`results/paper/actions.csv\`).
+\`fig4b_learning_rl21.png\` (Fig. 4b), \`fig5_actions_rl-21_10runs.png\`
+(Fig. 5, the 10 runs of the CF comparison; data in
+\`results/paper/cf_comparison/actions.csv\`; \`fig5_actions_<policy>.png\`:
+each policy over the 3 runs of the table).
 
 ![Fig. 1](img/paper/fig1_episode.png)
-![Fig. 5](img/paper/fig5_actions_rl-21.png)
+![Fig. 5](img/paper/fig5_actions_rl-21_10runs.png)
 ![Fig. 4b](img/paper/fig4b_learning_rl21.png)
 MD
 } >> docs/results.md

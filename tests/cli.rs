@@ -628,7 +628,11 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     };
     assert_eq!(card(&b)["timesteps"], 48);
     let early = std::fs::read(b.join("model.bpk")).unwrap();
-    // --until at or below the checkpoint only exports its weights.
+    // --until at or below the checkpoint only exports its weights, and cuts
+    // the log to the checkpoint (a run killed after it logged one more episode).
+    let mut log = read(&b.join("train.csv"));
+    log.push_str("4,60,0.1,0.5,100.0,0.5,0.01\n");
+    std::fs::write(b.join("train.csv"), log).unwrap();
     let r = ipp(&["train", "--resume", &s(&b), "--until", "10"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(String::from_utf8_lossy(&r.stdout).contains("no training"));
@@ -708,6 +712,14 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         read(&out.join("cf_comparison.csv")).lines().count(),
         1 + 2 * 3
     );
+    // Fig. 5 over the comparison's runs: 3 runs x 3 fields x 12 decisions.
+    assert!(out.join("fig5_actions_rl-tiny_3runs.png").is_file());
+    let cc = read(&out.join("cf_comparison/choices.csv"));
+    assert_eq!(
+        cc.lines().filter(|l| l.starts_with("RL-tiny,")).count(),
+        108
+    );
+    assert!(out.join("cf_comparison/first_decision.csv").is_file());
 
     // A missing weights file or model card: exit 2 naming it.
     let bad = dir.join("bad_eval.toml");
@@ -786,7 +798,6 @@ fn bad_train_configs_exit_2() {
 }
 
 #[test]
-#[ignore = "until models/ holds the three trained policies (issue 6)"]
 fn the_readme_paper_config_runs_on_the_shipped_models() {
     // configs/paper.toml (the README's main command) on 2 test fields, 1 run:
     // every shipped model loads with its card and acts.

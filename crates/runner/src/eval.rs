@@ -556,7 +556,9 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
         )?;
     }
     if let Some(cmp) = &cfg.cf_comparison {
-        cf_comparison(cmp, &methods, fields, cfg.seed, &episode, &out, config)?;
+        cf_comparison(
+            cmp, &methods, fields, &ids, cfg.seed, &episode, &out, config,
+        )?;
     }
     say!(
         "{}",
@@ -573,11 +575,16 @@ pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
 /// `[cf_comparison]`: `runs` runs of the policy and of its CF baseline on
 /// every field; per-run mean RMSE at the given samples and Welch's t-test
 /// across runs (the paper's t(18) for 10 runs each). Writes
-/// `cf_comparison.csv` (per run) and `cf_test.csv` (per sample).
+/// `cf_comparison.csv` (per run) and `cf_test.csv` (per sample), and the
+/// pair's full tables over those runs in `cf_comparison/` (its
+/// `actions.csv` and `first_decision.csv`: the paper's Fig. 5, 10 runs)
+/// with the policy's `fig5_actions_<policy>_<runs>runs.png`.
+#[allow(clippy::too_many_arguments)]
 fn cf_comparison(
     cmp: &CfComparison,
     methods: &[Method],
     fields: Fields<'_>,
+    ids: &[usize],
     seed: u64,
     episode: &EpisodeConfig,
     out: &Path,
@@ -646,5 +653,24 @@ fn cf_comparison(
     }
     ipp_eval::report::write(out, "cf_comparison.csv", &per_run)?;
     ipp_eval::report::write(out, "cf_test.csv", &table)?;
+    let report = Report {
+        methods: &pair,
+        field_ids: ids,
+        runs: cmp.runs,
+        budget: episode.budget,
+        seeds: episode.seeds.len(),
+        references: vec![1],
+        test: TTest::Paired,
+        results: &results,
+    };
+    let dir = out.join("cf_comparison");
+    std::fs::create_dir_all(&dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    report.write_tables(&dir)?;
+    let file = format!(
+        "fig5_actions_{}_{}runs.png",
+        pair[0].name.to_lowercase().replace(' ', "_"),
+        cmp.runs
+    );
+    ipp_eval::plots::choices(&report, 0, &out.join(file))?;
     Ok(())
 }

@@ -332,7 +332,10 @@ pub fn run(
             }
         );
         if let Some(u) = until.filter(|&u| u <= agent.timesteps()) {
-            // Nothing to train: export the checkpoint's weights.
+            // Nothing to train: export the checkpoint's weights, with the
+            // logs cut to the checkpoint as a resume would.
+            prepare_logs(&run_dir, &agent)?;
+            plot_learning_curve(&run_dir)?;
             write_model(&agent, &run_dir, &cfg)?;
             let mut log = append(&run_dir.join("train.log"))?;
             writeln!(
@@ -390,31 +393,7 @@ pub fn run(
         .map(|&k| IppEnv::new(vec![field(k)], ds.nx(), ds.ny(), env_cfg.clone()))
         .collect::<Result<Vec<_>, _>>()?;
 
-    // Logs: truncated to the checkpoint on a resume.
-    let train_csv = run_dir.join("train.csv");
-    let val_csv = run_dir.join("validation.csv");
-    let episodes = agent.episodes();
-    let steps = agent.timesteps();
-    prepare_csv(
-        &train_csv,
-        "episode,timesteps,reward,final_rmse,final_distance,epsilon,loss",
-        |row| {
-            row.split(',')
-                .next()
-                .and_then(|v| v.parse::<u64>().ok())
-                .is_some_and(|e| e < episodes)
-        },
-    )?;
-    prepare_csv(
-        &val_csv,
-        "timesteps,episodes,mean_reward,mean_final_rmse,mean_final_distance",
-        |row| {
-            row.split(',')
-                .next()
-                .and_then(|v| v.parse::<u64>().ok())
-                .is_some_and(|t| t <= steps)
-        },
-    )?;
+    let (train_csv, val_csv) = prepare_logs(&run_dir, &agent)?;
     // Reference: each action's LS planner alone on the validation fields.
     let mut refs = String::from("planner,mean_final_rmse,mean_final_distance\n");
     for &r in &cfg.actions {
@@ -612,6 +591,37 @@ fn prepare_csv(path: &Path, header: &str, keep: impl Fn(&str) -> bool) -> anyhow
     }
     ipp_fields::write_atomic(path, text.as_bytes())?;
     Ok(())
+}
+
+/// Creates the run's `train.csv` and `validation.csv` with their headers,
+/// or cuts them to `agent`'s checkpoint (a resume): rows of later episodes
+/// and steps are dropped. Returns their paths.
+fn prepare_logs(run_dir: &Path, agent: &Dqn) -> anyhow::Result<(PathBuf, PathBuf)> {
+    let train_csv = run_dir.join("train.csv");
+    let val_csv = run_dir.join("validation.csv");
+    let episodes = agent.episodes();
+    let steps = agent.timesteps();
+    prepare_csv(
+        &train_csv,
+        "episode,timesteps,reward,final_rmse,final_distance,epsilon,loss",
+        |row| {
+            row.split(',')
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .is_some_and(|e| e < episodes)
+        },
+    )?;
+    prepare_csv(
+        &val_csv,
+        "timesteps,episodes,mean_reward,mean_final_rmse,mean_final_distance",
+        |row| {
+            row.split(',')
+                .next()
+                .and_then(|v| v.parse::<u64>().ok())
+                .is_some_and(|t| t <= steps)
+        },
+    )?;
+    Ok((train_csv, val_csv))
 }
 
 /// Writes the online network's weights to `run_dir/model.bpk` and its
