@@ -805,6 +805,8 @@ fn the_readme_paper_config_runs_on_the_shipped_models() {
     let text = read(&root().join("configs/paper.toml"))
         .replace("runs = 3\n", "runs = 1\nlimit = 2\n")
         .replace("runs = 10\n", "runs = 2\n");
+    // Both cuts took (else this would run the whole comparison).
+    assert!(text.contains("limit = 2\n") && text.contains("runs = 2\n"));
     let cfg = dir.join("paper.toml");
     std::fs::write(&cfg, text).unwrap();
     let out = dir.join("out");
