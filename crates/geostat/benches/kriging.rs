@@ -6,7 +6,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use ipp_geostat::{FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging};
+use ipp_geostat::{
+    ExperimentalVariogram, FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging,
+    fit_variogram,
+};
 use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
 use std::hint::black_box;
 
@@ -41,6 +44,18 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(OrdinaryKriging::new(&xs, &ys, &zs, opts.clone()).unwrap()))
         });
         let ok = OrdinaryKriging::new(&xs, &ys, &zs, opts.clone()).unwrap();
+        // The fit's parts: binning, the least-squares fit, the factorization.
+        g.bench_with_input(BenchmarkId::new("experimental", n), &n, |b, _| {
+            b.iter(|| black_box(ExperimentalVariogram::new(&xs, &ys, &zs, 6).unwrap()))
+        });
+        let ev = ExperimentalVariogram::new(&xs, &ys, &zs, 6).unwrap();
+        g.bench_with_input(BenchmarkId::new("variogram_fit", n), &n, |b, _| {
+            b.iter(|| black_box(fit_variogram(&ev, &opts).unwrap()))
+        });
+        let given = *ok.variogram();
+        g.bench_with_input(BenchmarkId::new("factor_given", n), &n, |b, _| {
+            b.iter(|| black_box(OrdinaryKriging::new(&xs, &ys, &zs, given).unwrap()))
+        });
         g.bench_with_input(BenchmarkId::new("predict_only", n), &n, |b, _| {
             let mut out = GridPrediction::default();
             b.iter(|| {

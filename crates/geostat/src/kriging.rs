@@ -280,7 +280,7 @@ struct Factor {
     binv_off: Vec<f64>,
     /// `B^-1 L^-1 P [z; 0]`.
     w: Vec<f64>,
-    /// Strict lower part of `L`, row-major packed (row `r` at `r (r-1) / 2`).
+    /// Strict lower part of `-L`, row-major packed (row `r` at `r (r-1) / 2`).
     lpack: Vec<f64>,
 }
 
@@ -486,7 +486,7 @@ impl OrdinaryKriging {
         let mut lpack = Vec::with_capacity(n1 * n / 2);
         for r in 0..n1 {
             for c in 0..r {
-                lpack.push(l[(r, c)]);
+                lpack.push(-l[(r, c)]);
             }
         }
         Ok(Factor {

@@ -9,7 +9,7 @@ use pulp::{Arch, Simd, WithSimd};
 
 /// The factor data the kernel needs.
 pub(crate) struct Kernel<'a> {
-    /// Strict lower part of `L`, row-major packed: row `r` at `r (r - 1) / 2`.
+    /// Strict lower part of `-L`, row-major packed: row `r` at `r (r - 1) / 2`.
     pub lpack: &'a [f64],
     /// `B^-1 L^-1 P [z; 0]`.
     pub w: &'a [f64],
@@ -78,42 +78,64 @@ impl WithSimd for Run<'_, '_> {
             let mut q = [zero; V];
             let mut x = [zero; V];
             let mut prev = [zero; V];
-            for r in 0..n1 {
-                let mut acc = [zero; V];
-                {
-                    let (row, _) = S::as_simd_f64s(&y[r * ld + c0..r * ld + c0 + width]);
-                    acc.copy_from_slice(&row[..V]);
-                }
-                let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
-                // Earlier rows of this block of targets, as whole vectors.
+            // Rows two at a time: each earlier row of the block, loaded once,
+            // feeds both rows' accumulators (half the loads per FMA). The
+            // operations on each entry are those of one row at a time, in the
+            // same order, so the results are bit-identical.
+            let stride = ld / lanes;
+            let mut r = 0;
+            while r < n1 {
+                let pair = r + 1 < n1;
                 let (all, _) = S::as_simd_f64s(&y[c0..]);
-                let stride = ld / lanes;
-                for (c, &l) in lr.iter().enumerate() {
-                    let nl = simd.splat_f64s(-l);
-                    let Some(yc) = all.get(c * stride..c * stride + V) else {
-                        break;
-                    };
-                    for (a, &yv) in acc.iter_mut().zip(yc) {
-                        *a = simd.mul_add_f64s(nl, yv, *a);
+                let mut a0 = [zero; V];
+                let mut a1 = [zero; V];
+                a0.copy_from_slice(&all[r * stride..r * stride + V]);
+                let l0 = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+                if pair {
+                    a1.copy_from_slice(&all[(r + 1) * stride..(r + 1) * stride + V]);
+                    let l1 = &k.lpack[(r + 1) * r / 2..][..r + 1];
+                    for ((yc, &x0), &x1) in all.chunks(stride).zip(l0).zip(l1) {
+                        let (n0, n1v) = (simd.splat_f64s(x0), simd.splat_f64s(x1));
+                        for v in 0..V {
+                            a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+                            a1[v] = simd.mul_add_f64s(n1v, yc[v], a1[v]);
+                        }
                     }
-                }
-                {
-                    let (row, _) = S::as_mut_simd_f64s(&mut y[r * ld + c0..r * ld + c0 + width]);
-                    row[..V].copy_from_slice(&acc);
-                }
-                let wr = simd.splat_f64s(k.w[r]);
-                let bd = simd.splat_f64s(k.bd[r]);
-                for v in 0..V {
-                    m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
-                    q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
-                }
-                if r > 0 && k.bo[r - 1] != 0.0 {
-                    let bo = simd.splat_f64s(k.bo[r - 1]);
+                    let nl = simd.splat_f64s(l1[r]);
                     for v in 0..V {
-                        x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+                        a1[v] = simd.mul_add_f64s(nl, a0[v], a1[v]);
+                    }
+                } else {
+                    for (yc, &x0) in all.chunks(stride).zip(l0) {
+                        let n0 = simd.splat_f64s(x0);
+                        for v in 0..V {
+                            a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+                        }
                     }
                 }
-                prev = acc;
+                let rows = if pair { 2 } else { 1 };
+                for (i, acc) in [a0, a1].iter().take(rows).enumerate() {
+                    let ri = r + i;
+                    {
+                        let (row, _) =
+                            S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
+                        row[..V].copy_from_slice(acc);
+                    }
+                    let wr = simd.splat_f64s(k.w[ri]);
+                    let bd = simd.splat_f64s(k.bd[ri]);
+                    for v in 0..V {
+                        m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
+                        q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
+                    }
+                    if ri > 0 && k.bo[ri - 1] != 0.0 {
+                        let bo = simd.splat_f64s(k.bo[ri - 1]);
+                        for v in 0..V {
+                            x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+                        }
+                    }
+                    prev = *acc;
+                }
+                r += rows;
             }
             let two = simd.splat_f64s(-2.0);
             let neg = simd.splat_f64s(-1.0);
@@ -134,7 +156,7 @@ impl WithSimd for Run<'_, '_> {
                 let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
                 let mut acc = y[r * ld + t];
                 for (c, &l) in lr.iter().enumerate() {
-                    acc -= l * y[c * ld + t];
+                    acc += l * y[c * ld + t];
                 }
                 y[r * ld + t] = acc;
                 m += k.w[r] * acc;
