@@ -167,6 +167,40 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Samples on the nodes of a grid of any shape (the kernel reading the
+    /// offset table directly when `nx` is a multiple of 8, copying it
+    /// otherwise) agree with predictions point by point.
+    #[test]
+    fn on_grid_samples_agree_with_points(
+        nx in 2usize..41, ny in 2usize..14, pick in proptest::collection::vec(any::<proptest::sample::Index>(), 3..30),
+        v in models(), seed in 0u64..1000
+    ) {
+        let mut cells: Vec<usize> = pick.iter().map(|i| i.index(nx * ny)).collect();
+        cells.sort_unstable();
+        cells.dedup();
+        prop_assume!(cells.len() >= 2);
+        let xs: Vec<f64> = cells.iter().map(|c| (c % nx) as f64).collect();
+        let ys: Vec<f64> = cells.iter().map(|c| (c / nx) as f64).collect();
+        let zs: Vec<f64> = cells.iter().map(|&c| 20.0 + ((c as u64 * 7919 + seed) % 97) as f64 / 20.0).collect();
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
+        let grid = Grid::cells(nx, ny);
+        let g = ok.predict_grid(&grid);
+        let px: Vec<f64> = (0..nx * ny).map(|t| grid.x(t % nx)).collect();
+        let py: Vec<f64> = (0..nx * ny).map(|t| grid.y(t / nx)).collect();
+        let mut m = vec![0.0; nx * ny];
+        let mut s = vec![0.0; nx * ny];
+        ok.predict_points_into(&px, &py, &mut m, &mut s).unwrap();
+        let scale = v.gamma(60.0).max(1.0);
+        for t in 0..nx * ny {
+            prop_assert!((g.mean[t] - m[t]).abs() <= 1e-9 * m[t].abs().max(1.0), "mean at {t}");
+            prop_assert!((g.variance[t] - s[t]).abs() <= 1e-9 * scale, "variance at {t}");
+        }
+    }
+}
+
 #[test]
 fn bad_inputs_are_errors_not_panics() {
     let v = Variogram::Spherical {
