@@ -4,7 +4,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ipp_geostat::{FitOptions, GeostatError, Grid, ModelKind, OrdinaryKriging, Variogram};
+use ipp_geostat::{
+    FitOptions, GeostatError, Grid, GridPrediction, ModelKind, OrdinaryKriging, Variogram,
+};
 use proptest::prelude::*;
 
 /// Distinct integer cells of a 32 x 32 grid with values.
@@ -19,6 +21,33 @@ fn samples(max: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> 
             let ys = cells.iter().map(|c| (c / 32) as f64).collect();
             (xs, ys, zs)
         })
+}
+
+/// The grid prediction `g` on `grid` equals `ok`'s point by point
+/// predictions at its nodes (mean relative 1e-9, variance 1e-9 of `scale`).
+fn grid_matches_points(
+    ok: &OrdinaryKriging,
+    grid: &Grid,
+    g: &GridPrediction,
+    scale: f64,
+) -> Result<(), TestCaseError> {
+    let (nx, ny) = (grid.nx(), grid.ny());
+    let px: Vec<f64> = (0..nx * ny).map(|t| grid.x(t % nx)).collect();
+    let py: Vec<f64> = (0..nx * ny).map(|t| grid.y(t / nx)).collect();
+    let mut m = vec![0.0; nx * ny];
+    let mut s = vec![0.0; nx * ny];
+    ok.predict_points_into(&px, &py, &mut m, &mut s).unwrap();
+    for t in 0..nx * ny {
+        prop_assert!(
+            (g.mean[t] - m[t]).abs() <= 1e-9 * m[t].abs().max(1.0),
+            "mean at {t}"
+        );
+        prop_assert!(
+            (g.variance[t] - s[t]).abs() <= 1e-9 * scale,
+            "variance at {t}"
+        );
+    }
+    Ok(())
 }
 
 fn models() -> impl Strategy<Value = Variogram> {
@@ -154,25 +183,16 @@ proptest! {
         let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
         let grid = Grid::new(0.0, spacing, nx, 0.0, spacing, ny).unwrap();
         let g = ok.predict_grid(&grid);
-        let px: Vec<f64> = (0..nx * ny).map(|t| grid.x(t % nx)).collect();
-        let py: Vec<f64> = (0..nx * ny).map(|t| grid.y(t / nx)).collect();
-        let mut m = vec![0.0; nx * ny];
-        let mut s = vec![0.0; nx * ny];
-        ok.predict_points_into(&px, &py, &mut m, &mut s).unwrap();
-        let scale = v.gamma(45.0).max(1.0);
-        for t in 0..nx * ny {
-            prop_assert!((g.mean[t] - m[t]).abs() <= 1e-9 * m[t].abs().max(1.0));
-            prop_assert!((g.variance[t] - s[t]).abs() <= 1e-9 * scale);
-        }
+        grid_matches_points(&ok, &grid, &g, v.gamma(45.0).max(1.0))?;
     }
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// Samples on the nodes of a grid of any shape (the kernel reading the
-    /// offset table directly when `nx` is a multiple of 8, copying it
-    /// otherwise) agree with predictions point by point.
+    /// Samples on the nodes of a grid of any shape (the on-grid path, whose
+    /// right-hand sides come from a table by cell offset) agree with
+    /// predictions point by point.
     #[test]
     fn on_grid_samples_agree_with_points(
         nx in 2usize..41, ny in 2usize..14, pick in proptest::collection::vec(any::<proptest::sample::Index>(), 3..30),
@@ -188,16 +208,7 @@ proptest! {
         let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
         let grid = Grid::cells(nx, ny);
         let g = ok.predict_grid(&grid);
-        let px: Vec<f64> = (0..nx * ny).map(|t| grid.x(t % nx)).collect();
-        let py: Vec<f64> = (0..nx * ny).map(|t| grid.y(t / nx)).collect();
-        let mut m = vec![0.0; nx * ny];
-        let mut s = vec![0.0; nx * ny];
-        ok.predict_points_into(&px, &py, &mut m, &mut s).unwrap();
-        let scale = v.gamma(60.0).max(1.0);
-        for t in 0..nx * ny {
-            prop_assert!((g.mean[t] - m[t]).abs() <= 1e-9 * m[t].abs().max(1.0), "mean at {t}");
-            prop_assert!((g.variance[t] - s[t]).abs() <= 1e-9 * scale, "variance at {t}");
-        }
+        grid_matches_points(&ok, &grid, &g, v.gamma(60.0).max(1.0))?;
     }
 }
 
