@@ -649,6 +649,31 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         std::fs::read(b.join("model.bpk")).unwrap()
     );
     assert!(read(&b.join("train.log")).contains("replay buffer restored (48 transitions)"));
+    // The best validation's weights: the same in both runs, and its card
+    // names the validation with the lowest final RMSE.
+    for f in ["best_model.bpk", "best_model.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    let val = read(&a.join("validation.csv"));
+    let (best_t, _) = val
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].parse::<u64>().unwrap(), f[3].parse::<f64>().unwrap())
+        })
+        .fold(
+            (0, f64::INFINITY),
+            |acc, x| if x.1 < acc.1 { x } else { acc },
+        );
+    let best_card: serde_json::Value =
+        serde_json::from_str(&read(&a.join("best_model.json"))).unwrap();
+    assert_eq!(best_card["timesteps"], best_t);
+    assert!(read(&b.join("train.log")).contains("best_model.bpk restored from the checkpoint"));
 
     // The trained policy is a method of `ipp eval`.
     let ev = dir.join("eval.toml");

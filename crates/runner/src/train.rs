@@ -15,6 +15,10 @@
 //! * `ckpt-<timesteps>/` and `latest`: the newest checkpoint;
 //! * `model.bpk` + `model.json`: the final weights and their model card
 //!   (network shape, actions, budget), what `ipp eval` loads;
+//! * `best_model.bpk` + `best_model.json`: the weights of the validation
+//!   with the lowest final RMSE so far (stable-baselines3's best model;
+//!   each checkpoint keeps a copy, so a resume restores the one of its
+//!   checkpoint), for choosing the policy by validation;
 //! * `learning_curve.png`: episode rewards with their rolling mean, and
 //!   final RMSE of training and validation (redrawn at every checkpoint;
 //!   `ipp train --plot DIR` redraws it from the CSVs).
@@ -321,8 +325,16 @@ pub fn run(
             ))
             .into());
         }
+        let best_note = if until.is_some_and(|u| u <= agent.timesteps()) {
+            String::new()
+        } else {
+            format!(
+                "; {}",
+                restore_best(&r.checkpoint, &run_dir, agent.timesteps())?
+            )
+        };
         let note = format!(
-            "resumed from {} at {} steps; replay buffer {}",
+            "resumed from {} at {} steps; replay buffer {}{best_note}",
             r.checkpoint.display(),
             agent.timesteps(),
             if r.replay_restored {
@@ -335,6 +347,7 @@ pub fn run(
             // Nothing to train: export the checkpoint's weights, with the
             // logs cut to the checkpoint as a resume would.
             prepare_logs(&run_dir, &agent)?;
+            restore_best(&r.checkpoint, &run_dir, agent.timesteps())?;
             plot_learning_curve(&run_dir)?;
             write_model(&agent, &run_dir, &cfg)?;
             let mut log = append(&run_dir.join("train.log"))?;
@@ -457,6 +470,7 @@ pub fn run(
     bar.reset_eta();
     let start_steps = agent.timesteps();
     let mut last_val = None;
+    let mut best = best_so_far(&run_dir)?;
     while !agent.finished() {
         let before = agent.timesteps();
         let log = agent.train_episode(&mut env)?;
@@ -496,11 +510,19 @@ pub fn run(
                 "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
                 v.0, v.1, v.2
             ))?;
+            if v.1 < best {
+                best = v.1;
+                write_model_as(&agent, &run_dir, &cfg, BEST)?;
+                event(&format!(
+                    "best validation so far: {BEST}.bpk holds the weights of {now} steps"
+                ))?;
+            }
         }
         let stop = until.is_some_and(|u| now >= u) && !agent.finished();
         if crossed(cfg.checkpoint_every) || stop {
             train_log.flush()?;
             let dir = agent.save_checkpoint(&run_dir, cfg.save_replay)?;
+            copy_best(&run_dir, &dir)?;
             plot_learning_curve(&run_dir)?;
             event(&format!(
                 "checkpoint {} ({} steps, {} gradient steps{})",
@@ -627,7 +649,20 @@ fn prepare_logs(run_dir: &Path, agent: &Dqn) -> anyhow::Result<(PathBuf, PathBuf
 /// Writes the online network's weights to `run_dir/model.bpk` and its
 /// model card to `run_dir/model.json` (each atomically).
 fn write_model(agent: &Dqn, run_dir: &Path, cfg: &TrainConfig) -> anyhow::Result<()> {
-    agent.save_weights(&run_dir.join("model.bpk"))?;
+    write_model_as(agent, run_dir, cfg, "model")
+}
+
+/// The stem of the best validation's weights and card in a run folder.
+const BEST: &str = "best_model";
+
+/// As [`write_model`], to `run_dir/<stem>.bpk` and `<stem>.json`.
+fn write_model_as(
+    agent: &Dqn,
+    run_dir: &Path,
+    cfg: &TrainConfig,
+    stem: &str,
+) -> anyhow::Result<()> {
+    agent.save_weights(&run_dir.join(format!("{stem}.bpk")))?;
     let card = ModelCard {
         net: agent.net_config().clone(),
         actions: cfg.actions.clone(),
@@ -636,10 +671,64 @@ fn write_model(agent: &Dqn, run_dir: &Path, cfg: &TrainConfig) -> anyhow::Result
         gradient_steps: agent.gradient_steps(),
     };
     ipp_fields::write_atomic(
-        &run_dir.join("model.json"),
+        &run_dir.join(format!("{stem}.json")),
         &serde_json::to_vec_pretty(&card)?,
     )?;
     Ok(())
+}
+
+/// Copies the best model (weights, then card) from folder `from` to `to`,
+/// each file atomically; whether there was one.
+fn copy_best(from: &Path, to: &Path) -> anyhow::Result<bool> {
+    let mut any = false;
+    for ext in ["bpk", "json"] {
+        let src = from.join(format!("{BEST}.{ext}"));
+        if src.is_file() {
+            let bytes = std::fs::read(&src).with_context(|| src.display().to_string())?;
+            ipp_fields::write_atomic(&to.join(format!("{BEST}.{ext}")), &bytes)?;
+            any = true;
+        }
+    }
+    Ok(any)
+}
+
+/// On resume: the run folder's best model becomes the checkpoint's copy;
+/// with none there (a checkpoint older than best models), one written
+/// after the checkpoint is removed. Returns what to say in the log.
+fn restore_best(checkpoint: &Path, run_dir: &Path, steps: u64) -> anyhow::Result<String> {
+    if copy_best(checkpoint, run_dir)? {
+        return Ok(format!("{BEST}.bpk restored from the checkpoint"));
+    }
+    let card = run_dir.join(format!("{BEST}.json"));
+    if card.is_file() && ModelCard::read(&card)?.timesteps > steps {
+        for ext in ["bpk", "json"] {
+            let f = run_dir.join(format!("{BEST}.{ext}"));
+            std::fs::remove_file(&f).with_context(|| f.display().to_string())?;
+        }
+        return Ok(format!(
+            "{BEST}.bpk was written after the checkpoint: removed"
+        ));
+    }
+    Ok(format!("no {BEST}.bpk in the checkpoint"))
+}
+
+/// The final RMSE of the validation whose weights `best_model.bpk` holds
+/// (its card's timesteps in `validation.csv`); infinity when there is none.
+fn best_so_far(run_dir: &Path) -> anyhow::Result<f64> {
+    let card = run_dir.join(format!("{BEST}.json"));
+    if !card.is_file() {
+        return Ok(f64::INFINITY);
+    }
+    let t = ModelCard::read(&card)?.timesteps.to_string();
+    let val = run_dir.join("validation.csv");
+    let text = std::fs::read_to_string(&val).with_context(|| val.display().to_string())?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|f| f.first() == Some(&t.as_str()))
+        .and_then(|f| f.get(3).and_then(|v| v.parse().ok()))
+        .unwrap_or(f64::INFINITY))
 }
 
 /// Seconds since the Unix epoch (0 if the clock is before it).
