@@ -892,5 +892,24 @@ fn every_shipped_train_config_checks() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("gamma"));
     assert!(!root().join("runs/bad").exists());
+    // An unknown backend, and one this build lacks, name the field.
+    let good = std::fs::read_to_string(root().join("configs/rl/rl21.toml")).unwrap();
+    std::fs::write(&bad, format!("backend = \"cuda\"\n{good}")).unwrap();
+    let r = ipp(&["train", "--config", bad.to_str().unwrap(), "--check"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("backend") && err.contains("libtorch"), "{err}");
+    let torch = "configs/rl/libtorch/rl21.toml";
+    let r = ipp(&["train", "--config", torch, "--check"]);
+    if cfg!(feature = "tch") {
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    } else {
+        assert_eq!(r.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("backend") && err.contains("--features tch"),
+            "{err}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

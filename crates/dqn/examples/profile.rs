@@ -5,8 +5,13 @@ use burn::tensor::TensorData;
 use ipp_dqn::QNetConfig;
 use std::time::Instant;
 
-fn main() {
-    let device = Device::flex();
+fn main() -> Result<(), ipp_dqn::DqnError> {
+    // IPP_BACKEND=libtorch (in a `--features tch` build) profiles LibTorch.
+    let backend: ipp_dqn::Backend = match std::env::var("IPP_BACKEND") {
+        Ok(name) => name.parse()?,
+        Err(_) => ipp_dqn::Backend::Flex,
+    };
+    let device = backend.device()?;
     device.seed(0);
     let ad = device.clone().autodiff();
     let cfg = QNetConfig::paper(3, 2);
@@ -49,11 +54,12 @@ fn main() {
     }
     let n = reps as f64;
     println!(
-        "threads {}: target fwd {:.1} ms, online fwd {:.1} ms, backward {:.1} ms, adam {:.1} ms",
+        "{backend}, {} rayon threads: target fwd {:.1} ms, online fwd {:.1} ms, backward {:.1} ms, adam {:.1} ms",
         rayon::current_num_threads(),
         tf / n * 1e3,
         of / n * 1e3,
         bw / n * 1e3,
         op / n * 1e3
     );
+    Ok(())
 }

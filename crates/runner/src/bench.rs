@@ -188,9 +188,20 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
 }
 
 /// `ipp bench dqn`.
-pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> anyhow::Result<()> {
+pub fn dqn(
+    dataset: &std::path::Path,
+    env_steps: usize,
+    train_steps: usize,
+    backend: &str,
+) -> anyhow::Result<()> {
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
+    let backend: ipp_dqn::Backend = backend
+        .parse()
+        .map_err(|e| InputError(format!("--backend: {e}")))?;
+    let device = backend
+        .device()
+        .map_err(|e| InputError(format!("--backend: {e}")))?;
     let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
     let mut env = IppEnv::new(
@@ -208,7 +219,7 @@ pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> a
         buffer_size: 10_000,
         ..ipp_dqn::DqnConfig::default()
     };
-    let mut agent = ipp_dqn::Dqn::new(net, cfg, burn::prelude::Device::flex());
+    let mut agent = ipp_dqn::Dqn::new(net, cfg, device);
     let mut obs = env.reset(1)?;
     let mut act_time = 0.0;
     let t0 = Instant::now();
@@ -245,7 +256,7 @@ pub fn dqn(dataset: &std::path::Path, env_steps: usize, train_steps: usize) -> a
     }
     let train_s = t1.elapsed().as_secs_f64() / train_steps.max(1) as f64;
     say!(
-        "paper network, flex backend, {} threads: env step {:.1} ms (act {:.2} ms), train step {:.1} ms",
+        "paper network, {backend} backend, {} rayon threads: env step {:.1} ms (act {:.2} ms), train step {:.1} ms",
         rayon::current_num_threads(),
         env_s * 1e3,
         act_us / 1e3,

@@ -33,8 +33,13 @@ pub fn read_config<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Resul
             .span()
             .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
             .unwrap_or(0);
+        // The line itself names the field (`backend = "cuda"`).
+        let shown = match text.lines().nth(line.wrapping_sub(1)).map(str::trim) {
+            Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
+            _ => String::new(),
+        };
         let msg = e.message().replace('\n', " ");
-        InputError(format!("{}:{line}: {}", path.display(), msg.trim())).into()
+        InputError(format!("{}:{line}{shown}: {}", path.display(), msg.trim())).into()
     })
 }
 

@@ -154,6 +154,10 @@ enum BenchCommand {
         /// Train steps to time.
         #[arg(long, default_value_t = 5)]
         train_steps: usize,
+        /// burn backend: flex (default), or ndarray / libtorch where built
+        /// with their features.
+        #[arg(long, default_value = "flex")]
+        backend: String,
     },
     /// The reward's C ablation: normalised and raw RMSE after every RL
     /// decision under random LS-3/LS-2/LS-1 actions on the train fields,
@@ -240,8 +244,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     dataset,
                     env_steps,
                     train_steps,
+                    backend,
                 },
-        } => bench::dqn(&dataset, env_steps, train_steps),
+        } => bench::dqn(&dataset, env_steps, train_steps, &backend),
         Command::Bench {
             what: BenchCommand::RewardAblation { dataset, runs },
         } => bench::reward_ablation(&dataset, runs),

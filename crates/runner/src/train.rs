@@ -82,6 +82,11 @@ pub struct TrainConfig {
     /// DQN settings (stable-baselines3's defaults when absent).
     #[serde(default)]
     pub dqn: DqnConfig,
+    /// The burn backend that trains: `flex` (default), `ndarray` or
+    /// `libtorch` (the last two only in builds with their cargo features).
+    /// A resume continues bit-identically on the run's own backend.
+    #[serde(default)]
+    pub backend: ipp_dqn::Backend,
 }
 
 fn default_budget() -> usize {
@@ -205,6 +210,9 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
     let bad =
         |msg: String| -> anyhow::Error { InputError(format!("{}: {msg}", path.display())).into() };
     ipp_env::check_actions(&cfg.actions).map_err(|e| bad(e.to_string()))?;
+    cfg.backend
+        .device()
+        .map_err(|e| bad(format!("backend: {e}")))?;
     if cfg.validation_runs == 0 {
         return Err(bad("validation_runs: expected at least 1".into()));
     }
@@ -313,7 +321,10 @@ pub fn run(
     let cfg: TrainConfig = read_config(&cfg_path)?;
     check(&cfg, &cfg_path)?;
     let net = net_config(&cfg);
-    let device = burn::prelude::Device::flex();
+    let device = cfg
+        .backend
+        .device()
+        .map_err(|e| InputError(format!("{}: backend: {e}", cfg_path.display())))?;
 
     let (mut agent, note) = if resuming {
         let (agent, r) = Dqn::resume(&run_dir, device).map_err(|e| InputError(e.to_string()))?;
@@ -447,10 +458,11 @@ pub fn run(
         Ok(())
     };
     event(&format!(
-        "{note}; {} train fields, {} validation fields {:?}; {} threads",
+        "{note}; {} train fields, {} validation fields {:?}; backend {}, {} rayon threads",
         train_ids.len(),
         val_ids.len(),
         val_ids,
+        cfg.backend,
         rayon::current_num_threads()
     ))?;
     if resuming {
