@@ -21,9 +21,10 @@
 #                    N exports its newest checkpoint's weights instead.
 #   CONFIG_<p>=file, UNTIL_<p>=N   the same for one policy p (rl32, rl21, rl321)
 #   IPP_FEATURES=f   cargo features of the ipp build (tch: LibTorch, docs/rl.md)
-# The shipped models: RL-32 and RL-321 as the defaults give (flex, 50K steps);
-# RL-21 on LibTorch for the full 100K (docs/rl-runs.md), which is
+# The shipped models: RL-32 as the defaults give (flex, 50K steps); RL-21 and
+# RL-321 on LibTorch for the full 100K (docs/rl-runs.md), which is
 #   IPP_FEATURES=tch CONFIG_rl21=configs/rl/libtorch/rl21.toml UNTIL_rl21=100000 \
+#   CONFIG_rl321=configs/rl/libtorch/rl321.toml UNTIL_rl321=100000 \
 #   LD_LIBRARY_PATH=<torch>/lib scripts/reproduce.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
