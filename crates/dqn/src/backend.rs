@@ -37,8 +37,8 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// Every backend's name, in the order of the enum.
-    pub const NAMES: [&'static str; 3] = ["flex", "ndarray", "libtorch"];
+    /// Every backend, in the order of the enum.
+    pub const ALL: [Backend; 3] = [Backend::Flex, Backend::Ndarray, Backend::Libtorch];
 
     /// The backend's name as configs spell it.
     pub fn name(self) -> &'static str {
@@ -46,6 +46,15 @@ impl Backend {
             Backend::Flex => "flex",
             Backend::Ndarray => "ndarray",
             Backend::Libtorch => "libtorch",
+        }
+    }
+
+    /// The cargo feature of this crate that adds the backend.
+    pub fn feature(self) -> &'static str {
+        match self {
+            Backend::Flex => "flex",
+            Backend::Ndarray => "ndarray",
+            Backend::Libtorch => "tch",
         }
     }
 
@@ -60,28 +69,22 @@ impl Backend {
 
     /// The backend's (CPU) device, or [`DqnError::Config`] when this build
     /// lacks it (naming the cargo feature that adds it).
-    #[allow(unreachable_code)]
     pub fn device(self) -> Result<Device, DqnError> {
         match self {
             #[cfg(feature = "flex")]
-            Backend::Flex => return Ok(Device::flex()),
+            Backend::Flex => Ok(Device::flex()),
             #[cfg(feature = "ndarray")]
-            Backend::Ndarray => return Ok(Device::ndarray()),
+            #[allow(deprecated)]
+            Backend::Ndarray => Ok(Device::ndarray()),
             #[cfg(feature = "tch")]
             #[allow(deprecated)]
-            Backend::Libtorch => return Ok(Device::libtorch()),
+            Backend::Libtorch => Ok(Device::libtorch()),
             #[allow(unreachable_patterns)]
-            _ => {}
+            _ => Err(DqnError::Config(format!(
+                "backend `{self}` is not in this build; rebuild with `--features {}`",
+                self.feature()
+            ))),
         }
-        let feature = match self {
-            Backend::Flex => "flex",
-            Backend::Ndarray => "ndarray",
-            Backend::Libtorch => "tch",
-        };
-        Err(DqnError::Config(format!(
-            "backend `{}` is not in this build; rebuild with `--features {feature}`",
-            self.name()
-        )))
     }
 }
 
@@ -95,15 +98,16 @@ impl std::str::FromStr for Backend {
     type Err = DqnError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "flex" => Ok(Backend::Flex),
-            "ndarray" => Ok(Backend::Ndarray),
-            "libtorch" => Ok(Backend::Libtorch),
-            _ => Err(DqnError::Config(format!(
-                "unknown backend `{s}`; expected one of {}",
-                Backend::NAMES.join(", ")
-            ))),
-        }
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Backend::ALL.iter().map(|b| b.name()).collect();
+                DqnError::Config(format!(
+                    "unknown backend `{s}`; expected one of {}",
+                    names.join(", ")
+                ))
+            })
     }
 }
 
@@ -113,9 +117,9 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_absent_backends_are_errors() {
-        for name in Backend::NAMES {
-            let b: Backend = name.parse().unwrap();
-            assert_eq!(b.name(), name);
+        for b in Backend::ALL {
+            let name = b.name();
+            assert_eq!(name.parse::<Backend>().unwrap(), b);
             assert_eq!(b.to_string(), name);
             let d = b.device();
             assert_eq!(d.is_ok(), b.compiled(), "{name}");

@@ -192,13 +192,10 @@ pub fn dqn(
     dataset: &std::path::Path,
     env_steps: usize,
     train_steps: usize,
-    backend: &str,
+    backend: ipp_dqn::Backend,
 ) -> anyhow::Result<()> {
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
-    let backend: ipp_dqn::Backend = backend
-        .parse()
-        .map_err(|e| InputError(format!("--backend: {e}")))?;
     let device = backend
         .device()
         .map_err(|e| InputError(format!("--backend: {e}")))?;

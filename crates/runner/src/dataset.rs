@@ -34,7 +34,11 @@ pub fn read_config<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Resul
             .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
             .unwrap_or(0);
         // The line itself names the field (`backend = "cuda"`).
-        let shown = match text.lines().nth(line.wrapping_sub(1)).map(str::trim) {
+        let shown = match line
+            .checked_sub(1)
+            .and_then(|i| text.lines().nth(i))
+            .map(str::trim)
+        {
             Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
             _ => String::new(),
         };

@@ -157,7 +157,7 @@ enum BenchCommand {
         /// burn backend: flex (default), or ndarray / libtorch where built
         /// with their features.
         #[arg(long, default_value = "flex")]
-        backend: String,
+        backend: ipp_dqn::Backend,
     },
     /// The reward's C ablation: normalised and raw RMSE after every RL
     /// decision under random LS-3/LS-2/LS-1 actions on the train fields,
@@ -246,7 +246,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     train_steps,
                     backend,
                 },
-        } => bench::dqn(&dataset, env_steps, train_steps, &backend),
+        } => bench::dqn(&dataset, env_steps, train_steps, backend),
         Command::Bench {
             what: BenchCommand::RewardAblation { dataset, runs },
         } => bench::reward_ablation(&dataset, runs),
