@@ -899,17 +899,29 @@ fn every_shipped_train_config_checks() {
     assert_eq!(r.status.code(), Some(2));
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("backend") && err.contains("libtorch"), "{err}");
-    let torch = "configs/rl/libtorch/rl21.toml";
-    let r = ipp(&["train", "--config", torch, "--check"]);
-    if cfg!(feature = "tch") {
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    } else {
-        assert_eq!(r.status.code(), Some(2));
+    // Every LibTorch config checks in a `tch` build; any other build refuses
+    // it naming the feature.
+    let mut torch = Vec::new();
+    for e in std::fs::read_dir(root().join("configs/rl/libtorch")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            torch.push(p);
+        }
+    }
+    assert!(torch.len() >= 2, "{torch:?}");
+    for c in &torch {
+        let r = ipp(&["train", "--config", c.to_str().unwrap(), "--check"]);
         let err = String::from_utf8_lossy(&r.stderr);
-        assert!(
-            err.contains("backend") && err.contains("--features tch"),
-            "{err}"
-        );
+        if cfg!(feature = "tch") {
+            assert!(r.status.success(), "{}: {err}", c.display());
+        } else {
+            assert_eq!(r.status.code(), Some(2), "{}", c.display());
+            assert!(
+                err.contains("backend") && err.contains("--features tch"),
+                "{}: {err}",
+                c.display()
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
