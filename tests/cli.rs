@@ -856,20 +856,25 @@ fn the_readme_paper_config_runs_on_the_shipped_models() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn every_shipped_train_config_checks() {
+/// The `.toml` files in a folder of the repository, as paths from its root.
+fn toml_configs(dir: &str) -> Vec<String> {
     let mut configs = Vec::new();
-    for dir in ["configs/rl", "configs/rl/ablation"] {
-        for e in std::fs::read_dir(root().join(dir)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "toml") {
-                configs.push(format!(
-                    "{dir}/{}",
-                    p.file_name().unwrap().to_str().unwrap()
-                ));
-            }
+    for e in std::fs::read_dir(root().join(dir)).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            configs.push(format!(
+                "{dir}/{}",
+                p.file_name().unwrap().to_str().unwrap()
+            ));
         }
     }
+    configs
+}
+
+#[test]
+fn every_shipped_train_config_checks() {
+    let mut configs = toml_configs("configs/rl");
+    configs.extend(toml_configs("configs/rl/ablation"));
     assert!(configs.len() >= 3, "{configs:?}");
     for c in &configs {
         let r = ipp(&["train", "--config", c, "--check"]);
@@ -901,25 +906,18 @@ fn every_shipped_train_config_checks() {
     assert!(err.contains("backend") && err.contains("libtorch"), "{err}");
     // Every LibTorch config checks in a `tch` build; any other build refuses
     // it naming the feature.
-    let mut torch = Vec::new();
-    for e in std::fs::read_dir(root().join("configs/rl/libtorch")).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "toml") {
-            torch.push(p);
-        }
-    }
+    let torch = toml_configs("configs/rl/libtorch");
     assert!(torch.len() >= 2, "{torch:?}");
     for c in &torch {
-        let r = ipp(&["train", "--config", c.to_str().unwrap(), "--check"]);
+        let r = ipp(&["train", "--config", c, "--check"]);
         let err = String::from_utf8_lossy(&r.stderr);
         if cfg!(feature = "tch") {
-            assert!(r.status.success(), "{}: {err}", c.display());
+            assert!(r.status.success(), "{c}: {err}");
         } else {
-            assert_eq!(r.status.code(), Some(2), "{}", c.display());
+            assert_eq!(r.status.code(), Some(2), "{c}");
             assert!(
                 err.contains("backend") && err.contains("--features tch"),
-                "{}: {err}",
-                c.display()
+                "{c}: {err}"
             );
         }
     }

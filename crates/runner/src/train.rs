@@ -206,13 +206,16 @@ fn net_config(cfg: &TrainConfig) -> QNetConfig {
     }
 }
 
-fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
+/// Checks a train config; on success gives the device of its backend (an
+/// error when this build lacks it, so `--check` catches that too).
+fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<burn::prelude::Device> {
     let bad =
         |msg: String| -> anyhow::Error { InputError(format!("{}: {msg}", path.display())).into() };
     ipp_env::check_actions(&cfg.actions).map_err(|e| bad(e.to_string()))?;
-    cfg.backend
+    let device = cfg
+        .backend
         .device()
-        .map_err(|e| bad(format!("backend: {e}")))?;
+        .map_err(|e| bad(e.to_string().trim_start_matches("dqn settings: ").into()))?;
     if cfg.validation_runs == 0 {
         return Err(bad("validation_runs: expected at least 1".into()));
     }
@@ -239,7 +242,8 @@ fn check(cfg: &TrainConfig, path: &Path) -> anyhow::Result<()> {
             "[dqn] {}",
             e.to_string().trim_start_matches("dqn settings: ")
         ))
-    })
+    })?;
+    Ok(device)
 }
 
 /// The dataset, its train fields and the validation fields: the train
@@ -319,12 +323,8 @@ pub fn run(
         }
     };
     let cfg: TrainConfig = read_config(&cfg_path)?;
-    check(&cfg, &cfg_path)?;
+    let device = check(&cfg, &cfg_path)?;
     let net = net_config(&cfg);
-    let device = cfg
-        .backend
-        .device()
-        .map_err(|e| InputError(format!("{}: backend: {e}", cfg_path.display())))?;
 
     let (mut agent, note) = if resuming {
         let (agent, r) = Dqn::resume(&run_dir, device).map_err(|e| InputError(e.to_string()))?;
