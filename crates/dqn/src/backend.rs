@@ -4,7 +4,7 @@
 use burn::prelude::Device;
 use serde::{Deserialize, Serialize};
 
-use crate::train::DqnError;
+use crate::error::DqnError;
 
 /// A burn CPU backend. Which ones exist depends on the crate's cargo
 /// features: `flex` (default), `ndarray`, `tch` (LibTorch).

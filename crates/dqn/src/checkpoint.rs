@@ -3,9 +3,9 @@
 //!
 //! A run folder holds checkpoints `ckpt-<timesteps>/` and a file `latest`
 //! naming the newest. A checkpoint is first written to a hidden temporary
-//! folder, renamed into place, and only then named in `latest` (itself
-//! written to a temporary file and renamed); older checkpoints are removed
-//! afterwards. A crash at any point leaves `latest` naming a complete
+//! folder, flushed and renamed into place ([`ipp_atomic::replace_dir`]),
+//! and only then named in `latest` (itself written atomically); older
+//! checkpoints are removed afterwards. A crash at any point leaves `latest` naming a complete
 //! checkpoint. Each checkpoint holds `online.bpk` and `target.bpk`
 //! (burnpack weights), `optim.bpk` (Adam's moments and step counts),
 //! `state.json` (settings and counters) and, when asked, `replay.bin`.
@@ -15,9 +15,12 @@ use std::path::{Path, PathBuf};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::net::{QNet, QNetConfig};
+use crate::config::DqnConfig;
+use crate::error::DqnError;
+use crate::net::QNetConfig;
 use crate::replay::Replay;
-use crate::train::{Dqn, DqnConfig, DqnError};
+use crate::train::Dqn;
+use crate::weights::{file_err, load_module};
 
 const FORMAT: u32 = 1;
 
@@ -31,52 +34,9 @@ struct State {
     episodes: u64,
     grad_steps: u64,
     replay: bool,
-}
-
-fn file_err(path: &Path, msg: impl std::fmt::Display) -> DqnError {
-    DqnError::File {
-        path: path.to_path_buf(),
-        msg: msg.to_string(),
-    }
-}
-
-fn tmp_name(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
-}
-
-/// Writes `bytes` to `path` through a temporary file and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DqnError> {
-    let tmp = tmp_name(path);
-    std::fs::write(&tmp, bytes).map_err(|e| file_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
-}
-
-/// Saves a module's weights (burnpack) to `path` atomically.
-pub(crate) fn save_module(module: &QNet, path: &Path) -> Result<(), DqnError> {
-    let tmp = tmp_name(path).with_extension("bpk");
-    module
-        .clone()
-        .save_file(&tmp)
-        .map_err(|e| file_err(&tmp, format!("{e:?}")))?;
-    std::fs::rename(&tmp, path).map_err(|e| file_err(path, e))
-}
-
-/// A network of shape `net` on `device` with the weights in `path`.
-pub(crate) fn load_module(
-    net: &QNetConfig,
-    device: &Device,
-    path: &Path,
-) -> Result<QNet, DqnError> {
-    if !path.is_file() {
-        return Err(file_err(path, "no such weights file"));
-    }
-    net.init(device)
-        .try_load_file(path)
-        .map_err(|e| file_err(path, format!("not weights of this network: {e:?}")))
+    /// The caller's state ([`CheckpointExtra::state`]); absent when none.
+    #[serde(default, skip_serializing_if = "serde_json::Value::is_null")]
+    extra: serde_json::Value,
 }
 
 /// What [`Dqn::resume`] found.
@@ -86,6 +46,21 @@ pub struct Resumed {
     pub checkpoint: PathBuf,
     /// Whether the replay buffer was restored (else it starts empty).
     pub replay_restored: bool,
+    /// The caller's state saved with it ([`CheckpointExtra::state`];
+    /// `Null` when none).
+    pub extra: serde_json::Value,
+}
+
+/// What a caller stores in a checkpoint beside the agent: a JSON value
+/// (kept in `state.json` as `extra`, given back by [`Dqn::resume`]) and
+/// files copied into the checkpoint folder before it is renamed into
+/// place, so they are part of the same atomic write.
+#[derive(Clone, Debug, Default)]
+pub struct CheckpointExtra {
+    /// The caller's state (`Null`: none).
+    pub state: serde_json::Value,
+    /// Files to copy in, under their own names.
+    pub files: Vec<PathBuf>,
 }
 
 impl Dqn {
@@ -94,13 +69,49 @@ impl Dqn {
     /// that [`Dqn::resume`] continues bit-identically. Earlier checkpoints
     /// in `run_dir` are removed once the new one is complete.
     pub fn save_checkpoint(&self, run_dir: &Path, with_replay: bool) -> Result<PathBuf, DqnError> {
+        self.save_checkpoint_with(run_dir, with_replay, &CheckpointExtra::default())
+    }
+
+    /// [`Dqn::save_checkpoint`] with the caller's `extra` state and files.
+    /// Stale temporary folders of killed runs are removed first.
+    pub fn save_checkpoint_with(
+        &self,
+        run_dir: &Path,
+        with_replay: bool,
+        extra: &CheckpointExtra,
+    ) -> Result<PathBuf, DqnError> {
         std::fs::create_dir_all(run_dir).map_err(|e| file_err(run_dir, e))?;
+        ipp_atomic::remove_stale(run_dir).map_err(|e| file_err(&e.path, e.source))?;
         let name = format!("ckpt-{:012}", self.timesteps);
-        let tmp = run_dir.join(format!(".{name}.tmp{}", std::process::id()));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
+        let dir = run_dir.join(&name);
+        let tmp = ipp_atomic::tmp_dir(&dir).map_err(|e| file_err(&e.path, e.source))?;
+        let written = self.fill_checkpoint(&tmp, with_replay, extra);
+        if written.is_err() {
+            let _ = std::fs::remove_dir_all(&tmp);
         }
-        std::fs::create_dir_all(&tmp).map_err(|e| file_err(&tmp, e))?;
+        written?;
+        ipp_atomic::replace_dir(&tmp, &dir).map_err(|e| file_err(&e.path, e.source))?;
+        ipp_atomic::write(&run_dir.join("latest"), format!("{name}\n").as_bytes())
+            .map_err(|e| file_err(&e.path, e.source))?;
+        // Older checkpoints go only after `latest` names the new one.
+        if let Ok(entries) = std::fs::read_dir(run_dir) {
+            for e in entries.flatten() {
+                let n = e.file_name().to_string_lossy().into_owned();
+                if n.starts_with("ckpt-") && n != name && e.path().is_dir() {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        Ok(dir)
+    }
+
+    /// Writes the checkpoint's files into the (temporary) folder `tmp`.
+    fn fill_checkpoint(
+        &self,
+        tmp: &Path,
+        with_replay: bool,
+        extra: &CheckpointExtra,
+    ) -> Result<(), DqnError> {
         self.online
             .valid()
             .save_file(tmp.join("online.bpk"))
@@ -121,6 +132,12 @@ impl Dqn {
                 .and_then(|()| std::io::Write::flush(&mut w))
                 .map_err(|e| file_err(&p, e))?;
         }
+        for f in &extra.files {
+            let Some(n) = f.file_name() else {
+                return Err(file_err(f, "expected a file name"));
+            };
+            std::fs::copy(f, tmp.join(n)).map_err(|e| file_err(f, e))?;
+        }
         let state = State {
             format: FORMAT,
             net: self.net.clone(),
@@ -129,26 +146,11 @@ impl Dqn {
             episodes: self.episodes,
             grad_steps: self.grad_steps,
             replay: with_replay,
+            extra: extra.state.clone(),
         };
-        let json = serde_json::to_vec_pretty(&state).map_err(|e| file_err(&tmp, e))?;
+        let json = serde_json::to_vec_pretty(&state).map_err(|e| file_err(tmp, e))?;
         std::fs::write(tmp.join("state.json"), json)
-            .map_err(|e| file_err(&tmp.join("state.json"), e))?;
-        let dir = run_dir.join(&name);
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(|e| file_err(&dir, e))?;
-        }
-        std::fs::rename(&tmp, &dir).map_err(|e| file_err(&dir, e))?;
-        write_atomic(&run_dir.join("latest"), format!("{name}\n").as_bytes())?;
-        // Older checkpoints go only after `latest` names the new one.
-        if let Ok(entries) = std::fs::read_dir(run_dir) {
-            for e in entries.flatten() {
-                let n = e.file_name().to_string_lossy().into_owned();
-                if n.starts_with("ckpt-") && n != name && e.path().is_dir() {
-                    let _ = std::fs::remove_dir_all(e.path());
-                }
-            }
-        }
-        Ok(dir)
+            .map_err(|e| file_err(&tmp.join("state.json"), e))
     }
 
     /// The agent of the newest checkpoint in `run_dir`, on `device`. Without
@@ -175,11 +177,12 @@ impl Dqn {
                 format!("format {}: expected {FORMAT}", state.format),
             ));
         }
-        state
+        let dqn = state
             .dqn
-            .validate()
+            .clone()
+            .check()
             .map_err(|e| file_err(&sp, e.to_string()))?;
-        let mut agent = Dqn::new(state.net.clone(), state.dqn.clone(), device);
+        let mut agent = Dqn::new(state.net.clone(), dqn, device);
         agent.online = load_module(&state.net, &agent.ad, &dir.join("online.bpk"))?;
         agent.target = load_module(&state.net, &agent.device, &dir.join("target.bpk"))?;
         let op = dir.join("optim.bpk");
@@ -210,6 +213,7 @@ impl Dqn {
             Resumed {
                 checkpoint: dir,
                 replay_restored,
+                extra: state.extra,
             },
         ))
     }

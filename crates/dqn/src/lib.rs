@@ -13,16 +13,29 @@
 //! initialisation) is seeded from the config, and every other random choice
 //! (exploration, minibatches) draws from a `StdRng` seeded from it too.
 
+//!
+//! Modules: `config` (settings, checked before an agent takes them),
+//! `error`, `net`, `replay`, `train` (the agent and its loop), `weights`
+//! (weights files), `checkpoint` (save and resume of a whole agent, built
+//! on `weights`) and `policy` (saved weights as an `ipp_rl::Policy`).
+
 mod backend;
 mod checkpoint;
+mod config;
+mod error;
 mod net;
 mod policy;
 mod replay;
 mod train;
+mod weights;
 
 pub use backend::Backend;
-pub use checkpoint::Resumed;
-pub use net::{QNet, QNetConfig};
+/// burn's device type (what [`Backend::device`] gives).
+pub use burn::prelude::Device;
+pub use checkpoint::{CheckpointExtra, Resumed};
+pub use config::{CheckedDqnConfig, DqnConfig};
+pub use error::DqnError;
+pub use net::{NetWidths, QNet, QNetConfig};
 pub use policy::GreedyPolicy;
-pub use replay::Replay;
-pub use train::{Dqn, DqnConfig, DqnError, EpisodeLog};
+pub use replay::{Replay, Sample};
+pub use train::{Dqn, EpisodeLog};

@@ -5,6 +5,58 @@ use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{LeakyRelu, LeakyReluConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
 
+/// The widths of the Q-network a user chooses (a config's `[network]`);
+/// the paper's by default. Every field is optional when deserialised
+/// (missing ones take these defaults); unknown ones are errors.
+///
+/// ```
+/// use ipp_dqn::NetWidths;
+/// let w = NetWidths::default();
+/// assert_eq!((w.conv.as_slice(), w.scalar_width, w.hidden), (&[64, 128, 256, 256][..], 8, 1024));
+/// assert!(w.check(32, 32).is_ok());
+/// assert!(NetWidths { conv: vec![0], ..w }.check(32, 32).is_err());
+/// ```
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetWidths {
+    /// Convolution widths (each halves the planes by pooling).
+    pub conv: Vec<usize>,
+    /// Width of the scalar branch.
+    pub scalar_width: usize,
+    /// Width of the hidden layer.
+    pub hidden: usize,
+}
+
+impl Default for NetWidths {
+    /// The paper's: `conv = [64, 128, 256, 256]`, 8, 1024.
+    fn default() -> Self {
+        NetWidths {
+            conv: vec![64, 128, 256, 256],
+            scalar_width: 8,
+            hidden: 1024,
+        }
+    }
+}
+
+impl NetWidths {
+    /// Checks the widths for `height x width` planes: every width positive,
+    /// no more convolutions than halvings of the smaller side.
+    pub fn check(&self, height: usize, width: usize) -> Result<(), crate::DqnError> {
+        let halvings = height.min(width).max(1).ilog2() as usize;
+        if self.conv.len() > halvings || self.conv.contains(&0) {
+            return Err(crate::DqnError::Config(format!(
+                "conv: expected at most {halvings} positive widths ({height} x {width} planes)"
+            )));
+        }
+        if self.hidden == 0 || self.scalar_width == 0 {
+            return Err(crate::DqnError::Config(
+                "hidden / scalar_width: expected at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Shape and widths of the Q-network.
 ///
 /// The paper's network: `conv = [64, 128, 256, 256]` (3x3 convolutions,
@@ -38,14 +90,27 @@ impl QNetConfig {
     /// The paper's network for `channels x 32 x 32` planes, one scalar and
     /// `actions` actions.
     pub fn paper(channels: usize, actions: usize) -> Self {
+        Self::with_widths(channels, 32, 32, 1, actions, &NetWidths::default())
+    }
+
+    /// A network for `channels x height x width` planes, `scalars`
+    /// scalars and `actions` actions with the given widths.
+    pub fn with_widths(
+        channels: usize,
+        height: usize,
+        width: usize,
+        scalars: usize,
+        actions: usize,
+        widths: &NetWidths,
+    ) -> Self {
         QNetConfig {
             channels,
-            height: 32,
-            width: 32,
-            scalars: 1,
-            conv: vec![64, 128, 256, 256],
-            scalar_width: 8,
-            hidden: 1024,
+            height,
+            width,
+            scalars,
+            conv: widths.conv.clone(),
+            scalar_width: widths.scalar_width,
+            hidden: widths.hidden,
             actions,
         }
     }

@@ -5,8 +5,8 @@ use std::path::Path;
 use burn::prelude::*;
 use ipp_rl::{EnvError, Observation, Policy};
 
+use crate::error::DqnError;
 use crate::net::{QNet, QNetConfig};
-use crate::train::DqnError;
 
 /// Greedy actions of a Q-network (weights from [`crate::Dqn::save_weights`]
 /// or a checkpoint), on a plain device.
@@ -20,7 +20,7 @@ pub struct GreedyPolicy {
 impl GreedyPolicy {
     /// The network of shape `net` with the weights in `path`.
     pub fn load(net: QNetConfig, path: &Path, device: Device) -> Result<Self, DqnError> {
-        let model = crate::checkpoint::load_module(&net, &device, path)?;
+        let model = crate::weights::load_module(&net, &device, path)?;
         Ok(GreedyPolicy { net, model, device })
     }
 

@@ -19,6 +19,21 @@ struct Transition {
     done: bool,
 }
 
+/// One transition drawn from a [`Replay`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample<'a> {
+    /// The observation acted on.
+    pub obs: &'a Observation,
+    /// The action taken.
+    pub action: usize,
+    /// The reward received.
+    pub reward: f32,
+    /// The observation after the step.
+    pub next: &'a Observation,
+    /// Whether the episode terminated there.
+    pub done: bool,
+}
+
 /// Replay memory of at most `capacity` transitions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Replay {
@@ -95,21 +110,22 @@ impl Replay {
         self.transitions.is_empty()
     }
 
-    /// `n` transitions drawn uniformly with replacement, as
-    /// `(obs, action, reward, next_obs, done)`; transitions whose
+    /// `n` transitions drawn uniformly with replacement; transitions whose
     /// observations were overwritten are skipped and redrawn.
-    pub fn sample(
-        &self,
-        n: usize,
-        rng: &mut impl Rng,
-    ) -> Vec<(&Observation, usize, f32, &Observation, bool)> {
+    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Vec<Sample<'_>> {
         let mut out = Vec::with_capacity(n);
         let mut tries = 0;
         while out.len() < n && tries < 100 * n && !self.transitions.is_empty() {
             tries += 1;
             let t = &self.transitions[rng.random_range(0..self.transitions.len())];
             if let (Some(o), Some(x)) = (self.obs(t.obs), self.obs(t.next)) {
-                out.push((o, t.action as usize, t.reward, x, t.done));
+                out.push(Sample {
+                    obs: o,
+                    action: t.action as usize,
+                    reward: t.reward,
+                    next: x,
+                    done: t.done,
+                });
             }
         }
         out

@@ -1,149 +1,16 @@
 //! The DQN loop (stable-baselines3's algorithm and defaults).
 
+use crate::config::{CheckedDqnConfig, DqnConfig};
+use crate::error::DqnError;
+use crate::net::{QNet, QNetConfig};
+use crate::replay::Replay;
 use burn::grad_clipping::GradientClippingConfig;
 use burn::nn::loss::{HuberLossConfig, Reduction};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::TensorData;
-use ipp_rl::{Env, EnvError, Observation};
+use ipp_rl::{Env, Observation};
 use rand::{Rng, RngExt, SeedableRng, rngs::StdRng};
-use serde::{Deserialize, Serialize};
-
-use crate::net::{QNet, QNetConfig};
-use crate::replay::Replay;
-
-/// DQN settings; the defaults are stable-baselines3's (2.3 and later).
-///
-/// Deserialises from a TOML/JSON table in which every field is optional
-/// (missing ones take these defaults) and unknown ones are errors.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct DqnConfig {
-    /// Environment steps of the run (SB3's `learn(total_timesteps)`): the
-    /// horizon of the epsilon schedule and where [`Dqn::learn`] stops
-    /// (after the episode that reaches it).
-    pub total_timesteps: u64,
-    /// Adam's learning rate (SB3: 1e-4).
-    pub learning_rate: f64,
-    /// Replay capacity in transitions (SB3: 1e6; storage grows as needed).
-    pub buffer_size: usize,
-    /// Steps of pure exploration before learning (SB3 >= 2.3: 100; before
-    /// 2.3, the paper's time: 50 000).
-    pub learning_starts: u64,
-    /// Minibatch size (SB3: 32).
-    pub batch_size: usize,
-    /// Discount (SB3: 0.99).
-    pub gamma: f64,
-    /// Environment steps between gradient updates (SB3: 4).
-    pub train_freq: u64,
-    /// Gradient steps per update (SB3: 1).
-    pub gradient_steps: usize,
-    /// Steps between hard target-network updates (SB3: 10 000).
-    pub target_update_interval: u64,
-    /// Fraction of the run over which epsilon decays linearly (SB3: 0.1).
-    pub exploration_fraction: f64,
-    /// Epsilon at the start (SB3: 1.0).
-    pub exploration_initial_eps: f64,
-    /// Epsilon after the decay (SB3: 0.05).
-    pub exploration_final_eps: f64,
-    /// Gradient-norm clipping (SB3: 10).
-    pub max_grad_norm: f64,
-    /// Double DQN targets (not in SB3's DQN; off by default).
-    pub double_dqn: bool,
-    /// Seed of burn's RNG and of every random choice.
-    pub seed: u64,
-}
-
-impl Default for DqnConfig {
-    fn default() -> Self {
-        DqnConfig {
-            total_timesteps: 100_000,
-            learning_rate: 1e-4,
-            buffer_size: 1_000_000,
-            learning_starts: 100,
-            batch_size: 32,
-            gamma: 0.99,
-            train_freq: 4,
-            gradient_steps: 1,
-            target_update_interval: 10_000,
-            exploration_fraction: 0.1,
-            exploration_initial_eps: 1.0,
-            exploration_final_eps: 0.05,
-            max_grad_norm: 10.0,
-            double_dqn: false,
-            seed: 0,
-        }
-    }
-}
-
-impl DqnConfig {
-    /// Checks the settings; the message names the offending field.
-    pub fn validate(&self) -> Result<(), DqnError> {
-        let bad =
-            |field: &str, want: &str| Err(DqnError::Config(format!("{field}: expected {want}")));
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad("learning_rate", "a positive number");
-        }
-        if self.buffer_size == 0 {
-            return bad("buffer_size", "at least 1");
-        }
-        if self.batch_size == 0 {
-            return bad("batch_size", "at least 1");
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return bad("gamma", "a number in [0, 1]");
-        }
-        if self.train_freq == 0 || self.target_update_interval == 0 {
-            return bad("train_freq / target_update_interval", "at least 1");
-        }
-        if !(self.exploration_fraction > 0.0 && self.exploration_fraction <= 1.0) {
-            return bad("exploration_fraction", "a number in (0, 1]");
-        }
-        for (f, v) in [
-            ("exploration_initial_eps", self.exploration_initial_eps),
-            ("exploration_final_eps", self.exploration_final_eps),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return bad(f, "a number in [0, 1]");
-            }
-        }
-        if !(self.max_grad_norm.is_finite() && self.max_grad_norm > 0.0) {
-            return bad("max_grad_norm", "a positive number");
-        }
-        Ok(())
-    }
-}
-
-/// Errors of training.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum DqnError {
-    /// The environment failed.
-    #[error("environment: {0}")]
-    Env(#[from] EnvError),
-    /// Observations disagree with the network's input shape.
-    #[error("observation {got:?} does not match the network's input {want:?}")]
-    Shape {
-        /// What arrived.
-        got: [usize; 4],
-        /// What the network takes.
-        want: [usize; 4],
-    },
-    /// A tensor could not be read back.
-    #[error("tensor read-back: {0}")]
-    Data(String),
-    /// Settings out of range.
-    #[error("dqn settings: {0}")]
-    Config(String),
-    /// A checkpoint or weights file could not be written or read.
-    #[error("{path}: {msg}")]
-    File {
-        /// The file or folder.
-        path: std::path::PathBuf,
-        /// What went wrong.
-        msg: String,
-    },
-}
 
 /// One finished training episode.
 #[derive(Clone, Debug, PartialEq)]
@@ -205,8 +72,10 @@ pub struct Dqn {
 }
 
 impl Dqn {
-    /// A fresh agent on `device` (plain; training uses its autodiff twin).
-    pub fn new(net: QNetConfig, cfg: DqnConfig, device: Device) -> Self {
+    /// A fresh agent on `device` (plain; training uses its autodiff twin),
+    /// with checked settings ([`DqnConfig::check`]).
+    pub fn new(net: QNetConfig, cfg: CheckedDqnConfig, device: Device) -> Self {
+        let cfg = cfg.into_inner();
         device.seed(cfg.seed);
         let ad = device.clone().autodiff();
         let online = net.init(&ad);
@@ -268,8 +137,9 @@ impl Dqn {
     /// `total_timesteps`).
     pub fn epsilon(&self) -> f64 {
         let c = &self.cfg;
-        let progress = self.timesteps as f64 / c.total_timesteps.max(1) as f64;
-        let frac = (progress / c.exploration_fraction.max(1e-12)).min(1.0);
+        // Checked: total_timesteps >= 1, exploration_fraction in (0, 1].
+        let progress = self.timesteps as f64 / c.total_timesteps as f64;
+        let frac = (progress / c.exploration_fraction).min(1.0);
         c.exploration_initial_eps + frac * (c.exploration_final_eps - c.exploration_initial_eps)
     }
 
@@ -351,7 +221,7 @@ impl Dqn {
             steps += 1;
             self.timesteps += 1;
             if self.timesteps > self.cfg.learning_starts
-                && self.timesteps.is_multiple_of(self.cfg.train_freq.max(1))
+                && self.timesteps.is_multiple_of(self.cfg.train_freq)
             {
                 for _ in 0..self.cfg.gradient_steps {
                     if let Some(l) = self.train_step()? {
@@ -362,7 +232,7 @@ impl Dqn {
             }
             if self
                 .timesteps
-                .is_multiple_of(self.cfg.target_update_interval.max(1))
+                .is_multiple_of(self.cfg.target_update_interval)
             {
                 self.target = self.online.valid();
             }
@@ -416,12 +286,12 @@ impl Dqn {
     /// Saves the online network's weights to `path` (burnpack), through a
     /// temporary file and a rename.
     pub fn save_weights(&self, path: &std::path::Path) -> Result<(), DqnError> {
-        crate::checkpoint::save_module(&self.online.valid(), path)
+        crate::weights::save_module(&self.online.valid(), path)
     }
 
     /// Loads weights saved by [`Dqn::save_weights`] into both networks.
     pub fn load_weights(&mut self, path: &std::path::Path) -> Result<(), DqnError> {
-        let online = crate::checkpoint::load_module(&self.net, &self.ad, path)?;
+        let online = crate::weights::load_module(&self.net, &self.ad, path)?;
         self.target = online.valid();
         self.online = online;
         Ok(())
@@ -462,11 +332,14 @@ impl Dqn {
         if batch.len() < b {
             return Ok(None);
         }
-        let obs: Vec<&Observation> = batch.iter().map(|t| t.0).collect();
-        let next: Vec<&Observation> = batch.iter().map(|t| t.3).collect();
-        let actions: Vec<i64> = batch.iter().map(|t| t.1 as i64).collect();
-        let rewards: Vec<f32> = batch.iter().map(|t| t.2).collect();
-        let not_done: Vec<f32> = batch.iter().map(|t| if t.4 { 0.0 } else { 1.0 }).collect();
+        let obs: Vec<&Observation> = batch.iter().map(|t| t.obs).collect();
+        let next: Vec<&Observation> = batch.iter().map(|t| t.next).collect();
+        let actions: Vec<i64> = batch.iter().map(|t| t.action as i64).collect();
+        let rewards: Vec<f32> = batch.iter().map(|t| t.reward).collect();
+        let not_done: Vec<f32> = batch
+            .iter()
+            .map(|t| if t.done { 0.0 } else { 1.0 })
+            .collect();
         // Targets on the plain device.
         let (np, ns) = self.batch(&next, &self.device);
         let next_q = self.target.forward(np.clone(), ns.clone());

@@ -66,7 +66,7 @@ fn learns_the_corridor() {
         total_timesteps: 4000,
         ..DqnConfig::default()
     };
-    let mut agent = Dqn::new(net, cfg, Device::flex());
+    let mut agent = Dqn::new(net, cfg.check().unwrap(), Device::flex());
     let mut episodes = 0;
     agent.learn(&mut env, |_| episodes += 1).unwrap();
     assert!(episodes > 50);
@@ -116,7 +116,9 @@ fn weights_round_trip() {
         DqnConfig {
             seed: 3,
             ..DqnConfig::default()
-        },
+        }
+        .check()
+        .unwrap(),
         Device::flex(),
     );
     let dir = std::env::temp_dir().join(format!("ipp-dqn-{}", std::process::id()));
@@ -128,7 +130,9 @@ fn weights_round_trip() {
         DqnConfig {
             seed: 4,
             ..DqnConfig::default()
-        },
+        }
+        .check()
+        .unwrap(),
         Device::flex(),
     );
     let mut env = Corridor::new(6);
@@ -161,7 +165,10 @@ fn toy_agent(seed: u64) -> (Dqn, Corridor) {
         seed,
         ..DqnConfig::default()
     };
-    (Dqn::new(net, cfg, Device::flex()), Corridor::new(len))
+    (
+        Dqn::new(net, cfg.check().unwrap(), Device::flex()),
+        Corridor::new(len),
+    )
 }
 
 fn bits(logs: &[ipp_dqn::EpisodeLog]) -> Vec<(u64, u64, u64, u64, u64)> {

@@ -45,8 +45,15 @@ use ipp_rl::{Env, EnvError, Observation, Policy, Step};
 use rand::rngs::StdRng as Rng;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 
-/// Reward settings.
+/// Reward settings. With the `serde` feature they deserialise from a
+/// table in which every field is optional (missing ones take
+/// [`RewardConfig::default`]) and unknown ones are errors.
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct RewardConfig {
     /// C in `t' / (C - rho)^beta`.
     pub c: f64,
@@ -166,6 +173,16 @@ pub struct StepInfo {
     pub distance: f64,
 }
 
+/// The episode an [`IppEnv`] is running.
+struct Running<'a> {
+    /// The episode.
+    episode: Episode<'a>,
+    /// RMSE after the seeds (the normaliser).
+    rmse0: f64,
+    /// Index of its field among the environment's.
+    field: usize,
+}
+
 /// The planner-selection environment over a set of fields.
 pub struct IppEnv<'a> {
     fields: Vec<&'a [f64]>,
@@ -173,7 +190,7 @@ pub struct IppEnv<'a> {
     ny: usize,
     cfg: IppEnvConfig,
     planners: Vec<LocalSearch>,
-    state: Option<(Episode<'a>, f64, usize)>,
+    state: Option<Running<'a>>,
     rng: StdRng,
     kv: Vec<f64>,
     last: Option<StepInfo>,
@@ -207,7 +224,7 @@ impl<'a> IppEnv<'a> {
 
     /// The running episode, if any.
     pub fn episode(&self) -> Option<&Episode<'a>> {
-        self.state.as_ref().map(|s| &s.0)
+        self.state.as_ref().map(|s| &s.episode)
     }
 
     /// Details of the last step.
@@ -259,7 +276,11 @@ impl Env for IppEnv<'_> {
             .map_err(|e| EnvError::Failed(e.to_string()))?;
         let rmse0 = ep.records().last().map_or(1.0, |r| r.rmse);
         let obs = self.observe(&ep);
-        self.state = Some((ep, rmse0, field));
+        self.state = Some(Running {
+            episode: ep,
+            rmse0,
+            field,
+        });
         self.last = None;
         Ok(obs)
     }
@@ -269,7 +290,12 @@ impl Env for IppEnv<'_> {
         if action >= n {
             return Err(EnvError::BadAction { action, n });
         }
-        let Some((ep, rmse0, field)) = self.state.take() else {
+        let Some(Running {
+            episode: ep,
+            rmse0,
+            field,
+        }) = self.state.take()
+        else {
             return Err(EnvError::NotRunning);
         };
         // One noise field per step, shared by every hypothetical action.
@@ -325,7 +351,11 @@ impl Env for IppEnv<'_> {
         let obs = self.observe(&next);
         let terminated = next.done();
         if !terminated {
-            self.state = Some((next, rmse0, field));
+            self.state = Some(Running {
+                episode: next,
+                rmse0,
+                field,
+            });
         }
         Ok(Step {
             observation: obs,

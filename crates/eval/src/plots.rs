@@ -36,25 +36,15 @@ fn atomic_png(
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
 ) -> Result<(), EvalError> {
     register();
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}.png", std::process::id()));
-    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+    // The temporary keeps the `.png` extension plotters picks the format by.
+    ipp_atomic::write_with(path, |tmp| -> Result<(), Box<dyn std::error::Error>> {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
         root.fill(&WHITE)?;
         draw(&root)?;
         root.present()?;
         Ok(())
-    })();
-    match result {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| err(path, e)),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(err(path, e))
-        }
-    }
+    })
+    .map_err(|e| err(path, e.source))
 }
 
 fn colour(i: usize) -> RGBColor {
@@ -216,7 +206,7 @@ pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
         let reference = rows
             .first()
             .and_then(|r| r.p.first())
-            .map(|p| p.0.clone())
+            .map(|p| p.reference.clone())
             .unwrap_or_default();
         let mut chart = ChartBuilder::on(root)
             .caption(
@@ -234,7 +224,7 @@ pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
             .draw()?;
         for (i, r) in rows.iter().enumerate() {
             let c = colour(i);
-            let star = r.p.first().is_some_and(|p| p.1 < 0.05);
+            let star = r.p.first().is_some_and(|p| p.rmse < 0.05);
             let label = format!("{}{}", r.method, if star { " *" } else { "" });
             let pt = (r.distance_mean, r.rmse_mean);
             chart.draw_series(std::iter::once(Circle::new(pt, 6, c.filled())))?;

@@ -28,8 +28,42 @@ pub struct SummaryRow {
     pub distance_mean: f64,
     /// Sample standard deviation of the per-field mean final distance.
     pub distance_std: f64,
-    /// `(reference, p for RMSE, p for distance)`.
-    pub p: Vec<(String, f64, f64)>,
+    /// The p-values against each reference method.
+    pub p: Vec<PValues>,
+}
+
+/// A method's p-values against one reference method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PValues {
+    /// The reference method's name.
+    pub reference: String,
+    /// p for the per-field mean final RMSE.
+    pub rmse: f64,
+    /// p for the per-field mean final distance.
+    pub distance: f64,
+}
+
+/// On how many fields an LS-R method's per-field mean final RMSE is
+/// strictly below GS's.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LsWins {
+    /// The LS method.
+    pub method: String,
+    /// Fields won.
+    pub wins: usize,
+}
+
+/// Diagnostics of a GS-TSP method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GsTspDiagnostics {
+    /// The method.
+    pub method: String,
+    /// Mean visits per episode from the initial random set.
+    pub random_visits: f64,
+    /// Planned visits per episode.
+    pub planned_visits: usize,
+    /// Mean KV rank percentile of the max-KV visits.
+    pub kv_rank_percentile: f64,
 }
 
 /// Everything the tables and plots are made from.
@@ -80,12 +114,10 @@ impl Report<'_> {
                 p: self
                     .references
                     .iter()
-                    .map(|&r| {
-                        (
-                            self.methods[r].name.clone(),
-                            p_value(&rmse[i], &rmse[r], self.test),
-                            p_value(&dist[i], &dist[r], self.test),
-                        )
+                    .map(|&r| PValues {
+                        reference: self.methods[r].name.clone(),
+                        rmse: p_value(&rmse[i], &rmse[r], self.test),
+                        distance: p_value(&dist[i], &dist[r], self.test),
                     })
                     .collect(),
             })
@@ -100,7 +132,7 @@ impl Report<'_> {
 
     /// For each LS-R method, on how many fields its per-field mean final
     /// RMSE is strictly below GS's (`None` without a GS method).
-    pub fn ls_wins(&self) -> Option<Vec<(String, usize)>> {
+    pub fn ls_wins(&self) -> Option<Vec<LsWins>> {
         let gs = self.gs_index()?;
         let (rmse, _) = self.per_field(self.budget);
         Some(
@@ -108,20 +140,16 @@ impl Report<'_> {
                 .iter()
                 .enumerate()
                 .filter(|(_, m)| m.is_local())
-                .map(|(i, m)| {
-                    (
-                        m.name.clone(),
-                        rmse[i].iter().zip(&rmse[gs]).filter(|(a, b)| a < b).count(),
-                    )
+                .map(|(i, m)| LsWins {
+                    method: m.name.clone(),
+                    wins: rmse[i].iter().zip(&rmse[gs]).filter(|(a, b)| a < b).count(),
                 })
                 .collect(),
         )
     }
 
-    /// For each GS-TSP method: (name, mean visits per episode from the
-    /// initial random set, planned visits per episode, mean KV rank
-    /// percentile of max-KV visits).
-    pub fn gstsp(&self) -> Vec<(String, f64, usize, f64)> {
+    /// Diagnostics of each GS-TSP method.
+    pub fn gstsp(&self) -> Vec<GsTspDiagnostics> {
         self.methods
             .iter()
             .enumerate()
@@ -146,12 +174,12 @@ impl Report<'_> {
                         _ => None,
                     })
                     .collect();
-                (
-                    m.name.clone(),
-                    mean(&random),
-                    self.budget - self.seeds,
-                    mean(&ranks),
-                )
+                GsTspDiagnostics {
+                    method: m.name.clone(),
+                    random_visits: mean(&random),
+                    planned_visits: self.budget - self.seeds,
+                    kv_rank_percentile: mean(&ranks),
+                }
             })
             .collect()
     }
@@ -317,7 +345,12 @@ impl Report<'_> {
                 row.distance_mean.to_string(),
                 row.distance_std.to_string(),
             ];
-            for (_, pr, pd) in &row.p {
+            for PValues {
+                rmse: pr,
+                distance: pd,
+                ..
+            } in &row.p
+            {
                 cells.push(format!("{pr:.3}"));
                 cells.push(format!("{pd:.3}"));
                 raw.push(pr.to_string());
@@ -359,16 +392,20 @@ impl Report<'_> {
         write(dir, "curves.csv", &c)?;
         // ls_wins.csv
         let mut w = String::from("method,fields,wins_vs_GS\n");
-        for (name, wins) in self.ls_wins().unwrap_or_default() {
-            let _ = writeln!(w, "{name},{},{wins}", self.field_ids.len());
+        for LsWins { method, wins } in self.ls_wins().unwrap_or_default() {
+            let _ = writeln!(w, "{method},{},{wins}", self.field_ids.len());
         }
         write(dir, "ls_wins.csv", &w)?;
         // gstsp.csv
         let mut g = String::from(
             "method,planned_visits,mean_visits_from_random_set,mean_rank_percentile\n",
         );
-        for (name, random, planned, rank) in self.gstsp() {
-            let _ = writeln!(g, "{name},{planned},{random},{rank}");
+        for d in self.gstsp() {
+            let _ = writeln!(
+                g,
+                "{},{},{},{}",
+                d.method, d.planned_visits, d.random_visits, d.kv_rank_percentile
+            );
         }
         write(dir, "gstsp.csv", &g)
     }
@@ -388,14 +425,10 @@ pub fn pooled_frequencies(results: &[EpisodeResult], method: usize, n: usize) ->
     counts.iter().map(|c| c / total.max(1.0)).collect()
 }
 
-/// Writes `name` in `dir` through a temporary file and a rename.
+/// Writes `name` in `dir` atomically and durably ([`ipp_atomic::write`]).
 pub fn write(dir: &Path, name: &str, text: &str) -> Result<(), EvalError> {
-    let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, &path))
-        .map_err(|source| {
-            let _ = std::fs::remove_file(&tmp);
-            EvalError::Io { path, source }
-        })
+    ipp_atomic::write(&dir.join(name), text.as_bytes()).map_err(|e| EvalError::Io {
+        path: e.path,
+        source: e.source,
+    })
 }

@@ -13,7 +13,6 @@
 //! build never leaves a mixture of old and new files.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -204,6 +203,8 @@ impl Dataset {
     /// written under temporary names, then renamed into place.
     pub fn save(&self, dir: &Path, meta: &mut Meta) -> Result<(), FieldsError> {
         std::fs::create_dir_all(dir).map_err(|e| FieldsError::io(dir, e))?;
+        // Temporaries a killed earlier save left behind.
+        ipp_atomic::remove_stale(dir).map_err(|e| FieldsError::io(e.path, e.source))?;
         meta.n_instances = self.n;
         meta.nx = self.nx;
         meta.ny = self.ny;
@@ -342,42 +343,15 @@ fn read_npy(path: &Path, bytes: &[u8], shape: &[u64]) -> Result<Vec<f64>, Fields
         .map_err(|e| FieldsError::invalid(path, format!("expected float64 data: {e}")))
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and
-/// a rename, so readers never see a partial file.
+/// Writes `bytes` to `path` atomically and durably ([`ipp_atomic::write`]:
+/// temporary file in the same folder, fsync, rename, fsync of the folder),
+/// so readers never see a partial file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FieldsError> {
-    write_all_atomic(&[(path.to_path_buf(), bytes.to_vec())])
-}
-
-fn tmp_name(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+    ipp_atomic::write(path, bytes).map_err(|e| FieldsError::io(e.path, e.source))
 }
 
 /// Writes every file under a temporary name, then renames them all; on any
-/// error the temporary files are removed and nothing is replaced.
+/// error nothing is replaced ([`ipp_atomic::write_all`]).
 fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), FieldsError> {
-    let mut written = Vec::new();
-    let result = (|| {
-        for (path, bytes) in files {
-            // Errors name the file the user asked for, not the temporary.
-            let tmp = tmp_name(path);
-            let mut f = std::fs::File::create(&tmp).map_err(|e| FieldsError::io(path, e))?;
-            written.push(tmp.clone());
-            f.write_all(bytes).map_err(|e| FieldsError::io(path, e))?;
-            f.sync_all().map_err(|e| FieldsError::io(path, e))?;
-        }
-        for (path, _) in files {
-            std::fs::rename(tmp_name(path), path).map_err(|e| FieldsError::io(path, e))?;
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        for tmp in written {
-            let _ = std::fs::remove_file(tmp);
-        }
-    }
-    result
+    ipp_atomic::write_all(files).map_err(|e| FieldsError::io(e.path, e.source))
 }

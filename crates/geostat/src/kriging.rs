@@ -20,11 +20,13 @@
 //! * mean = `y . w` with `w = B^-1 L^-1 P [z; 0]`, computed once;
 //! * variance = `-(y^T B^-1 y)`.
 //!
-//! So each target costs one unit-triangular solve; targets are processed in
-//! blocks of 64 columns through faer's blocked triangular solve, in a buffer
-//! allocated once per call. On a [`Grid`] whose nodes carry all the samples
-//! (the planners' case: samples at grid cells) the right-hand sides are read
-//! from a table of `gamma` by cell offset, computed once per call.
+//! So each target costs one unit-triangular solve, fused with the mean and
+//! variance sums; targets are processed in blocks of up to 256, stored
+//! row-major and vectorised across targets (AVX-512, AVX2 or scalar, picked
+//! at run time), in a buffer allocated once per call. On a [`Grid`] whose
+//! nodes carry all the samples (samples at grid cells, as when a field is
+//! sampled cell by cell) the right-hand sides are read from a table of
+//! `gamma` by cell offset, computed once per call.
 //!
 //! **All values equal.** PyKrige cannot fit a variogram then (its bounds
 //! collapse) and raises. Here a fitted model becomes the zero-sill model and
@@ -143,7 +145,7 @@ impl Grid {
         })
     }
 
-    /// The unit-cell grid of the fixtures and the planners: nodes at the
+    /// The unit-cell grid of the PyKrige fixtures: nodes at the
     /// integer coordinates `0..nx` by `0..ny`.
     ///
     /// # Panics

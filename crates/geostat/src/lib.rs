@@ -1,9 +1,9 @@
 //! `ipp-geostat`: variogram models, experimental variograms and their fit,
 //! and Ordinary Kriging, giving PyKrige 1.7.3's answers.
 //!
-//! This crate's one job is geostatistics on scattered 2-D samples. It knows
-//! nothing of planners, datasets or files, and can be used on its own, as
-//! PyKrige is in Python:
+//! This crate's one job is geostatistics on scattered 2-D samples. It reads
+//! and writes no files and can be used on its own, as PyKrige is in
+//! Python:
 //!
 //! * [`Variogram`] / [`ModelKind`]: spherical, exponential, gaussian, linear
 //!   and power models with PyKrige's parameters (see [`variogram`]);

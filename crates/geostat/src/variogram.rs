@@ -27,7 +27,7 @@ use crate::error::GeostatError;
 /// The five variogram families, without their parameters.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub enum ModelKind {
-    /// The spherical model (the paper's).
+    /// The spherical model.
     Spherical,
     /// The exponential model.
     Exponential,

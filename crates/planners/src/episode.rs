@@ -38,8 +38,16 @@ pub enum PlanError {
     Exhausted,
 }
 
-/// Budget and seeds.
+/// Budget and seeds. With the `serde` feature it deserialises from a table
+/// in which both fields are optional (missing ones take
+/// [`EpisodeConfig::default`]) and unknown ones are errors; seeds are
+/// `[x, y]` pairs.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(default, deny_unknown_fields)
+)]
 pub struct EpisodeConfig {
     /// Samples in all, seeds included (the paper's T = 15).
     pub budget: usize,

@@ -74,11 +74,44 @@ pub fn run_episode(
     planner: &mut dyn Planner,
     rng: &mut rand::rngs::StdRng,
 ) -> Result<Vec<StepRecord>, PlanError> {
+    run_episode_observed(truth, nx, ny, config, planner, rng, &mut |_| {})
+}
+
+/// [`run_episode`], with `observe` seeing the episode after the seeds and
+/// after every sample (figures draw from it; the last call has
+/// [`Episode::done`]). The one episode loop: evaluation, figures and
+/// benchmarks all run it.
+///
+/// ```
+/// use ipp_planners::{EpisodeConfig, GlobalSearch, run_episode_observed};
+/// use rand::SeedableRng;
+/// let truth: Vec<f64> = (0..64).map(|i| (i % 8) as f64 + 0.1 * (i / 8) as f64).collect();
+/// let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+/// let cfg = EpisodeConfig { budget: 5, ..EpisodeConfig::default() };
+/// let mut seen = Vec::new();
+/// let recs = run_episode_observed(&truth, 8, 8, &cfg, &mut GlobalSearch, &mut rng, &mut |ep| {
+///     seen.push(ep.samples())
+/// })
+/// .unwrap();
+/// assert_eq!(recs.len(), 5);
+/// assert_eq!(seen, [3, 4, 5]);
+/// ```
+pub fn run_episode_observed(
+    truth: &[f64],
+    nx: usize,
+    ny: usize,
+    config: &EpisodeConfig,
+    planner: &mut dyn Planner,
+    rng: &mut rand::rngs::StdRng,
+    observe: &mut dyn FnMut(&Episode<'_>),
+) -> Result<Vec<StepRecord>, PlanError> {
     let mut ep = Episode::new(truth, nx, ny, config)?;
     planner.reset(&ep, rng)?;
+    observe(&ep);
     while !ep.done() {
         let (cell, origin) = planner.next(&ep, rng)?;
         ep.sample(cell, origin)?;
+        observe(&ep);
     }
     Ok(ep.into_records())
 }

@@ -201,8 +201,14 @@ impl Planner for LocalSearch {
     }
 }
 
-/// What GS-TSP does when its queue is longer than the samples left.
+/// What GS-TSP does when its queue is longer than the samples left. With
+/// the `serde` feature it deserialises from `"grow"` or `"trim"`.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum QueuePolicy {
     /// Keep every queued cell (python-tsp-era GS-TSP).
     #[default]

@@ -1,15 +1,21 @@
 //! `ipp`: the experiment runner of the ipp toolkit.
 //!
-//! A thin command-line wiring of the library crates. Subcommands:
+//! A thin command line over `ipp-experiment`: it parses arguments (clap),
+//! shows progress bars, prints what the library returns and sets the exit
+//! status. Subcommands:
 //!
 //! * `ipp krige --input IN.json --output OUT.json`: Ordinary Kriging of a
-//!   JSON sample file onto a grid (see [`krige`] for the schema);
+//!   JSON sample file onto a grid (`ipp_experiment::krige` has the schema);
 //! * `ipp dataset build --config C [--out DIR]`, `ipp dataset synth --config
 //!   C [--out DIR]`, `ipp dataset show [--dataset DIR] --instance K [--png
-//!   FILE]`: field datasets (see [`dataset`]);
-//! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`: DQN
-//!   training of a planner-selection policy (see [`train`]);
-//! * `ipp bench krige|episode|reward-ablation|dqn`: timings and ablations.
+//!   FILE]`: field datasets (`ipp_experiment::dataset`);
+//! * `ipp eval --config C [--out DIR]`: methods x fields x runs, tables and
+//!   figures (`ipp_experiment::eval`);
+//! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`, with
+//!   `--until N`, `--check` and `--plot DIR`: DQN training of a
+//!   planner-selection policy (`ipp_experiment::train`);
+//! * `ipp bench krige|episode|reward-ablation|dqn`: timings and ablations
+//!   (`ipp_experiment::bench`).
 //!
 //! Exit status: 0 on success, 2 for bad input (one line on stderr naming
 //! the file and the field), 1 for anything else.
@@ -28,10 +34,7 @@ macro_rules! say {
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-mod bench;
-mod dataset;
 mod eval;
-mod krige;
 mod train;
 
 use std::path::PathBuf;
@@ -201,31 +204,27 @@ enum BenchCommand {
     },
 }
 
-/// A user-input error: reported as one line, exit status 2.
-#[derive(Debug)]
-pub struct InputError(pub String);
-
-impl std::fmt::Display for InputError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+/// Prints every line.
+fn say_all(lines: &[String]) {
+    for l in lines {
+        say!("{l}");
     }
 }
 
-impl std::error::Error for InputError {}
-
 fn run(cli: Cli) -> anyhow::Result<()> {
+    use ipp_experiment::{bench, dataset, krige};
     match cli.command {
-        Command::Krige { input, output } => krige::run(&input, &output),
+        Command::Krige { input, output } => krige::run(&input, &output)?,
         Command::Dataset { what } => match what {
-            DatasetCommand::Build { config, out } => dataset::build(&config, &out),
+            DatasetCommand::Build { config, out } => say!("{}", dataset::build(&config, &out)?),
             DatasetCommand::Show {
                 dataset,
                 instance,
                 png,
-            } => dataset::show(&dataset, instance, png.as_deref()),
-            DatasetCommand::Synth { config, out } => dataset::synth(&config, &out),
+            } => say_all(&dataset::show(&dataset, instance, png.as_deref())?),
+            DatasetCommand::Synth { config, out } => say!("{}", dataset::synth(&config, &out)?),
         },
-        Command::Eval { config, out } => eval::run(&config, out.as_deref()),
+        Command::Eval { config, out } => eval::run(&config, out.as_deref())?,
         Command::Train {
             config,
             resume,
@@ -234,9 +233,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             check,
             plot,
         } => match (plot, config.as_deref()) {
-            (Some(dir), _) => train::plot_learning_curve(&dir).map(|p| say!("{}", p.display())),
-            (None, Some(c)) if check => train::check_only(c),
-            (None, _) => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until),
+            (Some(dir), _) => {
+                let p = ipp_experiment::train::plot_learning_curve(&dir)?;
+                say!("{}", p.display());
+            }
+            (None, Some(c)) if check => say!("{}", ipp_experiment::train::check(c)?.line()),
+            (None, _) => train::run(config.as_deref(), resume.as_deref(), out.as_deref(), until)?,
         },
         Command::Bench {
             what:
@@ -246,10 +248,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     train_steps,
                     backend,
                 },
-        } => bench::dqn(&dataset, env_steps, train_steps, backend),
+        } => say_all(&bench::dqn(&dataset, env_steps, train_steps, backend)?),
         Command::Bench {
             what: BenchCommand::RewardAblation { dataset, runs },
-        } => bench::reward_ablation(&dataset, runs),
+        } => say_all(&bench::reward_ablation(&dataset, runs)?),
         Command::Bench {
             what:
                 BenchCommand::Episode {
@@ -257,7 +259,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     field,
                     reps,
                 },
-        } => bench::episode(&dataset, field, reps),
+        } => say_all(&bench::episode(&dataset, field, reps)?),
         Command::Bench {
             what:
                 BenchCommand::Krige {
@@ -266,8 +268,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     seed,
                     save_points,
                 },
-        } => bench::krige(points, reps, seed, save_points.as_deref()),
+        } => say_all(&bench::krige(points, reps, seed, save_points.as_deref())?),
     }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -283,7 +286,10 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            if let Some(input) = e.downcast_ref::<InputError>() {
+            let input = e
+                .downcast_ref::<ipp_experiment::ExperimentError>()
+                .filter(|x| x.is_input());
+            if let Some(input) = input {
                 eprintln!("error: {input}");
                 ExitCode::from(2)
             } else {

@@ -1,4 +1,4 @@
-//! `ipp krige`: the fixtures' JSON schema in, kriged grid out.
+//! The `ipp krige` format: the fixtures' JSON schema in, kriged grid out.
 //!
 //! Input: `{"xs": [...], "ys": [...], "zs": [...]}` plus optional
 //! `"model"` (`spherical` (default), `exponential`, `gaussian`, `linear`,
@@ -20,7 +20,7 @@ use ipp_geostat::{
 };
 use serde_json::{Map, Value, json};
 
-use crate::InputError;
+use crate::error::{ExperimentError, Result};
 
 /// The largest grid `ipp krige` accepts (1024 x 1024 nodes): its output
 /// JSON is then about 40 MB.
@@ -28,11 +28,11 @@ pub const MAX_GRID_CELLS: usize = 1 << 20;
 
 const KEYS: [&str; 6] = ["xs", "ys", "zs", "model", "variogram", "grid"];
 
-fn bad(path: &Path, msg: impl std::fmt::Display) -> anyhow::Error {
-    InputError(format!("{}: {msg}", path.display())).into()
+fn bad(path: &Path, msg: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::input(path, msg)
 }
 
-fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> anyhow::Result<Vec<f64>> {
+fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> Result<Vec<f64>> {
     let v = obj
         .get(key)
         .ok_or_else(|| bad(path, format!("missing field `{key}` (an array of numbers)")))?;
@@ -52,7 +52,7 @@ fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> anyhow::Result<V
         .collect()
 }
 
-fn grid_size(path: &Path, v: &Value, key: &str) -> anyhow::Result<usize> {
+fn grid_size(path: &Path, v: &Value, key: &str) -> Result<usize> {
     let n = v.get(key).ok_or_else(|| {
         bad(
             path,
@@ -70,8 +70,10 @@ fn grid_size(path: &Path, v: &Value, key: &str) -> anyhow::Result<usize> {
         })
 }
 
-/// Runs `ipp krige`.
-pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
+/// `ipp krige`: krigs the samples in the JSON file `input` and writes the
+/// result to `output` (atomically). Every input error names `input` and
+/// the field.
+pub fn run(input: &Path, output: &Path) -> Result<()> {
     let text =
         std::fs::read_to_string(input).map_err(|e| bad(input, format!("cannot read: {e}")))?;
     let root: Value =
@@ -210,11 +212,12 @@ pub fn run(input: &Path, output: &Path) -> anyhow::Result<()> {
         "mean": pred.mean,
         "variance": pred.variance,
     });
-    write_atomic(output, &serde_json::to_vec(&out)?)
+    let bytes = serde_json::to_vec(&out).map_err(|e| bad(output, e))?;
+    write_output(output, &bytes)
 }
 
-/// Writes `bytes` atomically (ipp-fields' temp file + rename); a failure
-/// names the file and is a user-input error (exit status 2).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    ipp_fields::write_atomic(path, bytes).map_err(|e| InputError(e.to_string()).into())
+/// Writes `bytes` to a file the user named (atomically); a failure names
+/// the file and is an input error (a folder that does not exist, say).
+pub fn write_output(path: &Path, bytes: &[u8]) -> Result<()> {
+    ipp_atomic::write(path, bytes).map_err(|e| ExperimentError::Input(e.to_string()))
 }

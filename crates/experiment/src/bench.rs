@@ -1,11 +1,13 @@
-//! `ipp bench krige`: fit + 32x32 prediction timed on random points.
+//! The measurements behind `ipp bench`: kriging, a GS episode, the
+//! reward's C ablation and DQN speed. Each returns the lines to print,
+//! the last one JSON where a script reads it.
 
 use std::time::Instant;
 
 use ipp_geostat::{FitOptions, Grid, ModelKind, OrdinaryKriging};
 use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
 
-use crate::InputError;
+use crate::error::{ExperimentError, Result, as_input};
 
 /// The smooth synthetic field the benchmark samples (about 17..23, like the
 /// lab's temperatures).
@@ -34,17 +36,23 @@ pub fn krige(
     reps: usize,
     seed: u64,
     save_points: Option<&std::path::Path>,
-) -> anyhow::Result<()> {
+) -> Result<Vec<String>> {
+    let mut out = Vec::new();
     if !(2..=1024).contains(&points) {
-        return Err(InputError(format!("--points: expected 2..=1024, got {points}")).into());
+        return Err(ExperimentError::Input(format!(
+            "--points: expected 2..=1024, got {points}"
+        )));
     }
     if reps == 0 {
-        return Err(InputError("--reps: expected at least 1".to_string()).into());
+        return Err(ExperimentError::Input(
+            "--reps: expected at least 1".to_string(),
+        ));
     }
     let (xs, ys, zs) = sample(points, seed);
     if let Some(path) = save_points {
         let json = serde_json::json!({"xs": xs, "ys": ys, "zs": zs});
-        crate::krige::write_atomic(path, &serde_json::to_vec_pretty(&json)?)?;
+        let bytes = serde_json::to_vec_pretty(&json).map_err(as_input)?;
+        crate::krige::write_output(path, &bytes)?;
     }
     let grid = Grid::cells(32, 32);
     let opts = FitOptions::new(ModelKind::Spherical);
@@ -59,31 +67,34 @@ pub fn krige(
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    say!(
+    out.push(format!(
         "fit + predict 32x32, n = {points}, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
         times[0],
         times[times.len() - 1]
-    );
-    say!(
+    ));
+    out.push(format!(
         "{}",
         serde_json::json!({"points": points, "median_us": median})
-    );
-    Ok(())
+    ));
+    Ok(out)
 }
 
 /// `ipp bench episode`: a GS episode on one field, timed.
-pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> anyhow::Result<()> {
+pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> Result<Vec<String>> {
+    let mut out = Vec::new();
     use ipp_planners::{EpisodeConfig, GlobalSearch, run_episode};
-    let (ds, _) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+    let (ds, _) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let truth = ds.field(field).ok_or_else(|| {
-        InputError(format!(
+        ExperimentError::Input(format!(
             "--field {field}: {} has {} fields",
             dataset.display(),
             ds.len()
         ))
     })?;
     if reps == 0 {
-        return Err(InputError("--reps: expected at least 1".to_string()).into());
+        return Err(ExperimentError::Input(
+            "--reps: expected at least 1".to_string(),
+        ));
     }
     let cfg = EpisodeConfig::default();
     let mut times = Vec::with_capacity(reps);
@@ -97,22 +108,23 @@ pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> anyhow::
     }
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
-    say!(
+    out.push(format!(
         "GS episode on field {field}, {reps} reps: median {median:.1} us (final RMSE of the last rep {last:.4})"
-    );
-    say!(
+    ));
+    out.push(format!(
         "{}",
         serde_json::json!({"method": "GS", "field": field, "median_us": median})
-    );
-    Ok(())
+    ));
+    Ok(out)
 }
 
 /// `ipp bench reward-ablation`.
-pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result<()> {
+pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<String>> {
+    let mut out = Vec::new();
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
     use rand::RngExt;
-    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
     // A huge C so that no step errors: the RMSEs are what is measured.
     let cfg = |normalise| IppEnvConfig {
@@ -148,15 +160,15 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
         }
         rows.push((normalise, rho, t_frac));
     }
-    say!(
+    out.push(format!(
         "RMSE after each decision, random LS-3/LS-2/LS-1 actions, {} train fields x {runs} runs:",
         fields.len()
-    );
+    ));
     for (normalise, rho, t) in &rows {
         let mut sorted = rho.clone();
         sorted.sort_by(f64::total_cmp);
         let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p) as usize];
-        say!(
+        out.push(format!(
             "  {}: median {:.3}, 99th pct {:.3}, max {:.3}",
             if *normalise {
                 "RMSE / RMSE after seeds"
@@ -166,7 +178,7 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
             q(0.5),
             q(0.99),
             q(1.0)
-        );
+        ));
         for c in [1.0, 1.25, 1.5, 2.0, 3.0] {
             let bad = rho.iter().filter(|&&r| c - r <= 0.0).count();
             let beta = 4.0 * std::f64::consts::E;
@@ -178,13 +190,13 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> anyhow::Result
                 .collect();
             let lo = rewards.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = rewards.iter().copied().fold(0.0, f64::max);
-            say!(
+            out.push(format!(
                 "    C = {c:<4}: C - RMSE <= 0 on {bad} of {} steps; |r| from {lo:.3e} to {hi:.3e}",
                 rho.len()
-            );
+            ));
         }
     }
-    Ok(())
+    Ok(out)
 }
 
 /// `ipp bench dqn`.
@@ -193,13 +205,19 @@ pub fn dqn(
     env_steps: usize,
     train_steps: usize,
     backend: ipp_dqn::Backend,
-) -> anyhow::Result<()> {
+) -> Result<Vec<String>> {
+    let mut out = Vec::new();
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
+    if env_steps == 0 || train_steps == 0 {
+        return Err(ExperimentError::Input(
+            "--env-steps / --train-steps: expected at least 1".into(),
+        ));
+    }
     let device = backend
         .device()
-        .map_err(|e| InputError(format!("--backend: {e}")))?;
-    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(|e| InputError(e.to_string()))?;
+        .map_err(|e| ExperimentError::Input(format!("--backend: {e}")))?;
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
     let mut env = IppEnv::new(
         fields,
@@ -216,11 +234,12 @@ pub fn dqn(
         buffer_size: 10_000,
         ..ipp_dqn::DqnConfig::default()
     };
+    let cfg = cfg.check()?;
     let mut agent = ipp_dqn::Dqn::new(net, cfg, device);
     let mut obs = env.reset(1)?;
     let mut act_time = 0.0;
     let t0 = Instant::now();
-    for k in 0..env_steps.max(1) {
+    for k in 0..env_steps {
         let ta = Instant::now();
         let a = agent.greedy(&obs)?;
         act_time += ta.elapsed().as_secs_f64();
@@ -232,8 +251,8 @@ pub fn dqn(
             s.observation
         };
     }
-    let env_s = t0.elapsed().as_secs_f64() / env_steps.max(1) as f64;
-    let act_us = act_time / env_steps.max(1) as f64 * 1e6;
+    let env_s = t0.elapsed().as_secs_f64() / env_steps as f64;
+    let act_us = act_time / env_steps as f64 * 1e6;
     // Enough transitions for a batch of 32.
     let mut fill_rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(3);
     while agent.replay().len() < 32 {
@@ -248,20 +267,20 @@ pub fn dqn(
     }
     agent.gradient_step()?; // warm-up
     let t1 = Instant::now();
-    for _ in 0..train_steps.max(1) {
+    for _ in 0..train_steps {
         agent.gradient_step()?;
     }
-    let train_s = t1.elapsed().as_secs_f64() / train_steps.max(1) as f64;
-    say!(
+    let train_s = t1.elapsed().as_secs_f64() / train_steps as f64;
+    out.push(format!(
         "paper network, {backend} backend, {} rayon threads: env step {:.1} ms (act {:.2} ms), train step {:.1} ms",
         rayon::current_num_threads(),
         env_s * 1e3,
         act_us / 1e3,
         train_s * 1e3
-    );
-    say!(
+    ));
+    out.push(format!(
         "{}",
         serde_json::json!({"env_steps_per_s": 1.0 / env_s, "train_steps_per_s": 1.0 / train_s, "act_us": act_us})
-    );
-    Ok(())
+    ));
+    Ok(out)
 }

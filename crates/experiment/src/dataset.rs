@@ -1,11 +1,11 @@
-//! `ipp dataset build | show | synth`: configs in, dataset folders out.
+//! Dataset builds from configs (`configs/dataset/`): the Intel Lab fields
+//! and synthetic fields in, dataset folders out; and a field's summary.
 //!
 //! Paths in configs are relative to the current directory (run from the
 //! repository root, as the README does). Unknown config keys are errors.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use ipp_fields::dataset::{Meta, RandomSplit};
 use ipp_fields::intel::{self, LabGrid, Mapping, ProcessedFiles};
 use ipp_fields::split::{Split, SplitKind};
@@ -15,36 +15,13 @@ use ipp_geostat::{ModelKind, Variogram};
 use serde::Deserialize;
 use serde_json::json;
 
-use crate::InputError;
+use crate::error::{ExperimentError, Result};
 
-fn input(e: FieldsError) -> anyhow::Error {
+fn input(e: FieldsError) -> ExperimentError {
     match e {
-        FieldsError::Kriging { .. } => anyhow::Error::new(e),
-        other => InputError(other.to_string()).into(),
+        FieldsError::Kriging { .. } => ExperimentError::Fields(e),
+        other => ExperimentError::Input(other.to_string()),
     }
-}
-
-/// Reads a TOML config into `T`, one-line errors naming file, line and key.
-pub fn read_config<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError(format!("{}: cannot read: {e}", path.display())))?;
-    toml::from_str(&text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
-            .unwrap_or(0);
-        // The line itself names the field (`backend = "cuda"`).
-        let shown = match line
-            .checked_sub(1)
-            .and_then(|i| text.lines().nth(i))
-            .map(str::trim)
-        {
-            Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
-            _ => String::new(),
-        };
-        let msg = e.message().replace('\n', " ");
-        InputError(format!("{}:{line}{shown}: {}", path.display(), msg.trim())).into()
-    })
 }
 
 /// `[split]` of a config.
@@ -65,7 +42,7 @@ fn default_kind() -> SplitKind {
 }
 
 impl SplitConfig {
-    fn meta(&self, n: usize) -> anyhow::Result<Meta> {
+    fn meta(&self, n: usize) -> Result<Meta> {
         let n_train = self.n_train.unwrap_or(n / 2);
         let random = Split::random(n, n_train, self.seed).map_err(input)?;
         let blocked = Split::blocked(n, n_train).map_err(input)?;
@@ -132,9 +109,9 @@ pub enum SourceKind {
     Raw,
 }
 
-fn file_entry(path: &Path) -> anyhow::Result<serde_json::Value> {
+fn file_entry(path: &Path) -> Result<serde_json::Value> {
     let bytes = std::fs::read(path)
-        .map_err(|e| InputError(format!("{}: cannot read: {e}", path.display())))?;
+        .map_err(|e| ExperimentError::Input(format!("{}: cannot read: {e}", path.display())))?;
     Ok(json!({
         "path": path.to_string_lossy(),
         "bytes": bytes.len(),
@@ -142,13 +119,14 @@ fn file_entry(path: &Path) -> anyhow::Result<serde_json::Value> {
     }))
 }
 
-/// `ipp dataset build`.
-pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
-    let cfg: IntelConfig = read_config(config)?;
+/// `ipp dataset build`: the Intel Lab fields of the config at `config`
+/// into the dataset folder `out`; returns the line to print.
+pub fn build(config: &Path, out: &Path) -> Result<String> {
+    let cfg: IntelConfig = crate::read_toml(config)?;
     let src = &cfg.source;
     let locations = intel::read_mote_locations(&src.mote_locations).map_err(input)?;
     let missing = |key: &str| {
-        InputError(format!(
+        ExperimentError::Input(format!(
             "{}: [source] {key} is required for kind = {:?}",
             config.display(),
             src.kind
@@ -157,11 +135,10 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
     let (snapshots, mapping_json, positions, mut files) = match src.kind {
         SourceKind::Processed => {
             if src.log.is_some() || src.min_coverage.is_some() {
-                return Err(InputError(format!(
+                return Err(ExperimentError::Input(format!(
                     "{}: [source] log and min_coverage apply to kind = \"raw\" only",
                     config.display()
-                ))
-                .into());
+                )));
             }
             let dir = src.dir.as_ref().ok_or_else(|| missing("dir"))?;
             let files = ProcessedFiles::in_dir(dir);
@@ -189,16 +166,15 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
                 .all()
                 .iter()
                 .map(|p| file_entry(p))
-                .collect::<anyhow::Result<Vec<_>>>()?;
+                .collect::<Result<Vec<_>>>()?;
             (snaps, m, mapping.positions, entries)
         }
         SourceKind::Raw => {
             if src.dir.is_some() {
-                return Err(InputError(format!(
+                return Err(ExperimentError::Input(format!(
                     "{}: [source] dir applies to kind = \"processed\" only",
                     config.display()
-                ))
-                .into());
+                )));
             }
             let log = src.log.as_ref().ok_or_else(|| missing("log"))?;
             let dropped = src.dropped_motes.clone().unwrap_or_default();
@@ -254,7 +230,7 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
     meta.sensors = positions.iter().map(|p| lab.to_cell(*p)).collect();
     ds.save(out, &mut meta).map_err(input)?;
     let t = FieldStats::of(ds.temperature());
-    say!(
+    Ok(format!(
         "{}: {n} instances of {} x {} cells, temperature {:.2}..{:.2} C, split {:?} ({} train / {} test)",
         out.display(),
         cfg.grid.nx,
@@ -264,8 +240,7 @@ pub fn build(config: &Path, out: &Path) -> anyhow::Result<()> {
         meta.split,
         meta.train.len(),
         meta.test.len()
-    );
-    Ok(())
+    ))
 }
 
 /// `configs/dataset/synth.toml`.
@@ -286,9 +261,9 @@ pub struct SynthConfig {
     pub split: SplitConfig,
 }
 
-fn variogram_from(table: &toml::Table, path: &Path) -> anyhow::Result<Variogram> {
-    let bad = |m: String| -> anyhow::Error {
-        InputError(format!("{}: [variogram] {m}", path.display())).into()
+fn variogram_from(table: &toml::Table, path: &Path) -> Result<Variogram> {
+    let bad = |m: String| -> ExperimentError {
+        ExperimentError::Input(format!("{}: [variogram] {m}", path.display()))
     };
     let model = table
         .get("model")
@@ -316,9 +291,10 @@ fn variogram_from(table: &toml::Table, path: &Path) -> anyhow::Result<Variogram>
     kind.with_params(&p).map_err(|e| bad(e.to_string()))
 }
 
-/// `ipp dataset synth`.
-pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
-    let cfg: SynthConfig = read_config(config)?;
+/// `ipp dataset synth`: seeded Gaussian random fields of the config at
+/// `config` into `out`; returns the line to print.
+pub fn synth(config: &Path, out: &Path) -> Result<String> {
+    let cfg: SynthConfig = crate::read_toml(config)?;
     let variogram = variogram_from(&cfg.variogram, config)?;
     let spec = SynthSpec {
         n: cfg.n,
@@ -328,8 +304,8 @@ pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
         variogram,
         seed: cfg.seed,
     };
-    let data =
-        synth::generate(&spec).map_err(|e| InputError(format!("{}: {e}", config.display())))?;
+    let data = synth::generate(&spec)
+        .map_err(|e| ExperimentError::Input(format!("{}: {e}", config.display())))?;
     let ds = Dataset::new(cfg.n, cfg.grid.nx, cfg.grid.ny, data, None).map_err(input)?;
     let mut meta = cfg.split.meta(cfg.n)?;
     meta.source =
@@ -343,7 +319,7 @@ pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
     });
     ds.save(out, &mut meta).map_err(input)?;
     let s = FieldStats::of(ds.temperature());
-    say!(
+    Ok(format!(
         "{}: {} synthetic fields of {} x {} cells, values {:.3}..{:.3}",
         out.display(),
         cfg.n,
@@ -351,35 +327,35 @@ pub fn synth(config: &Path, out: &Path) -> anyhow::Result<()> {
         cfg.grid.ny,
         s.min,
         s.max
-    );
-    Ok(())
+    ))
 }
 
-/// `ipp dataset show`.
-pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<()> {
+/// `ipp dataset show`: a field's statistics (the lines to print), and its
+/// heatmap drawn to `png` when given.
+pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> Result<Vec<String>> {
+    let mut lines = Vec::new();
     let (ds, meta) = Dataset::load(dir).map_err(input)?;
     if instance >= ds.len() {
-        return Err(InputError(format!(
+        return Err(ExperimentError::Input(format!(
             "--instance {instance}: {} has instances 0..{}",
             dir.display(),
             ds.len().saturating_sub(1)
-        ))
-        .into());
+        )));
     }
     let split = if meta.train.contains(&instance) {
         "train"
     } else {
         "test"
     };
-    say!(
+    lines.push(format!(
         "{} instance {instance} ({split} in the {:?} split)",
         dir.display(),
         meta.split
-    );
+    ));
     for attr in &meta.attributes {
         if let Some(f) = ds.attribute_field(attr, instance) {
             let s = FieldStats::of(f);
-            say!(
+            lines.push(format!(
                 "  {attr}: min {:.3}, max {:.3}, mean {:.3}, std {:.3} over {} x {} cells",
                 s.min,
                 s.max,
@@ -387,7 +363,7 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
                 s.std,
                 ds.nx(),
                 ds.ny()
-            );
+            ));
         }
     }
     if let Some(png) = png {
@@ -399,9 +375,8 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> anyhow::Result<(
             s.mean,
             s.std
         );
-        ipp_eval::plots::field_heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors, &title, "")
-            .with_context(|| format!("{}: cannot draw", png.display()))?;
-        say!("  heatmap: {}", png.display());
+        ipp_eval::plots::field_heatmap(png, field, ds.nx(), ds.ny(), &meta.sensors, &title, "")?;
+        lines.push(format!("  heatmap: {}", png.display()));
     }
-    Ok(())
+    Ok(lines)
 }

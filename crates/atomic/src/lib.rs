@@ -1,0 +1,353 @@
+//! `ipp-atomic`: crash-safe writes of files and folders.
+//!
+//! This crate's one job is the durability policy every ipp writer shares:
+//! a file is written under a temporary name in its own folder, flushed to
+//! disk (`fsync`), renamed over the target, and the folder is flushed so
+//! that the rename itself survives a crash. Readers see the old file or the
+//! new one, never a part. A folder (a training checkpoint) is written the
+//! same way as a whole ([`replace_dir`]).
+//!
+//! Temporary names are `.<name>.tmp<pid>_<n>` with `<name>`'s extension
+//! kept at the end (`.model.bpk.tmp4242_0.bpk`), so writers that choose a
+//! format by extension (plotters) or add one (burn) still work. A process
+//! killed mid-write leaves such a file behind: [`remove_stale`] removes the
+//! ones of processes that no longer run, and every ipp command that writes
+//! into a folder calls it first.
+//!
+//! ```
+//! let dir = std::env::temp_dir().join(format!("ipp-atomic-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("table.csv");
+//! ipp_atomic::write(&path, b"a,b\n1,2\n").unwrap();
+//! assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
+//! // A writer that takes a path (here a closure standing in for one).
+//! ipp_atomic::write_with(&path, |tmp| std::fs::write(tmp, "a,b\n")).unwrap();
+//! assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n");
+//! std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+
+use std::fs::File;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A write that failed: the file the caller asked for (never the
+/// temporary) and the cause. Nothing was replaced.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {source}", path.display())]
+pub struct AtomicError {
+    /// The target file or folder.
+    pub path: PathBuf,
+    /// The cause.
+    #[source]
+    pub source: std::io::Error,
+}
+
+fn err(path: &Path, source: std::io::Error) -> AtomicError {
+    AtomicError {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A fresh temporary name for `path`, in the same folder:
+/// `.<name>.tmp<pid>_<n>[.<ext>]`.
+pub fn tmp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{}_{n}{ext}", std::process::id()))
+}
+
+/// The process id in a temporary name made by [`tmp_path`] (or by the
+/// temporary-name schemes ipp used before it, `.<name>.tmp<pid>[.<ext>]`);
+/// `None` for any other name.
+pub fn tmp_owner(file_name: &str) -> Option<u32> {
+    let rest = file_name.strip_prefix('.')?;
+    let at = rest.rfind(".tmp")?;
+    let digits: String = rest[at + 4..]
+        .chars()
+        .take_while(char::is_ascii_digit)
+        .collect();
+    let after = &rest[at + 4 + digits.len()..];
+    let tail_ok = after.is_empty()
+        || after.starts_with('.')
+        || after
+            .strip_prefix('_')
+            .is_some_and(|t| t.starts_with(|c: char| c.is_ascii_digit()));
+    if at == 0 || digits.is_empty() || !tail_ok {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+fn alive(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    if cfg!(target_os = "linux") {
+        Path::new(&format!("/proc/{pid}")).exists()
+    } else {
+        // Without a cheap liveness check, only our own temporaries are kept
+        // out of the way of a concurrent writer: another process's are
+        // treated as stale.
+        false
+    }
+}
+
+/// Removes the temporaries (files or folders) that processes no longer
+/// running left in `dir` (a kill mid-write); returns what it removed. A
+/// missing `dir` has none.
+pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>, AtomicError> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(err(dir, e)),
+    };
+    let mut removed = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = tmp_owner(&name) else {
+            continue;
+        };
+        if alive(pid) {
+            continue;
+        }
+        let p = e.path();
+        let r = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        r.map_err(|e| err(&p, e))?;
+        removed.push(p);
+    }
+    Ok(removed)
+}
+
+/// Flushes a folder's entries (a rename in it) to disk; a no-op where
+/// folders cannot be opened (Windows).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        let d = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        File::open(d)?.sync_all()?;
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
+}
+
+fn parent(path: &Path) -> &Path {
+    path.parent().unwrap_or(Path::new("."))
+}
+
+/// Moves the finished temporary file `tmp` over `path`: fsync of `tmp`,
+/// rename, fsync of the folder. On error `tmp` is removed.
+pub fn commit(tmp: &Path, path: &Path) -> Result<(), AtomicError> {
+    let r = File::open(tmp)
+        .and_then(|f| f.sync_all())
+        .and_then(|()| std::fs::rename(tmp, path))
+        .and_then(|()| sync_dir(parent(path)));
+    if r.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    r.map_err(|e| err(path, e))
+}
+
+/// Writes `bytes` to `path` atomically and durably.
+pub fn write(path: &Path, bytes: &[u8]) -> Result<(), AtomicError> {
+    write_with(path, |tmp| {
+        let mut f = File::create(tmp)?;
+        f.write_all(bytes)?;
+        f.flush()
+    })
+}
+
+/// Lets `fill` write the temporary file (a library that takes a path:
+/// burn's weights, plotters' PNGs), then [`commit`]s it over `path`. An
+/// error of `fill` leaves `path` as it was and removes the temporary.
+pub fn write_with<E: std::fmt::Display>(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), AtomicError> {
+    let tmp = tmp_path(path);
+    if let Err(e) = fill(&tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err(path, std::io::Error::other(e.to_string())));
+    }
+    commit(&tmp, path)
+}
+
+/// Writes several files so that none is replaced unless all could be
+/// written: every temporary first, then the renames, then one fsync of
+/// each folder.
+pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
+    let mut tmps = Vec::with_capacity(files.len());
+    let staged = (|| {
+        for (path, bytes) in files {
+            let tmp = tmp_path(path);
+            tmps.push(tmp.clone());
+            let mut f = File::create(&tmp).map_err(|e| err(path, e))?;
+            f.write_all(bytes)
+                .and_then(|()| f.sync_all())
+                .map_err(|e| err(path, e))?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = staged {
+        for t in &tmps {
+            let _ = std::fs::remove_file(t);
+        }
+        return Err(e);
+    }
+    for ((path, _), tmp) in files.iter().zip(&tmps) {
+        std::fs::rename(tmp, path).map_err(|e| err(path, e))?;
+    }
+    for (path, _) in files {
+        sync_dir(parent(path)).map_err(|e| err(path, e))?;
+    }
+    Ok(())
+}
+
+/// A fresh, empty temporary folder for `dir` (see [`replace_dir`]).
+pub fn tmp_dir(dir: &Path) -> Result<PathBuf, AtomicError> {
+    let tmp = tmp_path(dir);
+    std::fs::create_dir_all(&tmp).map_err(|e| err(dir, e))?;
+    Ok(tmp)
+}
+
+/// Moves the finished temporary folder `tmp` (from [`tmp_dir`]) over
+/// `dir`: fsync of every file in it and of the folder, removal of an old
+/// `dir`, rename, fsync of the parent. On error `tmp` is removed.
+pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
+    let r = (|| -> std::io::Result<()> {
+        for e in std::fs::read_dir(tmp)? {
+            let p = e?.path();
+            if p.is_file() {
+                File::open(&p)?.sync_all()?;
+            }
+        }
+        sync_dir(tmp)?;
+        if dir.exists() {
+            std::fs::remove_dir_all(dir)?;
+        }
+        std::fs::rename(tmp, dir)?;
+        sync_dir(parent(dir))
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_dir_all(tmp);
+    }
+    r.map_err(|e| err(dir, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("ipp-atomic-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn temporary_names_keep_the_extension_and_name_their_owner() {
+        let t = tmp_path(Path::new("/x/model.bpk"));
+        let name = t.file_name().unwrap().to_str().unwrap().to_string();
+        assert!(
+            name.starts_with(".model.bpk.tmp") && name.ends_with(".bpk"),
+            "{name}"
+        );
+        assert_eq!(tmp_owner(&name), Some(std::process::id()));
+        // The schemes before this crate.
+        assert_eq!(tmp_owner(".ckpt-000000000096.tmp77"), Some(77));
+        assert_eq!(tmp_owner(".fig.png.tmp12.png"), Some(12));
+        for other in [
+            "model.bpk",
+            ".hidden",
+            ".tmp12",
+            ".a.tmp",
+            ".a.tmpx1",
+            ".a.tmp1x",
+        ] {
+            assert_eq!(tmp_owner(other), None, "{other}");
+        }
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_go_and_live_ones_stay() {
+        let d = scratch("stale");
+        // pid 0 never names a running user process; u32::MAX neither.
+        let dead = d.join(format!(".train.csv.tmp{}", u32::MAX));
+        let dead_dir = d.join(format!(".ckpt-000000000001.tmp{}", u32::MAX - 1));
+        let ours = tmp_path(&d.join("x.csv"));
+        let keep = d.join("train.csv");
+        for f in [&dead, &ours, &keep] {
+            std::fs::write(f, "x").unwrap();
+        }
+        std::fs::create_dir_all(dead_dir.join("inner")).unwrap();
+        let mut removed = remove_stale(&d).unwrap();
+        removed.sort();
+        let mut want = vec![dead_dir, dead];
+        want.sort();
+        assert_eq!(removed, want);
+        assert!(ours.exists() && keep.exists());
+        assert!(remove_stale(&d.join("missing")).unwrap().is_empty());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn failed_writes_replace_nothing_and_leave_no_temporary() {
+        let d = scratch("fail");
+        let p = d.join("a.txt");
+        write(&p, b"old").unwrap();
+        let e = write_with(&p, |_| Err("the writer failed")).unwrap_err();
+        assert_eq!(e.path, p);
+        assert!(e.to_string().contains("the writer failed"));
+        assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        // A folder that does not exist: the error names the target.
+        let e = write(&d.join("no/such/b.txt"), b"x").unwrap_err();
+        assert!(e.path.ends_with("no/such/b.txt"));
+        let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn folders_and_file_sets_are_replaced_whole() {
+        let d = scratch("dir");
+        let target = d.join("ckpt");
+        std::fs::create_dir_all(&target).unwrap();
+        std::fs::write(target.join("old"), "1").unwrap();
+        let tmp = tmp_dir(&target).unwrap();
+        std::fs::write(tmp.join("new"), "2").unwrap();
+        replace_dir(&tmp, &target).unwrap();
+        assert!(!target.join("old").exists() && target.join("new").is_file());
+        assert!(!tmp.exists());
+        let files = vec![(d.join("a"), b"1".to_vec()), (d.join("b"), b"2".to_vec())];
+        write_all(&files).unwrap();
+        assert_eq!(std::fs::read(d.join("b")).unwrap(), b"2");
+        // One target in a missing folder: neither is written.
+        let files = vec![
+            (d.join("c"), b"1".to_vec()),
+            (d.join("no/d"), b"2".to_vec()),
+        ];
+        assert!(write_all(&files).is_err());
+        assert!(!d.join("c").exists());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

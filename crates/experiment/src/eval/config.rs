@@ -1,0 +1,247 @@
+//! `ipp eval` configs (`configs/baselines.toml`, `configs/paper.toml`).
+
+use std::path::PathBuf;
+
+use ipp_planners::{Cell, QueuePolicy};
+use serde::Deserialize;
+
+/// An evaluation: the dataset, the fields, the runs and the methods.
+/// Unknown keys are errors; so is a key that does not apply to a method's
+/// `kind`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Dataset folder.
+    pub dataset: PathBuf,
+    /// Which instances of the dataset's default split (default `test`).
+    #[serde(default)]
+    pub fields: FieldSet,
+    /// Use only the first `limit` of those fields (all when absent).
+    pub limit: Option<usize>,
+    /// Runs (seeds) per field.
+    pub runs: usize,
+    /// Base seed of every random stream.
+    pub seed: u64,
+    /// Reference methods for the p-values (default `["GS"]`).
+    #[serde(default = "default_refs")]
+    pub references: Vec<String>,
+    /// The t-test (default paired).
+    #[serde(default)]
+    pub test: TestKind,
+    /// Samples per episode, seeds included (default: [`ipp_planners::EpisodeConfig`]'s).
+    #[serde(default = "crate::default_budget")]
+    pub budget: usize,
+    /// Seed cells (default: [`ipp_planners::EpisodeConfig`]'s).
+    #[serde(default = "crate::default_seeds")]
+    pub seeds: Vec<Cell>,
+    /// The field drawn in fig2_paths.png (a dataset instance; default the
+    /// first evaluated field).
+    pub figure_field: Option<usize>,
+    /// The paper's RL-vs-CF comparison (optional).
+    pub cf_comparison: Option<CfComparisonConfig>,
+    /// The paper's Fig. 1 (optional): `{ method = "RL-21", field = 30 }`.
+    pub figure1: Option<Figure1Config>,
+    /// The methods.
+    pub method: Vec<MethodConfig>,
+}
+
+fn default_refs() -> Vec<String> {
+    vec!["GS".into()]
+}
+
+/// `fields`: which instances of the dataset's default split.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldSet {
+    /// The test split.
+    #[default]
+    Test,
+    /// The train split.
+    Train,
+    /// Every instance.
+    All,
+}
+
+/// `test`: the t-test of the p-values.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TestKind {
+    /// Paired over fields.
+    #[default]
+    Paired,
+    /// Welch's unequal-variance test.
+    Welch,
+}
+
+impl From<TestKind> for ipp_eval::stats::TTest {
+    fn from(t: TestKind) -> Self {
+        match t {
+            TestKind::Paired => ipp_eval::stats::TTest::Paired,
+            TestKind::Welch => ipp_eval::stats::TTest::Welch,
+        }
+    }
+}
+
+/// `[cf_comparison]`: `runs` runs of a policy and its context-free
+/// baseline over the fields; per-run mean RMSE, Welch's t-test across runs.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CfComparisonConfig {
+    /// The RL method (e.g. "RL-21").
+    pub policy: String,
+    /// Its CF method (e.g. "CF-21").
+    pub baseline: String,
+    /// Runs (the paper: 10; at least 2).
+    pub runs: usize,
+    /// Samples at which to compare (default 13, 14, 15).
+    #[serde(default = "default_cf_samples")]
+    pub samples: Vec<usize>,
+}
+
+fn default_cf_samples() -> Vec<usize> {
+    vec![13, 14, 15]
+}
+
+/// `figure1`: which method and field (a dataset instance among those
+/// evaluated) Fig. 1 shows, run 0; the variance after `samples`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Figure1Config {
+    /// Method name.
+    pub method: String,
+    /// Dataset instance.
+    pub field: usize,
+    /// Samples after which the variance is drawn (default 6, 9, 12, 15).
+    #[serde(default = "default_fig1_samples")]
+    pub samples: Vec<usize>,
+}
+
+fn default_fig1_samples() -> Vec<usize> {
+    vec![6, 9, 12, 15]
+}
+
+/// One `[[method]]`, tagged by `kind`. Each kind takes its own keys and
+/// no other (every variant is a struct, so unknown keys are refused for
+/// all of them).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum MethodConfig {
+    /// Uniform random cells.
+    Rand(Named),
+    /// Global search.
+    Gs(Named),
+    /// Local search with radius `10 r`.
+    Ls(LsConfig),
+    /// GS with a TSP route.
+    GsTsp(GsTspConfig),
+    /// A trained policy choosing among LS planners.
+    Rl(RlConfig),
+    /// The context-free baseline of an `rl` method of the same config.
+    Cf(CfConfig),
+}
+
+impl MethodConfig {
+    /// The name in tables.
+    pub fn name(&self) -> &str {
+        match self {
+            MethodConfig::Rand(m) | MethodConfig::Gs(m) => &m.name,
+            MethodConfig::Ls(m) => &m.name,
+            MethodConfig::GsTsp(m) => &m.name,
+            MethodConfig::Rl(m) => &m.name,
+            MethodConfig::Cf(m) => &m.name,
+        }
+    }
+}
+
+/// A method that takes only a name.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Named {
+    /// Name in tables.
+    pub name: String,
+}
+
+/// `kind = "ls"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LsConfig {
+    /// Name in tables.
+    pub name: String,
+    /// R (radius 10 R cells), positive.
+    pub r: f64,
+}
+
+/// `kind = "gs-tsp"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GsTspConfig {
+    /// Name in tables.
+    pub name: String,
+    /// Initial random cells (default 4).
+    #[serde(default = "default_initial")]
+    pub initial: usize,
+    /// Queue policy (default grow).
+    #[serde(default)]
+    pub queue: QueuePolicy,
+    /// TSP solver (default two-opt).
+    #[serde(default)]
+    pub solver: SolverName,
+}
+
+fn default_initial() -> usize {
+    4
+}
+
+/// A TSP solver by name.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverName {
+    /// 2-opt from a random start.
+    #[default]
+    TwoOpt,
+    /// Held-Karp.
+    Exact,
+    /// Nearest neighbour.
+    Nearest,
+    /// Or-opt.
+    OrOpt,
+    /// Simulated annealing with its default schedule.
+    Annealing,
+}
+
+impl From<SolverName> for ipp_tsp::Solver {
+    fn from(s: SolverName) -> Self {
+        match s {
+            SolverName::TwoOpt => ipp_tsp::Solver::TwoOpt,
+            SolverName::Exact => ipp_tsp::Solver::Exact,
+            SolverName::Nearest => ipp_tsp::Solver::NearestNeighbor,
+            SolverName::OrOpt => ipp_tsp::Solver::OrOpt,
+            SolverName::Annealing => ipp_tsp::Solver::Annealing(ipp_tsp::Annealing::default()),
+        }
+    }
+}
+
+/// `kind = "rl"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlConfig {
+    /// Name in tables.
+    pub name: String,
+    /// The weights written by `ipp train` (`model.bpk`, or a copy under
+    /// `models/`); its model card is the same path with extension `.json`.
+    pub weights: PathBuf,
+    /// Probability of a uniformly random action (default 0: greedy).
+    #[serde(default)]
+    pub epsilon: f64,
+}
+
+/// `kind = "cf"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CfConfig {
+    /// Name in tables.
+    pub name: String,
+    /// The `rl` method whose pooled action frequencies (on these fields,
+    /// in this evaluation) the context-free baseline draws from.
+    pub policy: String,
+}

@@ -1,0 +1,18 @@
+//! The evaluation plan: methods x fields x runs, the two-phase build of
+//! context-free baselines, the figures' episodes and the RL-vs-CF
+//! comparison.
+//!
+//! [`EvalPlan::load`] reads and checks a config (every error before any
+//! episode runs), [`EvalPlan::run`] runs every episode, and
+//! [`Evaluation::write`] writes the tables and figures.
+
+mod cf;
+mod config;
+mod plan;
+
+pub use cf::{CfReport, CfRow};
+pub use config::{
+    CfComparisonConfig, CfConfig, EvalConfig, FieldSet, Figure1Config, GsTspConfig, LsConfig,
+    MethodConfig, Named, RlConfig, SolverName, TestKind,
+};
+pub use plan::{EvalPlan, Evaluation, Role};

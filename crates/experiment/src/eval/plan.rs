@@ -1,0 +1,531 @@
+//! [`EvalPlan`]: a checked evaluation config with its dataset and methods.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use ipp_eval::report::Report;
+use ipp_eval::{EpisodeResult, Factory, Fields, Method, MethodKind};
+use ipp_fields::Dataset;
+use ipp_planners::{Episode, EpisodeConfig};
+use rand::{SeedableRng, rngs::StdRng};
+
+use super::cf::CfReport;
+use super::config::{EvalConfig, FieldSet, MethodConfig};
+use crate::error::{ExperimentError, Result, as_input};
+use crate::policy::{SelectorFactory, TrainedPolicy, ls_labels};
+
+/// What a method is to the plan: a baseline, a trained policy (with its
+/// LS actions) or the context-free baseline of the policy at an index of
+/// the plan's methods.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Role {
+    /// A planner of `ipp-planners`.
+    Baseline,
+    /// A trained policy over these LS radii.
+    Policy {
+        /// Its LS radii, in action order.
+        actions: Vec<f64>,
+    },
+    /// The context-free baseline of the policy at this method index.
+    ContextFree {
+        /// Index of its policy among the methods.
+        policy: usize,
+    },
+}
+
+/// A checked evaluation: its config, dataset, fields and the methods that
+/// do not depend on another's results (CF baselines are built in
+/// [`EvalPlan::run`]).
+pub struct EvalPlan {
+    path: PathBuf,
+    cfg: EvalConfig,
+    dataset: Dataset,
+    ids: Vec<usize>,
+    episode: EpisodeConfig,
+    /// In config order; `None` for CF methods until phase 2.
+    methods: Vec<Option<Method>>,
+    roles: Vec<Role>,
+    references: Vec<usize>,
+}
+
+/// A finished evaluation: the methods (in config order) and every episode.
+pub struct Evaluation<'p> {
+    plan: &'p EvalPlan,
+    /// The methods, in config order (CF baselines built).
+    pub methods: Vec<Method>,
+    /// Every (method, field, run) episode, in that order.
+    pub results: Vec<EpisodeResult>,
+}
+
+impl EvalPlan {
+    /// Reads the config at `path` and checks it and its dataset; loads the
+    /// trained policies. Every input error names `path` (and the method).
+    pub fn load(path: &Path) -> Result<Self> {
+        let cfg: EvalConfig = crate::read_toml(path)?;
+        Self::new(cfg, path)
+    }
+
+    /// Checks `cfg` (read from `path`, named in errors).
+    pub fn new(cfg: EvalConfig, path: &Path) -> Result<Self> {
+        let bad = |msg: String| ExperimentError::input(path, msg);
+        if cfg.method.is_empty() {
+            return Err(bad("no [[method]]".into()));
+        }
+        let names: Vec<&str> = cfg.method.iter().map(MethodConfig::name).collect();
+        for (i, n) in names.iter().enumerate() {
+            if n.is_empty() || n.contains([',', '"', '\n', '|']) {
+                return Err(bad(format!(
+                    "method {n:?}: name must be non-empty without commas, quotes or bars"
+                )));
+            }
+            if names[..i].contains(n) {
+                return Err(bad(format!("method name {n:?} used twice")));
+            }
+        }
+        let references = cfg
+            .references
+            .iter()
+            .map(|r| {
+                names
+                    .iter()
+                    .position(|n| n == r)
+                    .ok_or_else(|| bad(format!("references: no method named {r:?}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        if cfg.runs == 0 {
+            return Err(bad("runs = 0, expected at least 1".into()));
+        }
+        let mut methods = Vec::with_capacity(cfg.method.len());
+        let mut roles = Vec::with_capacity(cfg.method.len());
+        for m in &cfg.method {
+            let (method, role) = build_method(m, &cfg, &names)
+                .map_err(|e| bad(format!("method {:?}: {e}", m.name())))?;
+            methods.push(method);
+            roles.push(role);
+        }
+        let (dataset, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
+        let mut ids: Vec<usize> = match cfg.fields {
+            FieldSet::Test => meta.test.clone(),
+            FieldSet::Train => meta.train.clone(),
+            FieldSet::All => (0..dataset.len()).collect(),
+        };
+        if let Some(l) = cfg.limit {
+            ids.truncate(l);
+        }
+        if ids.is_empty() {
+            return Err(bad("no fields to evaluate".into()));
+        }
+        let episode = EpisodeConfig {
+            budget: cfg.budget,
+            seeds: cfg.seeds.clone(),
+        };
+        let plan = EvalPlan {
+            path: path.to_path_buf(),
+            cfg,
+            dataset,
+            ids,
+            episode,
+            methods,
+            roles,
+            references,
+        };
+        plan.check_figures()?;
+        Ok(plan)
+    }
+
+    /// The figure and comparison settings, checked against the methods and
+    /// the fields before anything runs.
+    fn check_figures(&self) -> Result<()> {
+        let budget = self.cfg.budget;
+        if let Some(f) = self.cfg.figure_field
+            && !self.ids.contains(&f)
+        {
+            return Err(ExperimentError::input(
+                &self.path,
+                format!("figure_field = {f} is not among the evaluated fields"),
+            ));
+        }
+        if let Some(f1) = &self.cfg.figure1 {
+            let bad = |msg: String| ExperimentError::input(&self.path, format!("figure1: {msg}"));
+            if self.index(&f1.method).is_none() {
+                return Err(bad(format!("no method named {:?}", f1.method)));
+            }
+            if !self.ids.contains(&f1.field) {
+                return Err(bad(format!(
+                    "field {} is not among the evaluated fields",
+                    f1.field
+                )));
+            }
+            if let Some(s) = f1.samples.iter().find(|&&s| s == 0 || s > budget) {
+                return Err(bad(format!("sample {s} outside 1..={budget}")));
+            }
+        }
+        if let Some(cmp) = &self.cfg.cf_comparison {
+            let bad =
+                |msg: String| ExperimentError::input(&self.path, format!("cf_comparison: {msg}"));
+            for name in [&cmp.policy, &cmp.baseline] {
+                let learned = self
+                    .index(name)
+                    .is_some_and(|i| self.roles[i] != Role::Baseline);
+                if !learned {
+                    return Err(bad(format!("no rl or cf method named {name:?}")));
+                }
+            }
+            if cmp.runs < 2 {
+                return Err(bad(format!("runs = {}, expected at least 2", cmp.runs)));
+            }
+            if let Some(s) = cmp.samples.iter().find(|&&s| s == 0 || s > budget) {
+                return Err(bad(format!("sample {s} outside 1..={budget}")));
+            }
+        }
+        Ok(())
+    }
+
+    fn index(&self, name: &str) -> Option<usize> {
+        self.cfg.method.iter().position(|m| m.name() == name)
+    }
+
+    /// The config.
+    pub fn config(&self) -> &EvalConfig {
+        &self.cfg
+    }
+
+    /// The dataset instances evaluated.
+    pub fn field_ids(&self) -> &[usize] {
+        &self.ids
+    }
+
+    /// Each method's role, in config order.
+    pub fn roles(&self) -> &[Role] {
+        &self.roles
+    }
+
+    /// Episodes [`EvalPlan::run`] runs (for a progress bar).
+    pub fn episodes(&self) -> usize {
+        self.cfg.method.len() * self.ids.len() * self.cfg.runs
+    }
+
+    /// The default output folder of a config: `results/<config stem>/`.
+    pub fn default_out(config: &Path) -> PathBuf {
+        let stem = config
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "eval".into());
+        PathBuf::from("results").join(stem)
+    }
+
+    fn truths(&self) -> Vec<&[f64]> {
+        self.ids
+            .iter()
+            .map(|&k| self.dataset.field(k).unwrap_or_default())
+            .collect()
+    }
+
+    /// Runs every episode (rayon; `progress` once per episode). Phase 1
+    /// runs every method but the CF baselines; phase 2 builds each CF
+    /// baseline from its policy's pooled action frequencies in phase 1 and
+    /// runs it.
+    pub fn run(&self, progress: &(dyn Fn() + Sync)) -> Result<Evaluation<'_>> {
+        let truths = self.truths();
+        let fields = self.fields(&truths);
+        let (cfg, ep) = (&self.cfg, &self.episode);
+        let phase1: Vec<Method> = self.methods.iter().flatten().cloned().collect();
+        let first = ipp_eval::run_suite(&phase1, fields, cfg.runs, cfg.seed, ep, progress)?;
+        // Index in phase 1 of each method in config order.
+        let mut in_phase1 = Vec::new();
+        let mut n1 = 0;
+        for m in &self.methods {
+            in_phase1.push(m.as_ref().map(|_| n1));
+            n1 += usize::from(m.is_some());
+        }
+        let mut phase2 = Vec::new();
+        for (i, role) in self.roles.iter().enumerate() {
+            let Role::ContextFree { policy } = role else {
+                continue;
+            };
+            let Role::Policy { actions } = &self.roles[*policy] else {
+                continue;
+            };
+            let pi = in_phase1[*policy].unwrap_or(0);
+            let freq = ipp_eval::report::pooled_frequencies(&first, pi, actions.len());
+            let selector =
+                ipp_env::Selector::context_free(actions, cfg.budget, &freq).map_err(|e| {
+                    ExperimentError::input(
+                        &self.path,
+                        format!("method {:?}: {e}", self.cfg.method[i].name()),
+                    )
+                })?;
+            phase2.push(Method {
+                name: self.cfg.method[i].name().to_string(),
+                kind: MethodKind::Custom(Factory {
+                    description: format!("context-free over LS {actions:?} with P = {freq:?}"),
+                    choice_labels: ls_labels(actions),
+                    factory: Arc::new(SelectorFactory(selector)),
+                }),
+            });
+        }
+        let second = ipp_eval::run_suite(&phase2, fields, cfg.runs, cfg.seed, ep, progress)?;
+        // Back into config order.
+        let (mut it1, mut it2) = (phase1.into_iter(), phase2.into_iter());
+        let (mut map1, mut map2) = (Vec::new(), Vec::new());
+        let mut methods = Vec::with_capacity(self.methods.len());
+        for m in &self.methods {
+            let next = if m.is_some() {
+                map1.push(methods.len());
+                it1.next()
+            } else {
+                map2.push(methods.len());
+                it2.next()
+            };
+            methods.extend(next);
+        }
+        let mut results = first;
+        for r in &mut results {
+            r.method = map1[r.method];
+        }
+        results.extend(second.into_iter().map(|mut r| {
+            r.method = map2[r.method];
+            r
+        }));
+        results.sort_by_key(|r| (r.method, r.field, r.run));
+        Ok(Evaluation {
+            plan: self,
+            methods,
+            results,
+        })
+    }
+
+    fn fields<'a>(&'a self, truths: &'a [&'a [f64]]) -> Fields<'a> {
+        Fields {
+            ids: &self.ids,
+            truths,
+            nx: self.dataset.nx(),
+            ny: self.dataset.ny(),
+        }
+    }
+
+    /// Run 0 of `method` on dataset instance `field`, with `observe` seeing
+    /// the episode after the seeds and after every sample; the planner's
+    /// choices at the end.
+    fn figure_episode(
+        &self,
+        method: &Method,
+        field: usize,
+        observe: &mut dyn FnMut(&Episode<'_>),
+    ) -> Result<(Vec<ipp_planners::StepRecord>, Vec<usize>)> {
+        let truth = self.dataset.field(field).unwrap_or_default();
+        let mut rng = StdRng::seed_from_u64(ipp_planners::stream_seed(
+            self.cfg.seed,
+            &method.name,
+            field,
+            0,
+        ));
+        let mut planner = method.planner();
+        let records = ipp_planners::run_episode_observed(
+            truth,
+            self.dataset.nx(),
+            self.dataset.ny(),
+            &self.episode,
+            planner.as_mut(),
+            &mut rng,
+            observe,
+        )?;
+        Ok((records, planner.choices().to_vec()))
+    }
+}
+
+impl Evaluation<'_> {
+    /// The report over every method and episode.
+    pub fn report(&self) -> Report<'_> {
+        let plan = self.plan;
+        Report {
+            methods: &self.methods,
+            field_ids: &plan.ids,
+            runs: plan.cfg.runs,
+            budget: plan.cfg.budget,
+            seeds: plan.episode.seeds.len(),
+            references: plan.references.clone(),
+            test: plan.cfg.test.into(),
+            results: &self.results,
+        }
+    }
+
+    /// Writes the tables, Figs. 2, 3, 4a and 5 of every policy, Fig. 1
+    /// and the CF comparison (when configured) into `out` (created).
+    pub fn write(&self, out: &Path) -> Result<()> {
+        std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+        ipp_atomic::remove_stale(out)?;
+        let report = self.report();
+        report.write_tables(out)?;
+        ipp_eval::plots::curves(&report, &out.join("fig3_curves.png"))?;
+        ipp_eval::plots::finals(&report, &out.join("fig3_final.png"))?;
+        ipp_eval::plots::tradeoff(&report, &out.join("fig4a_tradeoff.png"))?;
+        self.figure2(&out.join("fig2_paths.png"))?;
+        for (i, m) in self.methods.iter().enumerate() {
+            if matches!(self.plan.roles[i], Role::Policy { .. }) {
+                let file = format!("fig5_actions_{}.png", file_stem(&m.name));
+                ipp_eval::plots::choices(&report, i, &out.join(file))?;
+            }
+        }
+        if let Some(f1) = &self.plan.cfg.figure1 {
+            self.figure1(f1, &out.join("fig1_episode.png"))?;
+        }
+        if let Some(cmp) = &self.plan.cfg.cf_comparison {
+            let pick = |name: &str| {
+                self.methods
+                    .iter()
+                    .find(|m| m.name == name)
+                    .cloned()
+                    .ok_or_else(|| ExperimentError::Input(format!("no method named {name:?}")))
+            };
+            let pair = [pick(&cmp.policy)?, pick(&cmp.baseline)?];
+            let truths = self.plan.truths();
+            let fields = self.plan.fields(&truths);
+            let cf = CfReport::run(&pair, fields, cmp, self.plan.cfg.seed, &self.plan.episode)?;
+            cf.write(out)?;
+        }
+        Ok(())
+    }
+
+    /// Fig. 2: one field, run 0 of every method, final prediction and path.
+    fn figure2(&self, path: &Path) -> Result<()> {
+        let plan = self.plan;
+        let field = plan.cfg.figure_field.unwrap_or(plan.ids[0]);
+        let mut panels = Vec::new();
+        for m in &self.methods {
+            let mut mean = Vec::new();
+            let (records, _) = plan.figure_episode(m, field, &mut |ep| {
+                if ep.done() {
+                    mean = ep.mean().to_vec();
+                }
+            })?;
+            let visits = records.iter().map(|r| r.cell).collect();
+            panels.push((m.name.clone(), mean, visits));
+        }
+        ipp_eval::plots::paths(
+            path,
+            plan.dataset.field(field).unwrap_or_default(),
+            plan.dataset.nx(),
+            plan.dataset.ny(),
+            &format!("field {field}: ground truth and final predictions with paths (red: seeds)"),
+            &panels,
+        )?;
+        Ok(())
+    }
+
+    /// Fig. 1: a method's episode, its choices and the variance after the
+    /// configured samples.
+    fn figure1(&self, f1: &super::Figure1Config, path: &Path) -> Result<()> {
+        let plan = self.plan;
+        let Some(m) = self.methods.iter().find(|m| m.name == f1.method) else {
+            return Err(ExperimentError::input(
+                &plan.path,
+                format!("figure1: no method named {:?}", f1.method),
+            ));
+        };
+        let mut snaps = Vec::new();
+        let mut mean = Vec::new();
+        let (records, choices) = plan.figure_episode(m, f1.field, &mut |ep| {
+            if f1.samples.contains(&ep.samples()) {
+                snaps.push((ep.samples(), ep.variance().to_vec()));
+            }
+            if ep.done() {
+                mean = ep.mean().to_vec();
+            }
+        })?;
+        let names = match &m.kind {
+            MethodKind::Custom(f) => f.choice_labels.clone(),
+            _ => Vec::new(),
+        };
+        let labels: Vec<String> = if names.is_empty() {
+            vec![m.name.clone(); plan.cfg.budget]
+        } else {
+            choices
+                .iter()
+                .map(|&k| names.get(k).cloned().unwrap_or_default())
+                .collect()
+        };
+        let visits: Vec<_> = records.iter().map(|r| r.cell).collect();
+        ipp_eval::plots::figure1(
+            path,
+            &format!(
+                "{} on field {} (run 0): ground truth, prediction and path; kriging variance",
+                m.name, f1.field
+            ),
+            plan.dataset.field(f1.field).unwrap_or_default(),
+            plan.dataset.nx(),
+            plan.dataset.ny(),
+            &mean,
+            &visits,
+            plan.episode.seeds.len(),
+            &labels,
+            &snaps,
+        )?;
+        Ok(())
+    }
+}
+
+/// A method name as part of a file name: lower case, spaces as `_`.
+pub(crate) fn file_stem(name: &str) -> String {
+    name.to_lowercase().replace(' ', "_")
+}
+
+/// A method of the config and its role; `None` for CF methods (built in
+/// phase 2). Errors are the message after `method "<name>": `.
+fn build_method(
+    m: &MethodConfig,
+    cfg: &EvalConfig,
+    names: &[&str],
+) -> std::result::Result<(Option<Method>, Role), String> {
+    let method = |kind| {
+        Some(Method {
+            name: m.name().to_string(),
+            kind,
+        })
+    };
+    Ok(match m {
+        MethodConfig::Rand(_) => (method(MethodKind::Rand), Role::Baseline),
+        MethodConfig::Gs(_) => (method(MethodKind::Gs), Role::Baseline),
+        MethodConfig::Ls(c) => {
+            if !(c.r.is_finite() && c.r > 0.0) {
+                return Err(format!("r = {}, expected a positive number", c.r));
+            }
+            (method(MethodKind::Ls { r: c.r }), Role::Baseline)
+        }
+        MethodConfig::GsTsp(c) => (
+            method(MethodKind::GsTsp {
+                initial: c.initial,
+                policy: c.queue,
+                solver: c.solver.into(),
+            }),
+            Role::Baseline,
+        ),
+        MethodConfig::Rl(c) => {
+            if !(0.0..=1.0).contains(&c.epsilon) {
+                return Err(format!(
+                    "epsilon = {}, expected a number in [0, 1]",
+                    c.epsilon
+                ));
+            }
+            let p = TrainedPolicy::load(&c.weights, cfg.budget, c.epsilon)
+                .map_err(|e| e.to_string())?;
+            let actions = p.card.actions.clone();
+            let kind = MethodKind::Custom(Factory {
+                description: format!("policy {} over LS {actions:?}", c.weights.display()),
+                choice_labels: ls_labels(&actions),
+                factory: Arc::new(SelectorFactory(p.selector)),
+            });
+            (method(kind), Role::Policy { actions })
+        }
+        MethodConfig::Cf(c) => {
+            let policy = names
+                .iter()
+                .position(|n| *n == c.policy)
+                .filter(|&i| matches!(cfg.method[i], MethodConfig::Rl(_)))
+                .ok_or_else(|| {
+                    format!("policy {:?} is not an rl method of this config", c.policy)
+                })?;
+            (None, Role::ContextFree { policy })
+        }
+    })
+}

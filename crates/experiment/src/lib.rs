@@ -1,0 +1,41 @@
+//! `ipp-experiment`: what an ipp experiment is.
+//!
+//! This crate's one job is the experiment layer between the `ipp` command
+//! line and the library crates: the typed configs (each method kind, the
+//! training settings, the dataset builds), checked before anything runs;
+//! the evaluation plan ([`eval`]: methods x fields x runs, the two-phase
+//! build of context-free baselines, the figures' episodes, the RL-vs-CF
+//! comparison); the training run folder ([`train`]: typed CSV logs,
+//! validation with its reference baselines, the best model kept in the
+//! checkpoint state, resume and `--until`); the model card and the
+//! loading of a trained policy as a planner ([`policy`]); dataset builds
+//! from configs ([`dataset`]); the `ipp krige` JSON format ([`krige`]);
+//! and the measurements behind `ipp bench` ([`bench`]).
+//!
+//! It knows nothing of the command line, progress bars or exit codes:
+//! callers pass a progress callback or observer and get typed results and
+//! [`ExperimentError`]s ([`ExperimentError::Input`] for what the user must
+//! fix, naming the file and the field).
+
+pub mod bench;
+pub mod dataset;
+mod error;
+pub mod eval;
+pub mod krige;
+pub mod policy;
+mod toml_config;
+pub mod train;
+
+pub use error::{ExperimentError, Result};
+pub use policy::{ModelCard, TrainedPolicy};
+pub use toml_config::{parse_toml, read_toml};
+
+/// The default budget of a config: [`ipp_planners::EpisodeConfig`]'s.
+pub(crate) fn default_budget() -> usize {
+    ipp_planners::EpisodeConfig::default().budget
+}
+
+/// The default seed cells of a config: [`ipp_planners::EpisodeConfig`]'s.
+pub(crate) fn default_seeds() -> Vec<ipp_planners::Cell> {
+    ipp_planners::EpisodeConfig::default().seeds
+}

@@ -1,0 +1,45 @@
+//! Reading TOML configs: one-line errors naming file, line and key.
+
+use std::path::Path;
+
+use crate::error::{ExperimentError, Result};
+
+/// Reads the TOML file `path` into `T`. An error names the file, the line
+/// (quoting it, since the line names the key) and what was expected.
+///
+/// ```
+/// #[derive(serde::Deserialize)]
+/// #[serde(deny_unknown_fields)]
+/// struct C { runs: usize }
+/// let p = std::env::temp_dir().join(format!("ipp-doc-{}.toml", std::process::id()));
+/// std::fs::write(&p, "runs = -1\n").unwrap();
+/// let e = ipp_experiment::read_toml::<C>(&p).err().unwrap().to_string();
+/// assert!(e.contains(":1 `runs = -1`"), "{e}");
+/// std::fs::remove_file(&p).unwrap();
+/// ```
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ExperimentError::input(path, format!("cannot read: {e}")))?;
+    parse_toml(&text, path)
+}
+
+/// [`read_toml`] on text already read from `path`.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+            .unwrap_or(0);
+        // The line itself names the field (`backend = "cuda"`).
+        let shown = match line
+            .checked_sub(1)
+            .and_then(|i| text.lines().nth(i))
+            .map(str::trim)
+        {
+            Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
+            _ => String::new(),
+        };
+        let msg = e.message().replace('\n', " ");
+        ExperimentError::Input(format!("{}:{line}{shown}: {}", path.display(), msg.trim()))
+    })
+}

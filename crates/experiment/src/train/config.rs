@@ -1,0 +1,143 @@
+//! `ipp train` configs (`configs/rl/*.toml`) and their checked form.
+
+use std::path::{Path, PathBuf};
+
+use ipp_dqn::{Backend, CheckedDqnConfig, DqnConfig, NetWidths, QNetConfig};
+use ipp_env::RewardConfig;
+use ipp_planners::{Cell, EpisodeConfig};
+use serde::Deserialize;
+
+use crate::error::{ExperimentError, Result};
+
+/// A training run: the dataset, the actions, the episode, validation and
+/// checkpoint cadence, and the library settings (reward, network, DQN),
+/// each with the defaults its own crate writes.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Dataset folder; training uses its default split's train fields.
+    pub dataset: PathBuf,
+    /// The actions, as LS radii (RL-21: `[2, 1]`).
+    pub actions: Vec<f64>,
+    /// Samples per episode, seeds included (default: [`EpisodeConfig`]'s).
+    #[serde(default = "crate::default_budget")]
+    pub budget: usize,
+    /// Seed cells (default: [`EpisodeConfig`]'s).
+    #[serde(default = "crate::default_seeds")]
+    pub seeds: Vec<Cell>,
+    /// Train fields held out for validation (drawn with the DQN seed;
+    /// default 12, a tenth of the shipped train split).
+    #[serde(default = "default_validation")]
+    pub validation_fields: usize,
+    /// Greedy episodes per validation field, each with its own noise seed
+    /// (default 3; the validation's mean is over fields and runs).
+    #[serde(default = "default_validation_runs")]
+    pub validation_runs: usize,
+    /// Environment steps between validations (default 5000).
+    #[serde(default = "default_every")]
+    pub validate_every: u64,
+    /// Environment steps between checkpoints (default 5000).
+    #[serde(default = "default_every")]
+    pub checkpoint_every: u64,
+    /// Save the replay buffer in checkpoints, for a bit-identical resume
+    /// (default true; about 12 KB per stored observation).
+    #[serde(default = "default_true")]
+    pub save_replay: bool,
+    /// The reward (`[reward]`, [`RewardConfig`]'s defaults).
+    #[serde(default)]
+    pub reward: RewardConfig,
+    /// The network's widths (`[network]`, the paper's by default).
+    #[serde(default)]
+    pub network: NetWidths,
+    /// DQN settings (`[dqn]`, stable-baselines3's defaults).
+    #[serde(default)]
+    pub dqn: DqnConfig,
+    /// The burn backend that trains: `flex` (default), `ndarray` or
+    /// `libtorch` (the last two only in builds with their cargo features).
+    /// A resume continues bit-identically on the run's own backend.
+    #[serde(default)]
+    pub backend: Backend,
+}
+
+fn default_validation() -> usize {
+    12
+}
+fn default_validation_runs() -> usize {
+    3
+}
+fn default_every() -> u64 {
+    5000
+}
+fn default_true() -> bool {
+    true
+}
+
+/// A checked [`TrainConfig`]: every setting in range, the backend compiled
+/// in, the network and DQN settings in the forms their constructors take.
+#[derive(Clone, Debug)]
+pub struct TrainPlan {
+    /// The config as read.
+    pub config: TrainConfig,
+    /// The file it was read from.
+    pub path: PathBuf,
+    /// The network.
+    pub net: QNetConfig,
+    /// The DQN settings, checked.
+    pub dqn: CheckedDqnConfig,
+    /// The backend's device.
+    pub device: ipp_dqn::Device,
+}
+
+impl TrainConfig {
+    /// Checks the config read from `path` (named in every error).
+    pub fn check(self, path: &Path) -> Result<TrainPlan> {
+        let bad = |msg: String| ExperimentError::input(path, msg);
+        ipp_env::check_actions(&self.actions).map_err(|e| bad(e.to_string()))?;
+        let device = self
+            .backend
+            .device()
+            .map_err(|e| bad(e.to_string().trim_start_matches("dqn settings: ").into()))?;
+        if self.validation_fields == 0 {
+            return Err(bad("validation_fields: expected at least 1".into()));
+        }
+        if self.validation_runs == 0 {
+            return Err(bad("validation_runs: expected at least 1".into()));
+        }
+        if self.validate_every == 0 || self.checkpoint_every == 0 {
+            return Err(bad(
+                "validate_every / checkpoint_every: expected at least 1".into(),
+            ));
+        }
+        self.network
+            .check(32, 32)
+            .map_err(|e| bad(format!("network.{}", trim(&e))))?;
+        self.reward.validate().map_err(|e| bad(e.to_string()))?;
+        let dqn = self
+            .dqn
+            .clone()
+            .check()
+            .map_err(|e| bad(format!("[dqn] {}", trim(&e))))?;
+        let net = QNetConfig::with_widths(3, 32, 32, 1, self.actions.len(), &self.network);
+        Ok(TrainPlan {
+            config: self,
+            path: path.to_path_buf(),
+            net,
+            dqn,
+            device,
+        })
+    }
+
+    /// The episode settings.
+    pub fn episode(&self) -> EpisodeConfig {
+        EpisodeConfig {
+            budget: self.budget,
+            seeds: self.seeds.clone(),
+        }
+    }
+}
+
+fn trim(e: &ipp_dqn::DqnError) -> String {
+    e.to_string()
+        .trim_start_matches("dqn settings: ")
+        .to_string()
+}

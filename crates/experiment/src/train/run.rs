@@ -1,0 +1,577 @@
+//! The training loop over a run folder: new runs, resumes, `--until`
+//! stops and exports, validation, checkpoints and the best model.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use ipp_dqn::{CheckpointExtra, Dqn};
+use ipp_env::{IppEnv, IppEnvConfig};
+use ipp_fields::Dataset;
+use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
+use serde::{Deserialize, Serialize};
+
+use super::config::{TrainConfig, TrainPlan};
+use super::folder::{Appender, BEST, RunFolder, TrainRow, ValidationRow};
+use super::validation::Validation;
+use crate::error::{ExperimentError, Result, as_input};
+use crate::policy::ModelCard;
+
+/// How a training session starts.
+#[derive(Clone, Debug)]
+pub enum Start {
+    /// A new run of the config at `config` in `run_dir` (which must not
+    /// hold a run yet).
+    New {
+        /// The config file.
+        config: PathBuf,
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// Continue the run in `run_dir` from its newest checkpoint (its
+    /// `config.toml` is the config).
+    Resume {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+}
+
+impl Start {
+    /// The default run folder of a config: `runs/<config stem>/`.
+    pub fn default_run_dir(config: &Path) -> PathBuf {
+        PathBuf::from("runs").join(
+            config
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "train".into()),
+        )
+    }
+}
+
+/// What the loop reports after every episode.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    /// The episode's row of `train.csv`.
+    pub row: TrainRow,
+    /// Environment steps per second this session.
+    pub steps_per_s: f64,
+}
+
+/// Sees a training session as it goes (the runner's progress bar).
+pub trait TrainObserver {
+    /// Training (re)starts at `timesteps` of `total`; `resumed` says from
+    /// which checkpoint and whether the replay buffer came back.
+    fn begin(&mut self, timesteps: u64, total: u64, resumed: Option<&str>) {
+        let _ = (timesteps, total, resumed);
+    }
+    /// An episode finished.
+    fn episode(&mut self, progress: &Progress) {
+        let _ = progress;
+    }
+}
+
+impl TrainObserver for () {}
+
+/// How a session ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// `--until` at or below the checkpoint: its weights exported, no
+    /// training.
+    Exported {
+        /// The checkpoint folder.
+        checkpoint: PathBuf,
+        /// Its steps.
+        timesteps: u64,
+    },
+    /// Stopped at `--until` with a checkpoint and the weights so far.
+    Stopped {
+        /// Steps.
+        timesteps: u64,
+        /// Episodes.
+        episodes: u64,
+    },
+    /// Reached `total_timesteps`.
+    Finished {
+        /// Steps.
+        timesteps: u64,
+        /// Episodes.
+        episodes: u64,
+        /// Gradient steps.
+        gradient_steps: u64,
+        /// Seconds this session.
+        seconds: f64,
+        /// The last validation of this session.
+        last_validation: Option<ValidationRow>,
+    },
+}
+
+/// What `ipp train --check` found.
+#[derive(Clone, Debug)]
+pub struct CheckReport {
+    /// The checked config.
+    pub plan: TrainPlan,
+    /// Train fields.
+    pub train_fields: usize,
+    /// Validation fields.
+    pub validation_fields: usize,
+}
+
+/// What a checkpoint stores beside the agent (`state.json`'s `extra`).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunState {
+    /// The best validation so far, whose weights `best_model.bpk` holds.
+    best: Option<Best>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Best {
+    timesteps: u64,
+    final_rmse: f64,
+}
+
+fn read_plan(path: &Path) -> Result<TrainPlan> {
+    let cfg: TrainConfig = crate::read_toml(path)?;
+    cfg.check(path)
+}
+
+/// The dataset, its train fields and the validation fields: the train
+/// split, less a validation subset drawn with the DQN seed.
+fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
+    let cfg = &plan.config;
+    let (ds, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
+    let mut train_ids = meta.train.clone();
+    if cfg.validation_fields >= train_ids.len() {
+        return Err(ExperimentError::input(
+            &plan.path,
+            format!(
+                "validation_fields = {}, but the train split has {} fields",
+                cfg.validation_fields,
+                train_ids.len()
+            ),
+        ));
+    }
+    train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
+    let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
+    train_ids.sort_unstable();
+    Ok((ds, train_ids, val_ids))
+}
+
+/// `ipp train --check`: reads and checks a config and its dataset; trains
+/// and writes nothing.
+pub fn check(config: &Path) -> Result<CheckReport> {
+    let plan = read_plan(config)?;
+    let (_, train, val) = load_fields(&plan)?;
+    Ok(CheckReport {
+        plan,
+        train_fields: train.len(),
+        validation_fields: val.len(),
+    })
+}
+
+/// Seconds since the Unix epoch (0 if the clock is before it).
+fn unix_now() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0)
+}
+
+/// A session on a run folder: the agent, its folder and the best model.
+struct Session {
+    plan: TrainPlan,
+    folder: RunFolder,
+    agent: Dqn,
+    best: f64,
+}
+
+impl Session {
+    /// Writes the online network's weights and card as `<stem>.bpk` and
+    /// `<stem>.json` in the run folder.
+    fn write_model(&self, stem: &str) -> Result<()> {
+        self.agent
+            .save_weights(&self.folder.file(&format!("{stem}.bpk")))?;
+        ModelCard {
+            net: self.agent.net_config().clone(),
+            actions: self.plan.config.actions.clone(),
+            budget: self.plan.config.budget,
+            timesteps: self.agent.timesteps(),
+            gradient_steps: self.agent.gradient_steps(),
+        }
+        .write(&self.folder.file(&format!("{stem}.json")))
+    }
+
+    /// Cuts both CSVs to the agent's checkpoint (rows of later episodes
+    /// and steps go), or makes them with their headers.
+    fn cut_logs(&self) -> Result<()> {
+        let (episodes, steps) = (self.agent.episodes(), self.agent.timesteps());
+        self.folder
+            .cut_rows::<TrainRow>("train.csv", |r| r.episode < episodes)?;
+        self.folder
+            .cut_rows::<ValidationRow>("validation.csv", |r| r.timesteps <= steps)
+    }
+
+    fn checkpoint(&self) -> Result<PathBuf> {
+        let best_files: Vec<PathBuf> = ["bpk", "json"]
+            .iter()
+            .map(|e| self.folder.file(&format!("{BEST}.{e}")))
+            .filter(|p| p.is_file())
+            .collect();
+        let best = self.best.is_finite().then(|| Best {
+            timesteps: ModelCard::read(&self.folder.file(&format!("{BEST}.json")))
+                .map(|c| c.timesteps)
+                .unwrap_or(0),
+            final_rmse: self.best,
+        });
+        let state = serde_json::to_value(RunState { best })
+            .map_err(|e| ExperimentError::io(self.folder.dir(), std::io::Error::other(e)))?;
+        let extra = CheckpointExtra {
+            state,
+            files: best_files,
+        };
+        Ok(self.agent.save_checkpoint_with(
+            self.folder.dir(),
+            self.plan.config.save_replay,
+            &extra,
+        )?)
+    }
+}
+
+/// Opens the session of `start`: a fresh agent in a new run folder, or
+/// the newest checkpoint's; the note for the log.
+type Fields = (Dataset, Vec<usize>, Vec<usize>);
+
+fn open(
+    start: &Start,
+    until: Option<u64>,
+) -> Result<(Session, String, Option<PathBuf>, Option<Fields>)> {
+    match start {
+        Start::New { config, run_dir } => {
+            let plan = read_plan(config)?;
+            // The dataset is checked before the run folder is made.
+            let fields = load_fields(&plan)?;
+            let folder = RunFolder::new(run_dir);
+            if folder.holds_run() {
+                return Err(ExperimentError::input(
+                    run_dir,
+                    format!(
+                        "already holds a run; continue it with --resume {} or choose another --out",
+                        run_dir.display()
+                    ),
+                ));
+            }
+            std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
+            ipp_atomic::remove_stale(run_dir)?;
+            let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
+            ipp_atomic::write(&folder.config(), &text)?;
+            let agent = Dqn::new(plan.net.clone(), plan.dqn.clone(), plan.device.clone());
+            let s = Session {
+                plan,
+                folder,
+                agent,
+                best: f64::INFINITY,
+            };
+            Ok((s, "started".into(), None, Some(fields)))
+        }
+        Start::Resume { run_dir } => {
+            let folder = RunFolder::new(run_dir);
+            let plan = read_plan(&folder.config())?;
+            ipp_atomic::remove_stale(run_dir)?;
+            let (agent, r) = Dqn::resume(run_dir, plan.device.clone()).map_err(as_input)?;
+            if agent.net_config() != &plan.net || agent.config() != &*plan.dqn {
+                return Err(ExperimentError::input(
+                    &folder.config(),
+                    format!(
+                        "the config no longer matches the checkpoint's settings ({})",
+                        r.checkpoint.join("state.json").display()
+                    ),
+                ));
+            }
+            let state: RunState = if r.extra.is_null() {
+                RunState::default()
+            } else {
+                serde_json::from_value(r.extra.clone()).map_err(|e| {
+                    ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
+                })?
+            };
+            let mut s = Session {
+                plan,
+                folder,
+                agent,
+                best: state.best.map_or(f64::INFINITY, |b| b.final_rmse),
+            };
+            let exporting = until.is_some_and(|u| u <= s.agent.timesteps());
+            let best_note = restore_best(&mut s, &r.checkpoint)?;
+            let note = format!(
+                "resumed from {} at {} steps; replay buffer {}{}",
+                r.checkpoint.display(),
+                s.agent.timesteps(),
+                if r.replay_restored {
+                    format!("restored ({} transitions)", s.agent.replay().len())
+                } else {
+                    "not saved: continuing with an EMPTY buffer (not bit-identical to an uninterrupted run)".into()
+                },
+                if exporting {
+                    String::new()
+                } else {
+                    format!("; {best_note}")
+                }
+            );
+            Ok((s, note, Some(r.checkpoint), None))
+        }
+    }
+}
+
+/// On resume: the run folder's best model becomes the checkpoint's copy;
+/// with none there, one written after the checkpoint is removed. Returns
+/// what to say in the log.
+fn restore_best(s: &mut Session, checkpoint: &Path) -> Result<String> {
+    if RunFolder::new(checkpoint).copy_best(s.folder.dir())? {
+        if !s.best.is_finite() {
+            // A checkpoint from before the best RMSE was kept in its
+            // state: the validation row of the best model's steps.
+            let card = ModelCard::read(&s.folder.file(&format!("{BEST}.json")))?;
+            s.best = s
+                .folder
+                .read_rows::<ValidationRow>("validation.csv")?
+                .iter()
+                .find(|r| r.timesteps == card.timesteps)
+                .map_or(f64::INFINITY, |r| r.mean_final_rmse);
+        }
+        return Ok(format!("{BEST}.bpk restored from the checkpoint"));
+    }
+    s.best = f64::INFINITY;
+    let card = s.folder.file(&format!("{BEST}.json"));
+    if card.is_file() && ModelCard::read(&card)?.timesteps > s.agent.timesteps() {
+        s.folder.remove_best()?;
+        return Ok(format!(
+            "{BEST}.bpk was written after the checkpoint: removed"
+        ));
+    }
+    Ok(format!("no {BEST}.bpk in the checkpoint"))
+}
+
+/// Runs a training session (see the module docs for the run folder):
+/// trains to `total_timesteps`, or stops after the episode that reaches
+/// `until` (with a checkpoint and the weights so far); a resume with
+/// `until` at or below its checkpoint only exports the checkpoint's
+/// weights.
+pub fn train(start: &Start, until: Option<u64>, obs: &mut dyn TrainObserver) -> Result<Outcome> {
+    let (mut s, note, checkpoint, fields) = open(start, until)?;
+    let mut events = s.folder.append("train.log")?;
+    if let (Some(u), Some(ckpt)) = (until, &checkpoint)
+        && u <= s.agent.timesteps()
+    {
+        // Nothing to train: the checkpoint's weights, with the logs cut to
+        // the checkpoint as a resume would.
+        s.cut_logs()?;
+        plot_learning_curve(s.folder.dir())?;
+        s.write_model("model")?;
+        events.line(&format!(
+            "[unix {}] exported model.bpk at {} steps (--until {u})",
+            unix_now(),
+            s.agent.timesteps()
+        ))?;
+        return Ok(Outcome::Exported {
+            checkpoint: ckpt.clone(),
+            timesteps: s.agent.timesteps(),
+        });
+    }
+    let (ds, train_ids, val_ids) = match fields {
+        Some(f) => f,
+        None => load_fields(&s.plan)?,
+    };
+    let cfg = s.plan.config.clone();
+    let env_cfg = IppEnvConfig {
+        episode: cfg.episode(),
+        actions: cfg.actions.clone(),
+        reward: cfg.reward,
+    };
+    let field = |k: usize| ds.field(k).unwrap_or_default();
+    let mut env = IppEnv::new(
+        train_ids.iter().map(|&k| field(k)).collect(),
+        ds.nx(),
+        ds.ny(),
+        env_cfg.clone(),
+    )?;
+    let mut validation = Validation::new(&ds, &val_ids, cfg.validation_runs, &env_cfg)?;
+    s.cut_logs()?;
+    s.folder.write_rows(
+        "validation_baselines.csv",
+        &validation.baselines(&ds, &env_cfg)?,
+    )?;
+    let mut train_log = s.folder.append("train.csv")?;
+    let mut val_log = s.folder.append("validation.csv")?;
+    let t0 = Instant::now();
+    let event = |log: &mut Appender, msg: &str| {
+        log.line(&format!(
+            "[unix {}, +{:.0} s] {msg}",
+            unix_now(),
+            t0.elapsed().as_secs_f64()
+        ))
+    };
+    event(
+        &mut events,
+        &format!(
+            "{note}; {} train fields, {} validation fields {:?}; backend {}, {} rayon threads",
+            train_ids.len(),
+            val_ids.len(),
+            val_ids,
+            cfg.backend,
+            rayon_threads()
+        ),
+    )?;
+    let resumed = checkpoint.is_some().then_some(note.as_str());
+    obs.begin(s.agent.timesteps(), cfg.dqn.total_timesteps, resumed);
+    let start_steps = s.agent.timesteps();
+    let mut last_val = None;
+    while !s.agent.finished() {
+        let before = s.agent.timesteps();
+        let log = s.agent.train_episode(&mut env)?;
+        let (final_rmse, final_distance) = env
+            .last_step()
+            .map_or((f64::NAN, f64::NAN), |i| (i.rmse[i.action], i.distance));
+        let row = TrainRow {
+            episode: log.episode,
+            timesteps: log.timesteps,
+            reward: log.reward,
+            final_rmse,
+            final_distance,
+            epsilon: log.epsilon,
+            loss: log.loss,
+        };
+        train_log.row(&row)?;
+        let now = s.agent.timesteps();
+        let secs = t0.elapsed().as_secs_f64().max(1e-9);
+        obs.episode(&Progress {
+            row,
+            steps_per_s: (now - start_steps) as f64 / secs,
+        });
+        let finished = s.agent.finished();
+        let crossed = |every: u64| before / every != now / every || finished;
+        if crossed(cfg.validate_every) {
+            let v = validation.run(&s.agent)?;
+            val_log.row(&v)?;
+            last_val = Some(v);
+            event(
+                &mut events,
+                &format!(
+                    "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
+                    v.mean_reward, v.mean_final_rmse, v.mean_final_distance
+                ),
+            )?;
+            if v.mean_final_rmse < s.best {
+                s.best = v.mean_final_rmse;
+                s.write_model(BEST)?;
+                event(
+                    &mut events,
+                    &format!("best validation so far: {BEST}.bpk holds the weights of {now} steps"),
+                )?;
+            }
+        }
+        let stop = until.is_some_and(|u| now >= u) && !finished;
+        if crossed(cfg.checkpoint_every) || stop {
+            let dir = s.checkpoint()?;
+            plot_learning_curve(s.folder.dir())?;
+            event(
+                &mut events,
+                &format!(
+                    "checkpoint {} ({} steps, {} gradient steps{})",
+                    dir.display(),
+                    now,
+                    s.agent.gradient_steps(),
+                    if cfg.save_replay {
+                        ", replay saved"
+                    } else {
+                        ", replay not saved"
+                    }
+                ),
+            )?;
+        }
+        if stop {
+            s.write_model("model")?;
+            event(
+                &mut events,
+                &format!("stopped at {now} steps (--until); model.bpk holds these weights"),
+            )?;
+            return Ok(Outcome::Stopped {
+                timesteps: now,
+                episodes: s.agent.episodes(),
+            });
+        }
+    }
+    s.write_model("model")?;
+    plot_learning_curve(s.folder.dir())?;
+    event(
+        &mut events,
+        &format!("finished at {} steps", s.agent.timesteps()),
+    )?;
+    Ok(Outcome::Finished {
+        timesteps: s.agent.timesteps(),
+        episodes: s.agent.episodes(),
+        gradient_steps: s.agent.gradient_steps(),
+        seconds: t0.elapsed().as_secs_f64(),
+        last_validation: last_val,
+    })
+}
+
+fn rayon_threads() -> usize {
+    rayon::current_num_threads()
+}
+
+/// Draws `run_dir/learning_curve.png` from the run's CSVs (rolling mean
+/// over 100 episodes); returns its path.
+pub fn plot_learning_curve(run_dir: &Path) -> Result<PathBuf> {
+    let folder = RunFolder::new(run_dir);
+    let episodes: Vec<(f64, f64, f64)> = folder
+        .read_rows::<TrainRow>("train.csv")?
+        .iter()
+        .filter(|r| r.reward.is_finite() && r.final_rmse.is_finite())
+        .map(|r| (r.timesteps as f64, r.reward, r.final_rmse))
+        .collect();
+    let validation: Vec<(f64, f64)> = folder
+        .read_rows::<ValidationRow>("validation.csv")?
+        .iter()
+        .filter(|r| r.mean_final_rmse.is_finite())
+        .map(|r| (r.timesteps as f64, r.mean_final_rmse))
+        .collect();
+    let name = run_dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let refs: Vec<(String, f64)> = folder
+        .read_rows::<super::folder::BaselineRow>("validation_baselines.csv")
+        .unwrap_or_default()
+        .into_iter()
+        .map(|r| {
+            (
+                format!("{} on the validation fields", r.planner),
+                r.mean_final_rmse,
+            )
+        })
+        .collect();
+    let out = folder.file("learning_curve.png");
+    ipp_eval::plots::learning_curve(
+        &out,
+        &format!("{name}: learning curve ({} episodes)", episodes.len()),
+        &episodes,
+        &validation,
+        &refs,
+        100,
+    )?;
+    Ok(out)
+}
+
+impl CheckReport {
+    /// The one line `ipp train --check` prints.
+    pub fn line(&self) -> String {
+        format!(
+            "{}: ok (actions {:?}, {} train fields, {} validation fields, {} steps)",
+            self.plan.path.display(),
+            self.plan.config.actions,
+            self.train_fields,
+            self.validation_fields,
+            self.plan.config.dqn.total_timesteps
+        )
+    }
+}

@@ -1,0 +1,223 @@
+//! `ipp dataset build | show | synth`.
+
+use std::path::Path;
+
+use crate::common::{ipp, root, tmpdir};
+
+fn read_npy_f64(path: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    bytes[10 + header_len..]
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+/// The shipped Intel Lab fields are what the builder makes: two rebuilds
+/// are byte-identical, and both agree with the committed files to 1e-12.
+#[test]
+fn dataset_build_is_reproducible_and_matches_the_shipped_fields() {
+    let dir = tmpdir("build");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    for out in [&a, &b] {
+        let r = ipp(&[
+            "dataset",
+            "build",
+            "--config",
+            "configs/dataset/intel-lab.toml",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    for f in ["temperature.npy", "humidity.npy", "meta.json"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between rebuilds"
+        );
+    }
+    for f in ["temperature.npy", "humidity.npy"] {
+        let built = read_npy_f64(&a.join(f));
+        let shipped = read_npy_f64(&root().join("datasets/intel-lab").join(f));
+        assert_eq!(built.len(), 240 * 32 * 32);
+        let d = built
+            .iter()
+            .zip(&shipped)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            d <= 1e-12,
+            "{f}: rebuilt differs from the shipped file by {d}"
+        );
+    }
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["train"].as_array().unwrap().len(), 120);
+    assert_eq!(
+        meta["blocked_split"]["train"].as_array().unwrap().len(),
+        120
+    );
+    assert_eq!(meta["mapping"]["inferred"], true);
+    assert_eq!(meta["sensors"].as_array().unwrap().len(), 50);
+}
+
+#[test]
+fn dataset_show_prints_stats_and_draws_a_png() {
+    let tmp = tmpdir("show");
+    let png = tmp.join("f.png");
+    let r = ipp(&[
+        "dataset",
+        "show",
+        "--instance",
+        "7",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        out.contains("temperature: min") && out.contains("humidity: min"),
+        "{out}"
+    );
+    assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    let r = ipp(&["dataset", "show", "--instance", "240"]);
+    assert_eq!(r.status.code(), Some(2));
+}
+
+#[test]
+fn dataset_synth_and_raw_log_builds() {
+    let dir = tmpdir("synth");
+    let out = dir.join("synth");
+    let r = ipp(&[
+        "dataset",
+        "synth",
+        "--config",
+        "configs/dataset/synth.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(read_npy_f64(&out.join("temperature.npy")).len(), 240 * 1024);
+    // A raw log in the Intel Lab format, with dirt.
+    std::fs::write(
+        dir.join("locs.txt"),
+        "1 0.5 1\n2 10.5 1\n3 0.5 11\n4 10.5 11\n5 5 6\n",
+    )
+    .unwrap();
+    let mut log = String::new();
+    for w in 0..6 {
+        for mote in 1..=4 {
+            let t = 20.0 + mote as f64 * 0.7 + w as f64 * 0.3;
+            log += &format!(
+                "2004-03-01 {:02}:{:02}:10.5 {w} {mote} {t} 40.0 97.5 2.6\n",
+                w / 2,
+                (w % 2) * 30 + 5
+            );
+        }
+    }
+    log += "2004-03-01 00:06:00 1 5\n2004-03-01 00:07:00 1 77 20.0 40.0 1 2\n2004-03-01 00:08:00 1 2 130.0 40.0 1 2\n";
+    std::fs::write(dir.join("data.txt"), log).unwrap();
+    let cfg = dir.join("raw.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "[source]\nkind = \"raw\"\nlog = \"{}\"\nmote_locations = \"{}\"\n[grid]\nnx = 8\nny = 8\n[split]\nseed = 1\nn_train = 3\n",
+            dir.join("data.txt").display(),
+            dir.join("locs.txt").display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("raw");
+    let r = ipp(&[
+        "dataset",
+        "build",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    assert_eq!(meta["n_instances"], 6);
+    assert_eq!(
+        meta["mapping"]["kept_motes"],
+        serde_json::json!([1, 2, 3, 4])
+    );
+    assert_eq!(meta["mapping"]["skipped_lines"], 3);
+}
+
+/// Bad configs exit 2 with one line naming the file (and line); the output
+/// folder is not created.
+#[test]
+fn bad_dataset_configs_exit_2() {
+    let dir = tmpdir("badcfg");
+    let good = std::fs::read_to_string(root().join("configs/dataset/intel-lab.toml")).unwrap();
+    let cases = [
+        (
+            "unknown_key",
+            good.replace("[grid]", "[grid]\ncolour = 3"),
+            "unknown field `colour`",
+        ),
+        (
+            "bad_kind",
+            good.replace("kind = \"processed\"", "kind = \"cooked\""),
+            "unknown variant",
+        ),
+        (
+            "bad_mote",
+            good.replace("[16, 17, 21, 44]", "[16, 17, 21, 99]"),
+            "dropped mote 99",
+        ),
+        (
+            "wrong_rows",
+            good.replace("[16, 17, 21, 44]", "[16, 17, 21]"),
+            "50 data rows",
+        ),
+        (
+            "missing_dir",
+            good.replace("dir = \"datasets/intel-lab/raw\"", "dir = \"nowhere\""),
+            "nowhere",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let cfg = dir.join(format!("{name}.toml"));
+        std::fs::write(&cfg, text).unwrap();
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "dataset",
+            "build",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(needle), "{name}: expected {needle:?} in {err}");
+        assert!(!out.exists(), "{name}: output created");
+    }
+    let synth = std::fs::read_to_string(root().join("configs/dataset/synth.toml")).unwrap();
+    let cfg = dir.join("synth_linear.toml");
+    std::fs::write(
+        &cfg,
+        synth.replace("model = \"spherical\"", "model = \"linear\""),
+    )
+    .unwrap();
+    let r = ipp(&[
+        "dataset",
+        "synth",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dir.join("s").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        r.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+}

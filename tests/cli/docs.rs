@@ -1,0 +1,128 @@
+//! The docs stay true to the code: the code map's dependency table, and
+//! the README's two commands sharing one build.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::process::Command;
+
+use crate::common::{read, root};
+
+/// `docs/architecture.md`'s table: crate -> the names in its "may depend
+/// on" column (notes in parentheses dropped).
+fn documented() -> BTreeMap<String, BTreeSet<String>> {
+    let text = read(&root().join("docs/architecture.md"));
+    let mut out = BTreeMap::new();
+    for line in text.lines().filter(|l| l.starts_with("| `ipp-")) {
+        let cols: Vec<&str> = line.split('|').map(str::trim).collect();
+        let name = cols[1].split('`').nth(1).unwrap().to_string();
+        let mut deps = String::new();
+        let mut depth = 0;
+        for c in cols[3].chars() {
+            match c {
+                '(' => depth += 1,
+                ')' => depth -= 1,
+                _ if depth == 0 => deps.push(c),
+                _ => {}
+            }
+        }
+        let set = deps
+            .split(',')
+            .map(|d| d.trim().trim_matches('`').to_string())
+            .filter(|d| !d.is_empty())
+            .collect();
+        out.insert(name, set);
+    }
+    out
+}
+
+/// Each workspace crate's `[dependencies]` (normal dependencies, optional
+/// ones included), from its Cargo.toml.
+fn declared() -> BTreeMap<String, BTreeSet<String>> {
+    let ws: toml::Table = toml::from_str(&read(&root().join("Cargo.toml"))).unwrap();
+    let members = ws["workspace"]["members"].as_array().unwrap();
+    let mut out = BTreeMap::new();
+    for m in members {
+        let dir = root().join(m.as_str().unwrap());
+        let t: toml::Table = toml::from_str(&read(&dir.join("Cargo.toml"))).unwrap();
+        let name = t["package"]["name"].as_str().unwrap().to_string();
+        let deps = t
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .map(|d| d.keys().cloned().collect())
+            .unwrap_or_default();
+        out.insert(name, deps);
+    }
+    out
+}
+
+#[test]
+fn the_code_map_lists_every_crate_with_its_dependencies() {
+    let (doc, code) = (documented(), declared());
+    assert_eq!(
+        doc.keys().collect::<Vec<_>>(),
+        code.keys().collect::<Vec<_>>(),
+        "crates in docs/architecture.md's table vs the workspace members"
+    );
+    for (name, deps) in &code {
+        assert_eq!(
+            &doc[name], deps,
+            "{name}: docs/architecture.md's \"may depend on\" vs its Cargo.toml [dependencies]"
+        );
+    }
+}
+
+/// `cargo tree`'s packages with their features, one line each, for the
+/// README's run command (the runner, no dev-dependencies) or its test
+/// command (the workspace with dev-dependencies).
+fn features(test_build: bool) -> BTreeMap<String, BTreeSet<String>> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(root())
+        .args(["tree", "--offline", "--prefix", "none", "-f", "{p} [{f}]"]);
+    if test_build {
+        cmd.args(["--workspace", "-e", "normal,build,dev"]);
+    } else {
+        cmd.args(["-p", "ipp-runner", "-e", "normal,build"]);
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut map: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let line = line.trim_end_matches(" (*)");
+        let Some((pkg, feats)) = line.split_once(" [") else {
+            continue;
+        };
+        // Registry packages only: the workspace's own crates are rebuilt
+        // for tests anyway.
+        if pkg.contains(" (/") {
+            continue;
+        }
+        map.entry(pkg.to_string())
+            .or_default()
+            .insert(feats.trim_end_matches(']').to_string());
+    }
+    map
+}
+
+/// The README's two commands share their build: every registry package
+/// the run command builds, the test command builds with the same
+/// features, so after the first only the workspace's crates and the
+/// test-only dependencies compile (`crates/workspace-hack` turns on what
+/// the dev-dependencies would add).
+#[test]
+fn the_run_and_test_commands_build_dependencies_with_the_same_features() {
+    let (run, test) = (features(false), features(true));
+    let differ: Vec<String> = run
+        .iter()
+        .filter(|(pkg, f)| test.get(*pkg) != Some(f))
+        .map(|(pkg, f)| format!("{pkg}: run {f:?}, test {:?}", test.get(pkg)))
+        .collect();
+    assert!(
+        differ.is_empty(),
+        "add these features to crates/workspace-hack:\n{}",
+        differ.join("\n")
+    );
+}

@@ -1,0 +1,149 @@
+//! `ipp eval`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use crate::common::{ipp, root, tmpdir};
+
+fn small_eval_config(dir: &Path, name: &str, methods: &str) -> PathBuf {
+    let cfg = dir.join(format!("{name}.toml"));
+    let text = format!(
+        "dataset = \"{}\"\nfields = \"test\"\nlimit = 6\nruns = 2\nseed = 5\n{methods}",
+        root().join("datasets/intel-lab").display()
+    );
+    std::fs::write(&cfg, text).unwrap();
+    cfg
+}
+
+const METHODS: &str = "[[method]]\nname = \"GS\"\nkind = \"gs\"\n[[method]]\nname = \"LS-1\"\nkind = \"ls\"\nr = 1\n[[method]]\nname = \"GS-TSP\"\nkind = \"gs-tsp\"\n[[method]]\nname = \"Rand\"\nkind = \"rand\"\n";
+
+/// Same config and seed: byte-identical outputs with 1 and 2 threads; and
+/// adding a method never changes another method's rows.
+#[test]
+fn eval_is_deterministic_across_threads_and_methods() {
+    let dir = tmpdir("eval");
+    let cfg = small_eval_config(&dir, "small", METHODS);
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.join(format!("out{threads}"));
+        let r = Command::new(env!("CARGO_BIN_EXE_ipp"))
+            .current_dir(root())
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "eval",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        outs.push(out);
+    }
+    for f in [
+        "steps.csv",
+        "summary.csv",
+        "summary.md",
+        "curves.csv",
+        "ls_wins.csv",
+        "gstsp.csv",
+        "fig2_paths.png",
+        "fig3_curves.png",
+        "fig3_final.png",
+        "fig4a_tradeoff.png",
+    ] {
+        let a = std::fs::read(outs[0].join(f)).unwrap();
+        assert!(!a.is_empty(), "{f} empty");
+        assert_eq!(
+            a,
+            std::fs::read(outs[1].join(f)).unwrap(),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    let steps = std::fs::read_to_string(outs[0].join("steps.csv")).unwrap();
+    assert_eq!(steps.lines().count(), 1 + 4 * 6 * 2 * 15);
+    // LS-1 alone gives the same LS-1 rows.
+    let only = small_eval_config(
+        &dir,
+        "only",
+        "references = [\"LS-1\"]\n[[method]]\nname = \"LS-1\"\nkind = \"ls\"\nr = 1\n",
+    );
+    let out = dir.join("only");
+    let r = ipp(&[
+        "eval",
+        "--config",
+        only.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let ls = |t: &str| {
+        t.lines()
+            .filter(|l| l.starts_with("LS-1,"))
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        ls(&steps),
+        ls(&std::fs::read_to_string(out.join("steps.csv")).unwrap())
+    );
+    // The summary has the reference columns.
+    let summary = std::fs::read_to_string(outs[0].join("summary.csv")).unwrap();
+    assert!(summary.starts_with("method,fields,runs,rmse_mean,rmse_std,distance_mean,distance_std,p_rmse_vs_GS,p_distance_vs_GS"));
+}
+
+#[test]
+fn bad_eval_configs_exit_2() {
+    let dir = tmpdir("evalbad");
+    let cases = [
+        (
+            "unknown",
+            format!("colour = 1\n{METHODS}"),
+            "unknown field `colour`",
+        ),
+        (
+            "kind",
+            "[[method]]\nname = \"X\"\nkind = \"magic\"\n".to_string(),
+            "unknown variant `magic`",
+        ),
+        (
+            "ref",
+            format!("references = [\"Nope\"]\n{METHODS}"),
+            "no method named \"Nope\"",
+        ),
+        (
+            "r",
+            "[[method]]\nname = \"GS\"\nkind = \"gs\"\nr = 2\n".to_string(),
+            "unknown field `r`",
+        ),
+        (
+            // A key of another kind is refused, never ignored.
+            "cf-solver",
+            "[[method]]\nname = \"CF\"\nkind = \"cf\"\npolicy = \"X\"\nsolver = \"exact\"\n"
+                .to_string(),
+            "unknown field `solver`",
+        ),
+        (
+            "solver",
+            "[[method]]\nname = \"T\"\nkind = \"gs-tsp\"\nsolver = \"fast\"\n".to_string(),
+            "unknown variant `fast`",
+        ),
+    ];
+    for (name, methods, needle) in cases {
+        let cfg = small_eval_config(&dir, name, &methods);
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(needle), "{name}: expected {needle:?} in {err}");
+        assert!(!out.exists(), "{name}");
+    }
+}

@@ -1,0 +1,189 @@
+//! `ipp krige` and `ipp bench krige`.
+
+use std::path::Path;
+use std::process::Output;
+
+use crate::common::{ipp, root, tmpdir};
+
+fn krige(input: &Path, output: &Path) -> Output {
+    ipp(&[
+        "krige",
+        "--input",
+        input.to_str().unwrap(),
+        "--output",
+        output.to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn krige_reproduces_the_pykrige_fixture_it_ships() {
+    let input = root().join("datasets/examples/episode15.json");
+    let tmp = tmpdir("ok");
+    let out = tmp.join("out.json");
+    let r = krige(&input, &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let want: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            root().join("crates/geostat/tests/fixtures/pykrige/07_episode15.output.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(got["variogram_source"], "fitted");
+    assert_eq!(got["grid"]["nx"], 32);
+    for key in ["mean", "variance"] {
+        let g = got[key].as_array().unwrap();
+        let w = want[key].as_array().unwrap();
+        assert_eq!(g.len(), 1024);
+        let d = g
+            .iter()
+            .zip(w)
+            .map(|(a, b)| (a.as_f64().unwrap() - b.as_f64().unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-6, "{key} differs by {d}");
+    }
+    for key in ["lags", "semivariance"] {
+        assert_eq!(
+            got[key].as_array().unwrap().len(),
+            want[key].as_array().unwrap().len()
+        );
+    }
+}
+
+#[test]
+fn krige_given_variogram_and_grid() {
+    let dir = tmpdir("given");
+    let input = dir.join("in.json");
+    std::fs::write(
+        &input,
+        r#"{"xs":[1,5,9],"ys":[2,8,3],"zs":[20.0,21.0,19.5],"model":"linear",
+            "variogram":{"slope":0.1,"nugget":0.0},"grid":{"nx":4,"ny":3}}"#,
+    )
+    .unwrap();
+    let out = dir.join("out.json");
+    let r = krige(&input, &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(got["variogram_source"], "given");
+    assert_eq!(got["variogram"]["slope"], 0.1);
+    assert_eq!(got["mean"].as_array().unwrap().len(), 12);
+}
+
+/// Every bad input exits with status 2 and one line naming the file and the
+/// field; the output file is never created.
+#[test]
+fn bad_inputs_exit_2_with_one_line() {
+    let dir = tmpdir("bad");
+    let cases: &[(&str, &str, &str)] = &[
+        ("malformed", r#"{"xs": [1, 2"#, "malformed JSON"),
+        (
+            "not_number",
+            r#"{"xs":[1,"a",3],"ys":[1,2,3],"zs":[1,2,3]}"#,
+            "xs[1]",
+        ),
+        (
+            "mismatch",
+            r#"{"xs":[1,2,3],"ys":[1,2],"zs":[1,2,3]}"#,
+            "lengths differ",
+        ),
+        ("missing", r#"{"xs":[1,2,3],"ys":[1,2,3]}"#, "zs"),
+        (
+            "huge_number",
+            r#"{"xs":[1,2,1e999],"ys":[1,2,3],"zs":[1,2,3]}"#,
+            "malformed JSON",
+        ),
+        (
+            "unknown_model",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"cubic"}"#,
+            "model",
+        ),
+        (
+            "bad_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":-1,"range":3,"nugget":0}}"#,
+            "psill",
+        ),
+        (
+            "wrong_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"model":"linear","variogram":{"psill":1,"nugget":0}}"#,
+            "variogram.psill",
+        ),
+        (
+            "missing_param",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":1,"nugget":0}}"#,
+            "variogram.range",
+        ),
+        (
+            "huge_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":100000,"ny":100000}}"#,
+            "above the limit",
+        ),
+        (
+            "overflow_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":18446744073709551615,"ny":3}}"#,
+            "grid",
+        ),
+        (
+            "zero_grid",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"grid":{"nx":0,"ny":3}}"#,
+            "grid.nx",
+        ),
+        (
+            "duplicate",
+            r#"{"xs":[1,1,3],"ys":[2,2,3],"zs":[1,2,3]}"#,
+            "share the location",
+        ),
+        (
+            "too_few",
+            r#"{"xs":[1],"ys":[2],"zs":[1]}"#,
+            "too few points",
+        ),
+        (
+            "unknown_key",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"extra":1}"#,
+            "unknown field `extra`",
+        ),
+        ("not_object", r#"[1,2,3]"#, "expected a JSON object"),
+    ];
+    for (name, text, needle) in cases {
+        let input = dir.join(format!("{name}.json"));
+        std::fs::write(&input, text).unwrap();
+        let out = dir.join(format!("{name}.out.json"));
+        let r = krige(&input, &out);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(input.to_str().unwrap()), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: expected {needle:?} in {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(!out.exists(), "{name}: output written");
+    }
+    // A missing input file.
+    let r = krige(&dir.join("nope.json"), &dir.join("nope.out.json"));
+    assert_eq!(r.status.code(), Some(2));
+}
+
+#[test]
+fn constant_values_give_a_constant_map() {
+    let dir = tmpdir("const");
+    let input = dir.join("in.json");
+    std::fs::write(&input, r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[20,20,20]}"#).unwrap();
+    let out = dir.join("out.json");
+    assert!(krige(&input, &out).status.success());
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert!(got["mean"].as_array().unwrap().iter().all(|v| v == 20.0));
+    assert!(got["variance"].as_array().unwrap().iter().all(|v| v == 0.0));
+}
+
+#[test]
+fn bench_prints_json_last_line() {
+    let r = ipp(&["bench", "krige", "--points", "5", "--reps", "3"]);
+    assert!(r.status.success());
+    let text = String::from_utf8_lossy(&r.stdout);
+    let last: serde_json::Value =
+        serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
+    assert_eq!(last["points"], 5);
+    assert!(last["median_us"].as_f64().unwrap() > 0.0);
+    let r = ipp(&["bench", "krige", "--points", "1", "--reps", "3"]);
+    assert_eq!(r.status.code(), Some(2));
+}
