@@ -119,12 +119,22 @@ fn file_entry(path: &Path) -> Result<serde_json::Value> {
     }))
 }
 
-/// `ipp dataset build`: the Intel Lab fields of the config at `config`
-/// into the dataset folder `out`; returns the line to print.
-pub fn build(config: &Path, out: &Path) -> Result<String> {
-    let cfg: IntelConfig = crate::read_toml(config)?;
-    let src = &cfg.source;
-    let locations = intel::read_mote_locations(&src.mote_locations).map_err(input)?;
+/// What a source gives: the snapshots, the row-to-mote mapping (for
+/// `meta.json`), the sensors' positions and the files read (with their
+/// checksums).
+struct Source {
+    snapshots: intel::Snapshots,
+    mapping: serde_json::Value,
+    positions: Vec<[f64; 2]>,
+    files: Vec<serde_json::Value>,
+}
+
+/// Reads the config's `[source]`.
+fn read_source(
+    src: &SourceConfig,
+    config: &Path,
+    locations: &std::collections::BTreeMap<u32, [f64; 2]>,
+) -> Result<Source> {
     let missing = |key: &str| {
         ExperimentError::Input(format!(
             "{}: [source] {key} is required for kind = {:?}",
@@ -132,7 +142,7 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
             src.kind
         ))
     };
-    let (snapshots, mapping_json, positions, mut files) = match src.kind {
+    Ok(match src.kind {
         SourceKind::Processed => {
             if src.log.is_some() || src.min_coverage.is_some() {
                 return Err(ExperimentError::Input(format!(
@@ -148,7 +158,7 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
                 .clone()
                 .unwrap_or(intel::DEFAULT_DROPPED.to_vec());
             let mapping = Mapping::in_id_order(
-                &locations,
+                locations,
                 &src.mote_locations,
                 &dropped,
                 rows,
@@ -167,7 +177,12 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
                 .iter()
                 .map(|p| file_entry(p))
                 .collect::<Result<Vec<_>>>()?;
-            (snaps, m, mapping.positions, entries)
+            Source {
+                snapshots: snaps,
+                mapping: m,
+                positions: mapping.positions,
+                files: entries,
+            }
         }
         SourceKind::Raw => {
             if src.dir.is_some() {
@@ -179,7 +194,7 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
             let log = src.log.as_ref().ok_or_else(|| missing("log"))?;
             let dropped = src.dropped_motes.clone().unwrap_or_default();
             let raw =
-                intel::read_raw_log(log, &locations, &dropped, src.min_coverage.unwrap_or(0.5))
+                intel::read_raw_log(log, locations, &dropped, src.min_coverage.unwrap_or(0.5))
                     .map_err(input)?;
             let m = json!({
                 "rows": "data row i is the i-th kept mote id in ascending order",
@@ -191,9 +206,28 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
                 "windows_kept": raw.snapshots.labels.len(),
             });
             let positions = raw.kept_motes.iter().map(|id| locations[id]).collect();
-            (raw.snapshots, m, positions, vec![file_entry(log)?])
+            Source {
+                snapshots: raw.snapshots,
+                mapping: m,
+                positions,
+                files: vec![file_entry(log)?],
+            }
         }
-    };
+    })
+}
+
+/// `ipp dataset build`: the Intel Lab fields of the config at `config`
+/// into the dataset folder `out`; returns the line to print.
+pub fn build(config: &Path, out: &Path) -> Result<String> {
+    let cfg: IntelConfig = crate::read_toml(config)?;
+    let src = &cfg.source;
+    let locations = intel::read_mote_locations(&src.mote_locations).map_err(input)?;
+    let Source {
+        snapshots,
+        mapping: mapping_json,
+        positions,
+        mut files,
+    } = read_source(src, config, &locations)?;
     files.push(file_entry(&src.mote_locations)?);
     // The grid spans every mote of the location file, so it does not move
     // with the drop set (1.29 m x 0.97 m cells for the lab's 54 motes).

@@ -70,6 +70,78 @@ fn grid_size(path: &Path, v: &Value, key: &str) -> Result<usize> {
         })
 }
 
+/// The `variogram` field: the model's parameters, or a fit when absent.
+fn variogram_spec(
+    input: &Path,
+    obj: &Map<String, Value>,
+    kind: ModelKind,
+) -> Result<VariogramSpec> {
+    Ok(match obj.get("variogram") {
+        None => FitOptions::new(kind).into(),
+        Some(Value::Object(v)) => {
+            let names: Vec<&str> = kind.params().iter().map(|p| p.name()).collect();
+            if let Some(k) = v.keys().find(|k| !names.contains(&k.as_str())) {
+                return Err(bad(
+                    input,
+                    format!(
+                        "field `variogram.{k}`: not a parameter of the {kind} model ({})",
+                        names.join(", ")
+                    ),
+                ));
+            }
+            let mut p = Vec::new();
+            for name in &names {
+                let x = v.get(*name).ok_or_else(|| {
+                    bad(
+                        input,
+                        format!(
+                            "field `variogram.{name}`: missing ({kind} takes {})",
+                            names.join(", ")
+                        ),
+                    )
+                })?;
+                p.push(x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
+                    bad(
+                        input,
+                        format!("field `variogram.{name}`: expected a finite number, got {x}"),
+                    )
+                })?);
+            }
+            kind.with_params(&p)
+                .map_err(|e| bad(input, format!("field `variogram`: {e}")))?
+                .into()
+        }
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `variogram`: expected an object, got {v}"),
+            ));
+        }
+    })
+}
+
+/// The `grid` field: `{"nx", "ny"}`, 32 x 32 when absent.
+fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
+    Ok(match obj.get("grid") {
+        None => (32, 32),
+        Some(g @ Value::Object(m)) => {
+            if let Some(k) = m.keys().find(|k| *k != "nx" && *k != "ny") {
+                return Err(bad(
+                    input,
+                    format!("field `grid.{k}`: unknown, expected nx and ny"),
+                ));
+            }
+            (grid_size(input, g, "nx")?, grid_size(input, g, "ny")?)
+        }
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `grid`: expected {{\"nx\", \"ny\"}}, got {v}"),
+            ));
+        }
+    })
+}
+
 /// `ipp krige`: krigs the samples in the JSON file `input` and writes the
 /// result to `output` (atomically). Every input error names `input` and
 /// the field.
@@ -113,66 +185,8 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
             ));
         }
     };
-    let spec: VariogramSpec = match obj.get("variogram") {
-        None => FitOptions::new(kind).into(),
-        Some(Value::Object(v)) => {
-            let names: Vec<&str> = kind.params().iter().map(|p| p.name()).collect();
-            if let Some(k) = v.keys().find(|k| !names.contains(&k.as_str())) {
-                return Err(bad(
-                    input,
-                    format!(
-                        "field `variogram.{k}`: not a parameter of the {kind} model ({})",
-                        names.join(", ")
-                    ),
-                ));
-            }
-            let mut p = Vec::new();
-            for name in &names {
-                let x = v.get(*name).ok_or_else(|| {
-                    bad(
-                        input,
-                        format!(
-                            "field `variogram.{name}`: missing ({kind} takes {})",
-                            names.join(", ")
-                        ),
-                    )
-                })?;
-                p.push(x.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
-                    bad(
-                        input,
-                        format!("field `variogram.{name}`: expected a finite number, got {x}"),
-                    )
-                })?);
-            }
-            kind.with_params(&p)
-                .map_err(|e| bad(input, format!("field `variogram`: {e}")))?
-                .into()
-        }
-        Some(v) => {
-            return Err(bad(
-                input,
-                format!("field `variogram`: expected an object, got {v}"),
-            ));
-        }
-    };
-    let (nx, ny) = match obj.get("grid") {
-        None => (32, 32),
-        Some(g @ Value::Object(m)) => {
-            if let Some(k) = m.keys().find(|k| *k != "nx" && *k != "ny") {
-                return Err(bad(
-                    input,
-                    format!("field `grid.{k}`: unknown, expected nx and ny"),
-                ));
-            }
-            (grid_size(input, g, "nx")?, grid_size(input, g, "ny")?)
-        }
-        Some(v) => {
-            return Err(bad(
-                input,
-                format!("field `grid`: expected {{\"nx\", \"ny\"}}, got {v}"),
-            ));
-        }
-    };
+    let spec = variogram_spec(input, obj, kind)?;
+    let (nx, ny) = grid_dims(input, obj)?;
     if nx.checked_mul(ny).is_none_or(|c| c > MAX_GRID_CELLS) {
         return Err(bad(
             input,

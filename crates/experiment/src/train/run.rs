@@ -358,77 +358,136 @@ fn restore_best(s: &mut Session, checkpoint: &Path) -> Result<String> {
 /// weights.
 pub fn train(start: &Start, until: Option<u64>, obs: &mut dyn TrainObserver) -> Result<Outcome> {
     let (mut s, note, checkpoint, fields) = open(start, until)?;
-    let mut events = s.folder.append("train.log")?;
     if let (Some(u), Some(ckpt)) = (until, &checkpoint)
         && u <= s.agent.timesteps()
     {
-        // Nothing to train: the checkpoint's weights, with the logs cut to
-        // the checkpoint as a resume would.
-        s.cut_logs()?;
-        plot_learning_curve(s.folder.dir())?;
-        s.write_model("model")?;
-        events.line(&format!(
-            "[unix {}] exported model.bpk at {} steps (--until {u})",
-            unix_now(),
-            s.agent.timesteps()
-        ))?;
-        return Ok(Outcome::Exported {
-            checkpoint: ckpt.clone(),
-            timesteps: s.agent.timesteps(),
-        });
+        return export(&s, u, ckpt);
     }
     let (ds, train_ids, val_ids) = match fields {
         Some(f) => f,
         None => load_fields(&s.plan)?,
     };
-    let cfg = s.plan.config.clone();
-    let env_cfg = IppEnvConfig {
-        episode: cfg.episode(),
-        actions: cfg.actions.clone(),
-        reward: cfg.reward,
-    };
-    let field = |k: usize| ds.field(k).unwrap_or_default();
-    let mut env = IppEnv::new(
-        train_ids.iter().map(|&k| field(k)).collect(),
-        ds.nx(),
-        ds.ny(),
-        env_cfg.clone(),
-    )?;
-    let mut validation = Validation::new(&ds, &val_ids, cfg.validation_runs, &env_cfg)?;
+    let mut run = Loop::new(&mut s, &ds, &train_ids, &val_ids)?;
+    run.event(&format!(
+        "{note}; {} train fields, {} validation fields {:?}; backend {}, {} rayon threads",
+        train_ids.len(),
+        val_ids.len(),
+        val_ids,
+        run.s.plan.config.backend,
+        rayon_threads()
+    ))?;
+    let resumed = checkpoint.is_some().then_some(note.as_str());
+    obs.begin(
+        run.s.agent.timesteps(),
+        run.s.plan.dqn.total_timesteps,
+        resumed,
+    );
+    while !run.s.agent.finished() {
+        if let Some(outcome) = run.episode(until, obs)? {
+            return Ok(outcome);
+        }
+    }
+    run.s.write_model("model")?;
+    plot_learning_curve(run.s.folder.dir())?;
+    run.event(&format!("finished at {} steps", run.s.agent.timesteps()))?;
+    Ok(Outcome::Finished {
+        timesteps: run.s.agent.timesteps(),
+        episodes: run.s.agent.episodes(),
+        gradient_steps: run.s.agent.gradient_steps(),
+        seconds: run.t0.elapsed().as_secs_f64(),
+        last_validation: run.last_validation,
+    })
+}
+
+/// `--until` at or below the resumed checkpoint: its weights, with the
+/// logs cut to the checkpoint as a resume would; no training.
+fn export(s: &Session, until: u64, checkpoint: &Path) -> Result<Outcome> {
     s.cut_logs()?;
-    s.folder.write_rows(
-        "validation_baselines.csv",
-        &validation.baselines(&ds, &env_cfg)?,
-    )?;
-    let mut train_log = s.folder.append("train.csv")?;
-    let mut val_log = s.folder.append("validation.csv")?;
-    let t0 = Instant::now();
-    let event = |log: &mut Appender, msg: &str| {
-        log.line(&format!(
+    plot_learning_curve(s.folder.dir())?;
+    s.write_model("model")?;
+    s.folder.append("train.log")?.line(&format!(
+        "[unix {}] exported model.bpk at {} steps (--until {until})",
+        unix_now(),
+        s.agent.timesteps()
+    ))?;
+    Ok(Outcome::Exported {
+        checkpoint: checkpoint.to_path_buf(),
+        timesteps: s.agent.timesteps(),
+    })
+}
+
+/// The training loop's state: the session, the environments and the logs.
+struct Loop<'a> {
+    s: &'a mut Session,
+    env: IppEnv<'a>,
+    validation: Validation<'a>,
+    train_log: Appender,
+    val_log: Appender,
+    events: Appender,
+    t0: Instant,
+    start_steps: u64,
+    last_validation: Option<ValidationRow>,
+}
+
+impl<'a> Loop<'a> {
+    /// The environments on `ds`'s train and validation fields; the logs
+    /// cut to the agent's steps; the validation baselines written.
+    fn new(
+        s: &'a mut Session,
+        ds: &'a Dataset,
+        train_ids: &[usize],
+        val_ids: &[usize],
+    ) -> Result<Self> {
+        let cfg = &s.plan.config;
+        let env_cfg = IppEnvConfig {
+            episode: cfg.episode(),
+            actions: cfg.actions.clone(),
+            reward: cfg.reward,
+        };
+        let fields = train_ids
+            .iter()
+            .map(|&k| ds.field(k).unwrap_or_default())
+            .collect();
+        let env = IppEnv::new(fields, ds.nx(), ds.ny(), env_cfg.clone())?;
+        let validation = Validation::new(ds, val_ids, cfg.validation_runs, &env_cfg)?;
+        s.cut_logs()?;
+        s.folder.write_rows(
+            "validation_baselines.csv",
+            &validation.baselines(ds, &env_cfg)?,
+        )?;
+        Ok(Loop {
+            train_log: s.folder.append("train.csv")?,
+            val_log: s.folder.append("validation.csv")?,
+            events: s.folder.append("train.log")?,
+            t0: Instant::now(),
+            start_steps: s.agent.timesteps(),
+            last_validation: None,
+            env,
+            validation,
+            s,
+        })
+    }
+
+    /// A line of `train.log`, with the wall-clock time.
+    fn event(&mut self, msg: &str) -> Result<()> {
+        self.events.line(&format!(
             "[unix {}, +{:.0} s] {msg}",
             unix_now(),
-            t0.elapsed().as_secs_f64()
+            self.t0.elapsed().as_secs_f64()
         ))
-    };
-    event(
-        &mut events,
-        &format!(
-            "{note}; {} train fields, {} validation fields {:?}; backend {}, {} rayon threads",
-            train_ids.len(),
-            val_ids.len(),
-            val_ids,
-            cfg.backend,
-            rayon_threads()
-        ),
-    )?;
-    let resumed = checkpoint.is_some().then_some(note.as_str());
-    obs.begin(s.agent.timesteps(), cfg.dqn.total_timesteps, resumed);
-    let start_steps = s.agent.timesteps();
-    let mut last_val = None;
-    while !s.agent.finished() {
-        let before = s.agent.timesteps();
-        let log = s.agent.train_episode(&mut env)?;
-        let (final_rmse, final_distance) = env
+    }
+
+    /// One training episode, then the validation and checkpoint it is due
+    /// for; `Some` when `until` stops the run here.
+    fn episode(
+        &mut self,
+        until: Option<u64>,
+        obs: &mut dyn TrainObserver,
+    ) -> Result<Option<Outcome>> {
+        let before = self.s.agent.timesteps();
+        let log = self.s.agent.train_episode(&mut self.env)?;
+        let (final_rmse, final_distance) = self
+            .env
             .last_step()
             .map_or((f64::NAN, f64::NAN), |i| (i.rmse[i.action], i.distance));
         let row = TrainRow {
@@ -440,79 +499,73 @@ pub fn train(start: &Start, until: Option<u64>, obs: &mut dyn TrainObserver) -> 
             epsilon: log.epsilon,
             loss: log.loss,
         };
-        train_log.row(&row)?;
-        let now = s.agent.timesteps();
-        let secs = t0.elapsed().as_secs_f64().max(1e-9);
+        self.train_log.row(&row)?;
+        let now = self.s.agent.timesteps();
+        let secs = self.t0.elapsed().as_secs_f64().max(1e-9);
         obs.episode(&Progress {
             row,
-            steps_per_s: (now - start_steps) as f64 / secs,
+            steps_per_s: (now - self.start_steps) as f64 / secs,
         });
-        let finished = s.agent.finished();
+        let finished = self.s.agent.finished();
         let crossed = |every: u64| before / every != now / every || finished;
-        if crossed(cfg.validate_every) {
-            let v = validation.run(&s.agent)?;
-            val_log.row(&v)?;
-            last_val = Some(v);
-            event(
-                &mut events,
-                &format!(
-                    "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
-                    v.mean_reward, v.mean_final_rmse, v.mean_final_distance
-                ),
-            )?;
-            if v.mean_final_rmse < s.best {
-                s.best = v.mean_final_rmse;
-                s.write_model(BEST)?;
-                event(
-                    &mut events,
-                    &format!("best validation so far: {BEST}.bpk holds the weights of {now} steps"),
-                )?;
-            }
+        let (validate_every, checkpoint_every) = (
+            self.s.plan.config.validate_every,
+            self.s.plan.config.checkpoint_every,
+        );
+        if crossed(validate_every) {
+            self.validate(now)?;
         }
         let stop = until.is_some_and(|u| now >= u) && !finished;
-        if crossed(cfg.checkpoint_every) || stop {
-            let dir = s.checkpoint()?;
-            plot_learning_curve(s.folder.dir())?;
-            event(
-                &mut events,
-                &format!(
-                    "checkpoint {} ({} steps, {} gradient steps{})",
-                    dir.display(),
-                    now,
-                    s.agent.gradient_steps(),
-                    if cfg.save_replay {
-                        ", replay saved"
-                    } else {
-                        ", replay not saved"
-                    }
-                ),
-            )?;
+        if crossed(checkpoint_every) || stop {
+            self.checkpoint(now)?;
         }
-        if stop {
-            s.write_model("model")?;
-            event(
-                &mut events,
-                &format!("stopped at {now} steps (--until); model.bpk holds these weights"),
-            )?;
-            return Ok(Outcome::Stopped {
-                timesteps: now,
-                episodes: s.agent.episodes(),
-            });
+        if !stop {
+            return Ok(None);
         }
+        self.s.write_model("model")?;
+        self.event(&format!(
+            "stopped at {now} steps (--until); model.bpk holds these weights"
+        ))?;
+        Ok(Some(Outcome::Stopped {
+            timesteps: now,
+            episodes: self.s.agent.episodes(),
+        }))
     }
-    s.write_model("model")?;
-    plot_learning_curve(s.folder.dir())?;
-    event(
-        &mut events,
-        &format!("finished at {} steps", s.agent.timesteps()),
-    )?;
-    Ok(Outcome::Finished {
-        timesteps: s.agent.timesteps(),
-        episodes: s.agent.episodes(),
-        gradient_steps: s.agent.gradient_steps(),
-        seconds: t0.elapsed().as_secs_f64(),
-        last_validation: last_val,
-    })
+
+    /// A validation: its row, and the best model when it is the best.
+    fn validate(&mut self, now: u64) -> Result<()> {
+        let v = self.validation.run(&self.s.agent)?;
+        self.val_log.row(&v)?;
+        self.last_validation = Some(v);
+        self.event(&format!(
+            "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
+            v.mean_reward, v.mean_final_rmse, v.mean_final_distance
+        ))?;
+        if v.mean_final_rmse < self.s.best {
+            self.s.best = v.mean_final_rmse;
+            self.s.write_model(BEST)?;
+            self.event(&format!(
+                "best validation so far: {BEST}.bpk holds the weights of {now} steps"
+            ))?;
+        }
+        Ok(())
+    }
+
+    /// A checkpoint and the learning curve redrawn.
+    fn checkpoint(&mut self, now: u64) -> Result<()> {
+        let dir = self.s.checkpoint()?;
+        plot_learning_curve(self.s.folder.dir())?;
+        let replay = if self.s.plan.config.save_replay {
+            ", replay saved"
+        } else {
+            ", replay not saved"
+        };
+        self.event(&format!(
+            "checkpoint {} ({now} steps, {} gradient steps{replay})",
+            dir.display(),
+            self.s.agent.gradient_steps(),
+        ))
+    }
 }
 
 fn rayon_threads() -> usize {
