@@ -86,8 +86,15 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert_eq!(read(&b.join("train.csv")).lines().count(), 1 + 4);
     assert_eq!(std::fs::read(b.join("model.bpk")).unwrap(), early);
     assert_eq!(card(&b)["timesteps"], 48);
+    // What a run killed mid-write leaves (a dead process's temporaries):
+    // removed by the next run in the folder.
+    let stale_dir = b.join(format!(".ckpt-000000000012.tmp{}", u32::MAX));
+    let stale_file = b.join(format!(".model.bpk.tmp{}_0.bpk", u32::MAX));
+    std::fs::create_dir_all(&stale_dir).unwrap();
+    std::fs::write(&stale_file, "half").unwrap();
     let r = ipp(&["train", "--resume", &s(&b)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!stale_dir.exists() && !stale_file.exists());
     for f in ["train.csv", "validation.csv"] {
         assert_eq!(read(&a.join(f)), read(&b.join(f)), "{f}");
     }
@@ -129,9 +136,9 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
         format!(
             "dataset = \"datasets/intel-lab\"\nlimit = 3\nruns = 2\nseed = 0\nreferences = [\"LS-2\"]\n\
              figure1 = {{ method = \"RL-tiny\", field = {} }}\n\
-             [cf_comparison]\npolicy = \"RL-tiny\"\nbaseline = \"CF-tiny\"\nruns = 3\n\
+             [cf_comparison]\npolicy = \"RL-tiny\"\nbaseline = \"Mix-tiny\"\nruns = 3\n\
              [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
-             [[method]]\nname = \"CF-tiny\"\nkind = \"cf\"\npolicy = \"RL-tiny\"\n\
+             [[method]]\nname = \"Mix-tiny\"\nkind = \"cf\"\npolicy = \"RL-tiny\"\n\
              [[method]]\nname = \"RL-tiny\"\nkind = \"rl\"\nweights = \"{}\"\n",
             first_test_field(),
             s(&a.join("model.bpk"))
@@ -139,15 +146,19 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     )
     .unwrap();
     let out = dir.join("ev");
+    std::fs::create_dir_all(&out).unwrap();
+    let stale = out.join(format!(".summary.csv.tmp{}", u32::MAX));
+    std::fs::write(&stale, "half").unwrap();
     let r = ipp(&["eval", "--config", &s(&ev), "--out", &s(&out)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!stale.exists(), "a killed eval's temporary is removed");
     let summary = read(&out.join("summary.csv"));
     assert!(
         summary.lines().any(|l| l.starts_with("RL-tiny,")),
         "{summary}"
     );
     assert!(
-        summary.lines().any(|l| l.starts_with("CF-tiny,")),
+        summary.lines().any(|l| l.starts_with("Mix-tiny,")),
         "{summary}"
     );
     // Choices: 2 runs x 3 fields x 12 decisions per selector method.
@@ -162,7 +173,7 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert_eq!(
         choices
             .lines()
-            .filter(|l| l.starts_with("CF-tiny,"))
+            .filter(|l| l.starts_with("Mix-tiny,"))
             .count(),
         72
     );
@@ -177,6 +188,8 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     assert!((share("RL-tiny,", 2) - 1.0).abs() < 1e-12);
     assert!((share("RL-tiny,", 3) - 1.0).abs() < 1e-12);
     assert!(out.join("fig5_actions_rl-tiny.png").is_file());
+    // Fig. 5 is drawn for policies (kind rl), whatever the CF method's name.
+    assert!(!out.join("fig5_actions_mix-tiny.png").exists());
     assert!(out.join("fig1_episode.png").is_file());
     let test = read(&out.join("cf_test.csv"));
     assert_eq!(test.lines().count(), 1 + 3, "{test}");

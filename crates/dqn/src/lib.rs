@@ -38,4 +38,4 @@ pub use error::DqnError;
 pub use net::{NetWidths, QNet, QNetConfig};
 pub use policy::GreedyPolicy;
 pub use replay::{Replay, Sample};
-pub use train::{Dqn, EpisodeLog};
+pub use train::{Dqn, EpisodeLog, Played};

@@ -12,6 +12,15 @@ use burn::tensor::TensorData;
 use ipp_rl::{Env, Observation};
 use rand::{Rng, RngExt, SeedableRng, rngs::StdRng};
 
+/// An episode played by [`Dqn::evaluate`].
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Played {
+    /// Sum of rewards.
+    pub reward: f64,
+    /// Steps.
+    pub steps: u64,
+}
+
 /// One finished training episode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeLog {
@@ -259,15 +268,9 @@ impl Dqn {
     }
 
     /// Plays one episode with `epsilon`-greedy actions (0: greedy), without
-    /// learning or storing anything; returns the sum of rewards and the
-    /// steps. Exploration draws from a generator seeded by `seed`, and the
-    /// environment is reset with `seed`.
-    pub fn evaluate(
-        &self,
-        env: &mut dyn Env,
-        seed: u64,
-        epsilon: f64,
-    ) -> Result<(f64, u64), DqnError> {
+    /// learning or storing anything. Exploration draws from a generator
+    /// seeded by `seed`, and the environment is reset with `seed`.
+    pub fn evaluate(&self, env: &mut dyn Env, seed: u64, epsilon: f64) -> Result<Played, DqnError> {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut obs = env.reset(seed)?;
         let (mut reward, mut steps) = (0.0, 0);
@@ -277,7 +280,7 @@ impl Dqn {
             reward += s.reward;
             steps += 1;
             if s.terminated || s.truncated {
-                return Ok((reward, steps));
+                return Ok(Played { reward, steps });
             }
             obs = s.observation;
         }

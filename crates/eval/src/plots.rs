@@ -69,7 +69,8 @@ pub fn curves(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
     let mut rm = vec![Vec::new(); report.methods.len()];
     let mut dm = vec![Vec::new(); report.methods.len()];
     for &s in &steps {
-        let (r, d) = report.per_field(s);
+        let pf = report.per_field(s);
+        let (r, d) = (&pf.rmse, &pf.distance);
         for i in 0..report.methods.len() {
             rm[i].push((s as f64, mean(&r[i])));
             dm[i].push((s as f64, mean(&d[i])));

@@ -32,6 +32,16 @@ pub struct SummaryRow {
     pub p: Vec<PValues>,
 }
 
+/// Per-method, per-field means over runs at one sample:
+/// `rmse[method][field]`, `distance[method][field]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PerField {
+    /// Mean RMSE.
+    pub rmse: Vec<Vec<f64>>,
+    /// Mean distance travelled.
+    pub distance: Vec<Vec<f64>>,
+}
+
 /// A method's p-values against one reference method.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PValues {
@@ -89,17 +99,20 @@ pub struct Report<'a> {
 
 impl Report<'_> {
     /// Per-field means at sample `step` of RMSE and distance.
-    pub fn per_field(&self, step: usize) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    pub fn per_field(&self, step: usize) -> PerField {
         let (m, f) = (self.methods.len(), self.field_ids.len());
-        (
-            per_field_means(self.results, m, f, step, |r| r.rmse),
-            per_field_means(self.results, m, f, step, |r| r.distance),
-        )
+        PerField {
+            rmse: per_field_means(self.results, m, f, step, |r| r.rmse),
+            distance: per_field_means(self.results, m, f, step, |r| r.distance),
+        }
     }
 
     /// The summary at the final sample.
     pub fn summary(&self) -> Vec<SummaryRow> {
-        let (rmse, dist) = self.per_field(self.budget);
+        let PerField {
+            rmse,
+            distance: dist,
+        } = self.per_field(self.budget);
         self.methods
             .iter()
             .enumerate()
@@ -134,7 +147,7 @@ impl Report<'_> {
     /// RMSE is strictly below GS's (`None` without a GS method).
     pub fn ls_wins(&self) -> Option<Vec<LsWins>> {
         let gs = self.gs_index()?;
-        let (rmse, _) = self.per_field(self.budget);
+        let rmse = self.per_field(self.budget).rmse;
         Some(
             self.methods
                 .iter()
@@ -368,7 +381,10 @@ impl Report<'_> {
         }
         c.push('\n');
         for step in self.seeds.max(1)..=self.budget {
-            let (rmse, dist) = self.per_field(step);
+            let PerField {
+                rmse,
+                distance: dist,
+            } = self.per_field(step);
             for (i, m) in self.methods.iter().enumerate() {
                 let _ = write!(
                     c,

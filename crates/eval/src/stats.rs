@@ -82,15 +82,26 @@ pub fn p_value(a: &[f64], b: &[f64], test: TTest) -> f64 {
     }
 }
 
-/// Welch's t-test of `a` against `b`: `(t, degrees of freedom, two-sided
-/// p)`; `None` with fewer than two values on a side or no variance.
+/// A t-test's statistic, degrees of freedom and two-sided p.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct TTestResult {
+    /// t.
+    pub t: f64,
+    /// Degrees of freedom.
+    pub df: f64,
+    /// Two-sided p.
+    pub p: f64,
+}
+
+/// Welch's t-test of `a` against `b`; `None` with fewer than two values
+/// on a side or no variance.
 ///
 /// ```
 /// use ipp_eval::stats::welch;
-/// let (t, df, p) = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
-/// assert!((t + 3.674).abs() < 1e-3 && (df - 4.0).abs() < 1e-9 && p < 0.05);
+/// let w = welch(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]).unwrap();
+/// assert!((w.t + 3.674).abs() < 1e-3 && (w.df - 4.0).abs() < 1e-9 && w.p < 0.05);
 /// ```
-pub fn welch(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
+pub fn welch(a: &[f64], b: &[f64]) -> Option<TTestResult> {
     let (na, nb) = (a.len() as f64, b.len() as f64);
     if na < 2.0 || nb < 2.0 {
         return None;
@@ -101,7 +112,11 @@ pub fn welch(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
     }
     let df = (va + vb).powi(2) / (va * va / (na - 1.0) + vb * vb / (nb - 1.0));
     let t = (mean(a) - mean(b)) / (va + vb).sqrt();
-    Some((t, df, two_sided(t, df)))
+    Some(TTestResult {
+        t,
+        df,
+        p: two_sided(t, df),
+    })
 }
 
 /// Per-method, per-field means over runs of a record quantity at sample

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use ipp_eval::report::Report;
-use ipp_eval::stats::{TTest, mean, sample_std, welch};
+use ipp_eval::stats::{TTest, TTestResult, mean, sample_std, welch};
 use ipp_eval::{EpisodeResult, Fields, Method};
 use ipp_planners::EpisodeConfig;
 
@@ -75,7 +75,11 @@ impl<'a> CfReport<'a> {
             .iter()
             .zip(&means)
             .map(|(&sample, [a, b])| {
-                let (t, df, p) = welch(a, b).unwrap_or((0.0, 0.0, 1.0));
+                let TTestResult { t, df, p } = welch(a, b).unwrap_or(TTestResult {
+                    t: 0.0,
+                    df: 0.0,
+                    p: 1.0,
+                });
                 CfRow {
                     sample,
                     policy_mean: mean(a),

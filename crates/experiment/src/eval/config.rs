@@ -245,3 +245,67 @@ pub struct CfConfig {
     /// in this evaluation) the context-free baseline draws from.
     pub policy: String,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<EvalConfig, String> {
+        toml::from_str(&format!("dataset = \"d\"\nruns = 1\nseed = 0\n{text}"))
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn each_kind_takes_its_own_keys_and_defaults() {
+        let c = parse(
+            "[[method]]\nname = \"R\"\nkind = \"rand\"\n\
+             [[method]]\nname = \"T\"\nkind = \"gs-tsp\"\n\
+             [[method]]\nname = \"C\"\nkind = \"cf\"\npolicy = \"P\"\n",
+        )
+        .unwrap();
+        assert_eq!(c.fields, FieldSet::Test);
+        assert_eq!(c.test, TestKind::Paired);
+        assert_eq!(c.budget, ipp_planners::EpisodeConfig::default().budget);
+        assert_eq!(c.seeds, ipp_planners::EpisodeConfig::default().seeds);
+        let MethodConfig::GsTsp(t) = &c.method[1] else {
+            panic!("{:?}", c.method[1]);
+        };
+        assert_eq!(
+            (t.initial, t.queue, t.solver),
+            (4, QueuePolicy::Grow, SolverName::TwoOpt)
+        );
+        assert_eq!(c.method[2].name(), "C");
+    }
+
+    #[test]
+    fn keys_of_other_kinds_and_unknown_names_are_refused() {
+        for (text, want) in [
+            // A kind without settings still refuses keys.
+            (
+                "name = \"R\"\nkind = \"rand\"\nr = 1\n",
+                "unknown field `r`",
+            ),
+            (
+                "name = \"C\"\nkind = \"cf\"\npolicy = \"P\"\nsolver = \"exact\"\n",
+                "unknown field `solver`",
+            ),
+            ("name = \"L\"\nkind = \"ls\"\n", "missing field `r`"),
+            (
+                "name = \"T\"\nkind = \"gs-tsp\"\nqueue = \"shrink\"\n",
+                "unknown variant `shrink`",
+            ),
+            (
+                "name = \"X\"\nkind = \"magic\"\n",
+                "unknown variant `magic`",
+            ),
+        ] {
+            let e = parse(&format!("[[method]]\n{text}")).unwrap_err();
+            assert!(e.contains(want), "{text}: {e}");
+        }
+        assert!(
+            parse("test = \"student\"\n")
+                .unwrap_err()
+                .contains("unknown variant")
+        );
+    }
+}

@@ -141,3 +141,46 @@ fn trim(e: &ipp_dqn::DqnError) -> String {
         .trim_start_matches("dqn settings: ")
         .to_string()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_libraries_own() {
+        let c: TrainConfig = toml::from_str("dataset = \"d\"\nactions = [2, 1]\n").unwrap();
+        assert_eq!(c.episode(), EpisodeConfig::default());
+        assert_eq!(c.reward, RewardConfig::default());
+        assert_eq!(c.network, NetWidths::default());
+        assert_eq!(c.dqn, DqnConfig::default());
+        assert_eq!(c.backend, Backend::Flex);
+        let c: TrainConfig =
+            toml::from_str("dataset = \"d\"\nactions = [2, 1]\n[reward]\nscale = 1000.0\n")
+                .unwrap();
+        assert_eq!(c.reward.scale, 1000.0);
+        assert_eq!(c.reward.c, RewardConfig::default().c);
+        let e = toml::from_str::<TrainConfig>("dataset = \"d\"\nactions = [2]\n[reward]\nC = 1\n")
+            .unwrap_err();
+        assert!(e.to_string().contains("unknown field `C`"), "{e}");
+    }
+
+    #[test]
+    fn check_refuses_out_of_range_settings_naming_them() {
+        let p = Path::new("cfg.toml");
+        for (extra, want) in [
+            ("validation_fields = 0\n", "validation_fields"),
+            ("validation_runs = 0\n", "validation_runs"),
+            ("[network]\nconv = [1, 1, 1, 1, 1, 1]\n", "network.conv"),
+            ("[dqn]\ntotal_timesteps = 0\n", "[dqn] total_timesteps"),
+            ("[reward]\nbeta = -1.0\n", "reward"),
+        ] {
+            let c: TrainConfig =
+                toml::from_str(&format!("dataset = \"d\"\nactions = [2, 1]\n{extra}")).unwrap();
+            let e = c.check(p).unwrap_err().to_string();
+            assert!(
+                e.starts_with("cfg.toml: ") && e.contains(want),
+                "{extra}: {e}"
+            );
+        }
+    }
+}

@@ -269,3 +269,62 @@ impl Appender {
             .map_err(|e| ExperimentError::io(&self.path, e))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_read_back_as_written() {
+        let t = TrainRow {
+            episode: 3,
+            timesteps: 48,
+            reward: -1.25e-4,
+            final_rmse: 0.1 + 0.2,
+            final_distance: 171.5,
+            epsilon: 0.05,
+            loss: f64::NAN,
+        };
+        let line = t.line();
+        assert_eq!(line, "3,48,-0.000125,0.30000000000000004,171.5,0.05,NaN");
+        let back = TrainRow::parse(&line).unwrap();
+        assert_eq!(back.line(), line);
+        let v = ValidationRow {
+            timesteps: 5000,
+            episodes: 417,
+            mean_reward: f64::INFINITY,
+            mean_final_rmse: 0.572,
+            mean_final_distance: 176.7,
+        };
+        assert_eq!(ValidationRow::parse(&v.line()), Some(v));
+        assert_eq!(ValidationRow::HEADER.split(',').count(), 5);
+        assert!(ValidationRow::parse("1,2,3").is_none());
+        assert!(TrainRow::parse(TrainRow::HEADER).is_none());
+    }
+
+    #[test]
+    fn cut_rows_keeps_what_the_checkpoint_covers() {
+        let dir = std::env::temp_dir().join(format!("ipp-exp-rows-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = RunFolder::new(&dir);
+        let rows: Vec<BaselineRow> = (1..=3)
+            .map(|r| BaselineRow {
+                planner: format!("LS-{r}"),
+                mean_final_rmse: 0.5,
+                mean_final_distance: f64::from(r),
+            })
+            .collect();
+        f.write_rows("b.csv", &rows).unwrap();
+        f.cut_rows::<BaselineRow>("b.csv", |r| r.mean_final_distance < 2.5)
+            .unwrap();
+        assert_eq!(f.read_rows::<BaselineRow>("b.csv").unwrap(), rows[..2]);
+        // A missing file becomes its header alone.
+        f.cut_rows::<TrainRow>("train.csv", |_| true).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(dir.join("train.csv")).unwrap(),
+            format!("{}\n", TrainRow::HEADER)
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -48,8 +48,7 @@ impl<'a> Validation<'a> {
         let (mut r, mut rmse, mut dist) = (0.0, 0.0, 0.0);
         for (env, &k) in self.envs.iter_mut().zip(&self.ids) {
             for run in 0..self.runs {
-                let (reward, _) = agent.evaluate(env, validation_seed(k, run), 0.0)?;
-                r += reward;
+                r += agent.evaluate(env, validation_seed(k, run), 0.0)?.reward;
                 if let Some(i) = env.last_step() {
                     rmse += i.rmse[i.action];
                     dist += i.distance;
