@@ -153,3 +153,6 @@ each policy over the 3 runs of the table).
 MD
 } >> docs/results.md
 echo "docs/results.md: RL section appended (${cf15:+CF test: $cf15})"
+
+# The headroom section (oracles, the CF frontier, the belief rollout) last.
+scripts/reproduce-headroom.sh

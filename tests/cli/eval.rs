@@ -147,3 +147,65 @@ fn bad_eval_configs_exit_2() {
         assert!(!out.exists(), "{name}");
     }
 }
+
+/// The headroom kinds: a CF frontier, truth oracles (marked as bounds) and
+/// the belief rollout, with the headroom table and figure.
+#[test]
+fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
+    let dir = tmpdir("headroom");
+    let methods = "references = [\"LS-2\"]\n[headroom]\nreference = \"LS-2\"\nfrontier = \"CF\"\n\
+        [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
+        [[method]]\nname = \"CF\"\nkind = \"cf-frontier\"\nactions = [2, 1]\np = [0, 0.5, 1]\n\
+        [[method]]\nname = \"Mix\"\nkind = \"cf\"\nactions = [2, 1]\nprobabilities = [0.3, 0.7]\n\
+        [[method]]\nname = \"O\"\nkind = \"oracle\"\nactions = [2, 1]\nlookahead = \"rollout\"\n\
+        [[method]]\nname = \"BR\"\nkind = \"belief-rollout\"\nactions = [2, 1]\nsamples = 2\n";
+    let cfg = small_eval_config(&dir, "headroom", methods);
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("limit = 6", "limit = 2")
+        .replace("runs = 2", "runs = 1");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let r = ipp(&[
+        "eval",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let h = std::fs::read_to_string(out.join("headroom.csv")).unwrap();
+    let kinds: Vec<(&str, &str)> = h
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let mut f = l.split(',');
+            (f.next().unwrap(), f.next().unwrap())
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("LS-2", "fixed"),
+            ("CF p=0", "frontier"),
+            ("CF p=0.5", "frontier"),
+            ("CF p=1", "frontier"),
+            ("Mix", "mixture"),
+            ("O", "bound"),
+            ("BR", "adaptive"),
+        ]
+    );
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("| O (bound: reads the truth) |"), "{md}");
+    assert!(!md.contains("BR (bound"));
+    assert!(out.join("fig_headroom.png").is_file());
+    // Either form of cf, never both.
+    let bad = small_eval_config(
+        &dir,
+        "bad",
+        "references = [\"C\"]\n[[method]]\nname = \"C\"\nkind = \"cf\"\npolicy = \"X\"\nactions = [2, 1]\n",
+    );
+    let r = ipp(&["eval", "--config", bad.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("either `policy` or `actions`"));
+}

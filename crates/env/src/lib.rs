@@ -38,6 +38,10 @@
 
 use std::sync::Arc;
 
+mod lookahead;
+
+pub use lookahead::{BeliefRollout, Lookahead, Oracle};
+
 use ipp_planners::{
     Cell, Episode, EpisodeConfig, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv,
 };

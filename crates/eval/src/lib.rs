@@ -75,6 +75,9 @@ pub struct Factory {
     pub choice_labels: Vec<String>,
     /// The factory.
     pub factory: std::sync::Arc<dyn PlannerFactory>,
+    /// Whether its planners read the ground truth (oracles): marked as
+    /// bounds in tables and figures.
+    pub bound: bool,
 }
 
 impl std::fmt::Debug for Factory {
@@ -108,6 +111,11 @@ impl Method {
     /// True for LS-R methods.
     pub fn is_local(&self) -> bool {
         matches!(self.kind, MethodKind::Ls { .. })
+    }
+
+    /// True for methods that read the ground truth (bounds).
+    pub fn is_bound(&self) -> bool {
+        matches!(&self.kind, MethodKind::Custom(f) if f.bound)
     }
 
     /// True for GS-TSP methods.

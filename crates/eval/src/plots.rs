@@ -113,7 +113,11 @@ pub fn curves(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
                         series[i].iter().copied(),
                         c.stroke_width(2),
                     ))?
-                    .label(m.name.clone())
+                    .label(if m.is_bound() {
+                        format!("{} (bound)", m.name)
+                    } else {
+                        m.name.clone()
+                    })
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                     });
@@ -166,7 +170,16 @@ pub fn finals(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
                 .x_label_area_size(36)
                 .y_label_area_size(56)
                 .build_cartesian_2d((0..n).into_segmented(), 0.0..hi.max(1e-9))?;
-            let names: Vec<String> = rows.iter().map(|r| r.method.clone()).collect();
+            let names: Vec<String> = rows
+                .iter()
+                .map(|r| {
+                    if r.bound {
+                        format!("{} (bound)", r.method)
+                    } else {
+                        r.method.clone()
+                    }
+                })
+                .collect();
             chart
                 .configure_mesh()
                 .disable_x_mesh()
@@ -226,9 +239,20 @@ pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
         for (i, r) in rows.iter().enumerate() {
             let c = colour(i);
             let star = r.p.first().is_some_and(|p| p.rmse < 0.05);
-            let label = format!("{}{}", r.method, if star { " *" } else { "" });
+            let label = format!(
+                "{}{}{}",
+                r.method,
+                if r.bound { " (bound)" } else { "" },
+                if star { " *" } else { "" }
+            );
             let pt = (r.distance_mean, r.rmse_mean);
-            chart.draw_series(std::iter::once(Circle::new(pt, 6, c.filled())))?;
+            // Bounds (oracles reading the truth): open markers.
+            let style = if r.bound {
+                c.stroke_width(2)
+            } else {
+                c.filled()
+            };
+            chart.draw_series(std::iter::once(Circle::new(pt, 6, style)))?;
             chart.draw_series(std::iter::once(Text::new(
                 label,
                 pt,
@@ -713,6 +737,107 @@ pub fn figure1(
                     ("sans-serif", 11).into_font().color(&WHITE),
                 ))?;
             }
+        }
+        Ok(())
+    })
+}
+
+/// How a point of [`frontier`] is drawn.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum PointStyle {
+    /// A fixed planner or a context-free mixture: a filled triangle.
+    Fixed,
+    /// An adaptive selector (learned or not): a filled circle.
+    Adaptive,
+    /// A bound (an oracle reading the truth): an open circle.
+    Bound,
+}
+
+/// One method of [`frontier`]: means with standard errors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontierPoint {
+    /// Label.
+    pub label: String,
+    /// Mean final distance.
+    pub distance: f64,
+    /// Its standard error.
+    pub distance_se: f64,
+    /// Mean final RMSE.
+    pub rmse: f64,
+    /// Its standard error.
+    pub rmse_se: f64,
+    /// How it is drawn.
+    pub style: PointStyle,
+}
+
+/// Final RMSE against final distance: the context-free `line` (points in
+/// distance order), and every method with its standard errors as bars;
+/// oracles open circles, adaptive selectors filled circles, fixed planners
+/// and mixtures filled triangles.
+pub fn frontier(
+    path: &Path,
+    title: &str,
+    line: &[(f64, f64)],
+    points: &[FrontierPoint],
+) -> Result<(), EvalError> {
+    atomic_png(path, (900, 640), |root| {
+        let (xl, xh) = bounds(
+            points
+                .iter()
+                .flat_map(|p| [p.distance - p.distance_se, p.distance + p.distance_se]),
+        );
+        let (yl, yh) = bounds(
+            points
+                .iter()
+                .flat_map(|p| [p.rmse - p.rmse_se, p.rmse + p.rmse_se]),
+        );
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xl..xh, yl..yh)?;
+        chart
+            .configure_mesh()
+            .x_desc("final travel distance (cells)")
+            .y_desc("final RMSE (bars: 1 standard error over fields)")
+            .draw()?;
+        chart.draw_series(LineSeries::new(line.iter().copied(), BLACK.stroke_width(2)))?;
+        for (i, p) in points.iter().enumerate() {
+            let c = colour(i);
+            let (x, y) = (p.distance, p.rmse);
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(x - p.distance_se, y), (x + p.distance_se, y)],
+                c.stroke_width(1),
+            )))?;
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![(x, y - p.rmse_se), (x, y + p.rmse_se)],
+                c.stroke_width(1),
+            )))?;
+            match p.style {
+                PointStyle::Bound => {
+                    chart.draw_series(std::iter::once(Circle::new(
+                        (x, y),
+                        6,
+                        c.stroke_width(2),
+                    )))?;
+                }
+                PointStyle::Adaptive => {
+                    chart.draw_series(std::iter::once(Circle::new((x, y), 6, c.filled())))?;
+                }
+                PointStyle::Fixed => {
+                    chart.draw_series(std::iter::once(TriangleMarker::new(
+                        (x, y),
+                        6,
+                        c.filled(),
+                    )))?;
+                }
+            }
+            chart.draw_series(std::iter::once(Text::new(
+                p.label.clone(),
+                (x, y),
+                ("sans-serif", 13).into_font(),
+            )))?;
         }
         Ok(())
     })

@@ -16,6 +16,9 @@ use crate::{EpisodeResult, EvalError, Method};
 pub struct SummaryRow {
     /// Method name.
     pub method: String,
+    /// Whether the method reads the ground truth (an oracle: a bound, not
+    /// a method).
+    pub bound: bool,
     /// Fields.
     pub fields: usize,
     /// Runs per field.
@@ -118,6 +121,7 @@ impl Report<'_> {
             .enumerate()
             .map(|(i, m)| SummaryRow {
                 method: m.name.clone(),
+                bound: m.is_bound(),
                 fields: self.field_ids.len(),
                 runs: self.runs,
                 rmse_mean: mean(&rmse[i]),
@@ -333,7 +337,9 @@ impl Report<'_> {
             head.push(format!("p_rmse_vs_{r}"));
             head.push(format!("p_distance_vs_{r}"));
         }
-        let mut csv = head.join(",") + "\n";
+        // Bounds (oracles that read the truth): a last CSV column, and the
+        // name marked in the Markdown table.
+        let mut csv = head.join(",") + ",bound\n";
         let mut md = format!(
             "| {} |\n|{}\n",
             head.join(" | "),
@@ -341,7 +347,11 @@ impl Report<'_> {
         );
         for row in &rows {
             let mut cells = vec![
-                row.method.clone(),
+                if row.bound {
+                    format!("{} (bound: reads the truth)", row.method)
+                } else {
+                    row.method.clone()
+                },
                 row.fields.to_string(),
                 row.runs.to_string(),
                 format!("{:.4}", row.rmse_mean),
@@ -369,6 +379,7 @@ impl Report<'_> {
                 raw.push(pr.to_string());
                 raw.push(pd.to_string());
             }
+            raw.push(row.bound.to_string());
             csv += &(raw.join(",") + "\n");
             md += &format!("| {} |\n", cells.join(" | "));
         }

@@ -85,10 +85,10 @@ impl TrainedPolicy {
     }
 }
 
-/// One [`ipp_env::Selector`] per episode, cloned from a prototype.
-pub(crate) struct SelectorFactory(pub ipp_env::Selector);
+/// One planner per episode, cloned from a prototype.
+pub(crate) struct Prototype<P>(pub P);
 
-impl ipp_eval::PlannerFactory for SelectorFactory {
+impl<P: ipp_planners::Planner + Clone + Sync + 'static> ipp_eval::PlannerFactory for Prototype<P> {
     fn planner(&self) -> Box<dyn ipp_planners::Planner> {
         Box::new(self.0.clone())
     }

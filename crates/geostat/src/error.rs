@@ -94,6 +94,10 @@ pub enum GeostatError {
     /// A number of lag bins below 1.
     #[error("n_lags = {0}, expected at least 1")]
     InvalidLags(usize),
+    /// A Gaussian simulation cannot be set up (an unbounded variogram, a
+    /// covariance that is not positive definite).
+    #[error("simulation: {0}")]
+    Simulation(String),
     /// An invalid grid (zero size, non-finite or non-positive spacing).
     #[error("invalid grid: {0}")]
     InvalidGrid(&'static str),

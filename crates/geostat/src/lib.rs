@@ -13,7 +13,9 @@
 //!   fixed parameters (see [`fit`]);
 //! * [`OrdinaryKriging`]: mean and kriging variance at points or on a
 //!   [`Grid`], from a factorization of the kriging system computed once (see
-//!   [`kriging`] for the math and the all-values-equal rule).
+//!   [`kriging`] for the math and the all-values-equal rule);
+//! * [`ConditionalSimulator`]: Gaussian fields on a grid under a variogram,
+//!   unconditional or honouring the samples (see [`simulate`]).
 //!
 //! Every fallible call returns [`GeostatError`]; nothing here panics on user
 //! input.
@@ -51,6 +53,7 @@ pub mod experimental;
 pub mod fit;
 pub mod kriging;
 mod simd;
+pub mod simulate;
 mod trf;
 pub mod variogram;
 
@@ -61,6 +64,7 @@ pub use kriging::{
     EXACT_EPS, Grid, GridPrediction, OrdinaryKriging, Prediction, VariogramSource, VariogramSpec,
     Weights,
 };
+pub use simulate::ConditionalSimulator;
 pub use variogram::{ModelKind, Param, Variogram};
 
 /// Checks sample slices: equal lengths, at least `needed` points, all finite.

@@ -1,6 +1,6 @@
 //! The sampling episode.
 
-use ipp_geostat::{FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging};
+use ipp_geostat::{FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging, Variogram};
 
 /// A cell `(x, y)` of the grid.
 pub type Cell = (usize, usize);
@@ -112,9 +112,21 @@ pub struct Episode<'a> {
     zs: Vec<f64>,
     pred: GridPrediction,
     grid: Grid,
+    variogram: Option<Variogram>,
     distance: f64,
     robot: Cell,
     records: Vec<StepRecord>,
+}
+
+/// The samples of an episode so far, in order.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Samples<'e> {
+    /// x of each sample (cells).
+    pub xs: &'e [f64],
+    /// y of each sample.
+    pub ys: &'e [f64],
+    /// The sampled values.
+    pub zs: &'e [f64],
 }
 
 impl<'a> Episode<'a> {
@@ -157,6 +169,7 @@ impl<'a> Episode<'a> {
             zs: Vec::with_capacity(config.budget),
             pred: GridPrediction::default(),
             grid,
+            variogram: None,
             distance: 0.0,
             robot: config.seeds[0],
             records: Vec::with_capacity(config.budget),
@@ -213,6 +226,7 @@ impl<'a> Episode<'a> {
                 source,
             })?;
             ok.predict_grid_into(&self.grid, &mut self.pred);
+            self.variogram = Some(*ok.variogram());
         }
         let rmse = (self
             .pred
@@ -286,6 +300,60 @@ impl<'a> Episode<'a> {
     /// The records so far.
     pub fn records(&self) -> &[StepRecord] {
         &self.records
+    }
+
+    /// The samples so far.
+    pub fn sampled(&self) -> Samples<'_> {
+        Samples {
+            xs: &self.xs,
+            ys: &self.ys,
+            zs: &self.zs,
+        }
+    }
+
+    /// The variogram of the last refit (`None` before two samples).
+    pub fn variogram(&self) -> Option<&Variogram> {
+        self.variogram.as_ref()
+    }
+
+    /// The kriging grid (the cells, 1 apart).
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// This episode as if `truth` were the ground truth: the same samples,
+    /// prediction and path, with later samples read from `truth` and RMSE
+    /// measured against it (what-if rollouts on a simulated field; the
+    /// records so far keep their RMSE). `truth` must agree with the samples
+    /// taken so far for the result to be consistent.
+    pub fn with_truth<'b>(&self, truth: &'b [f64]) -> Result<Episode<'b>, PlanError> {
+        if truth.len() != self.truth.len() {
+            return Err(PlanError::Truth(format!(
+                "{} values for a {} x {} grid",
+                truth.len(),
+                self.nx,
+                self.ny
+            )));
+        }
+        if truth.iter().any(|v| !v.is_finite()) {
+            return Err(PlanError::Truth("a value is not finite".into()));
+        }
+        Ok(Episode {
+            truth,
+            nx: self.nx,
+            ny: self.ny,
+            budget: self.budget,
+            visited: self.visited.clone(),
+            xs: self.xs.clone(),
+            ys: self.ys.clone(),
+            zs: self.zs.clone(),
+            pred: self.pred.clone(),
+            grid: self.grid,
+            variogram: self.variogram,
+            distance: self.distance,
+            robot: self.robot,
+            records: self.records.clone(),
+        })
     }
 
     /// The records, consuming the episode.

@@ -30,7 +30,9 @@
 mod episode;
 mod planners;
 
-pub use episode::{Cell, Episode, EpisodeConfig, PlanError, StepRecord, VisitOrigin, dist};
+pub use episode::{
+    Cell, Episode, EpisodeConfig, PlanError, Samples, StepRecord, VisitOrigin, dist,
+};
 pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
     argmax_scores, noisy_argmax, noisy_kv,

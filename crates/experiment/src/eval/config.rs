@@ -41,6 +41,8 @@ pub struct EvalConfig {
     pub cf_comparison: Option<CfComparisonConfig>,
     /// The paper's Fig. 1 (optional): `{ method = "RL-21", field = 30 }`.
     pub figure1: Option<Figure1Config>,
+    /// The headroom table and figure (optional).
+    pub headroom: Option<HeadroomConfig>,
     /// The methods.
     pub method: Vec<MethodConfig>,
 }
@@ -136,8 +138,17 @@ pub enum MethodConfig {
     GsTsp(GsTspConfig),
     /// A trained policy choosing among LS planners.
     Rl(RlConfig),
-    /// The context-free baseline of an `rl` method of the same config.
+    /// A context-free mixture of LS planners: the baseline of an `rl`
+    /// method of the same config, or explicit probabilities.
     Cf(CfConfig),
+    /// Context-free mixtures of two LS planners at several probabilities,
+    /// one method each (`<name> p=<p>`).
+    CfFrontier(CfFrontierConfig),
+    /// A truth oracle over LS planners (a bound: it reads the truth).
+    Oracle(OracleConfig),
+    /// The belief rollout over LS planners (no truth: conditional
+    /// simulations of the field play it).
+    BeliefRollout(BeliefRolloutConfig),
 }
 
 impl MethodConfig {
@@ -149,6 +160,9 @@ impl MethodConfig {
             MethodConfig::GsTsp(m) => &m.name,
             MethodConfig::Rl(m) => &m.name,
             MethodConfig::Cf(m) => &m.name,
+            MethodConfig::CfFrontier(m) => &m.name,
+            MethodConfig::Oracle(m) => &m.name,
+            MethodConfig::BeliefRollout(m) => &m.name,
         }
     }
 }
@@ -235,7 +249,7 @@ pub struct RlConfig {
     pub epsilon: f64,
 }
 
-/// `kind = "cf"`.
+/// `kind = "cf"`: either `policy` or `actions` with `probabilities`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CfConfig {
@@ -243,7 +257,81 @@ pub struct CfConfig {
     pub name: String,
     /// The `rl` method whose pooled action frequencies (on these fields,
     /// in this evaluation) the context-free baseline draws from.
-    pub policy: String,
+    pub policy: Option<String>,
+    /// LS radii (with `probabilities`, instead of `policy`).
+    pub actions: Option<Vec<f64>>,
+    /// One probability per action, summing to 1.
+    pub probabilities: Option<Vec<f64>>,
+}
+
+/// `kind = "cf-frontier"`: `p` is the probability of the first action.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CfFrontierConfig {
+    /// Name prefix in tables (`<name> p=<p>`).
+    pub name: String,
+    /// Two LS radii.
+    pub actions: Vec<f64>,
+    /// Probabilities of the first action, each in [0, 1].
+    pub p: Vec<f64>,
+}
+
+fn default_base() -> f64 {
+    2.0
+}
+
+/// `kind = "oracle"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OracleConfig {
+    /// Name in tables.
+    pub name: String,
+    /// LS radii.
+    pub actions: Vec<f64>,
+    /// `myopic` or `rollout`.
+    pub lookahead: ipp_env::Lookahead,
+    /// The LS radius that finishes a rollout (default 2).
+    #[serde(default = "default_base")]
+    pub base: f64,
+    /// Weight of distance in a candidate's score (default 0).
+    #[serde(default)]
+    pub lambda: f64,
+}
+
+fn default_k() -> usize {
+    16
+}
+
+/// `kind = "belief-rollout"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeliefRolloutConfig {
+    /// Name in tables.
+    pub name: String,
+    /// LS radii.
+    pub actions: Vec<f64>,
+    /// Conditional simulations per decision (K, default 16).
+    #[serde(default = "default_k")]
+    pub samples: usize,
+    /// The LS radius that finishes a rollout (default 2).
+    #[serde(default = "default_base")]
+    pub base: f64,
+    /// Weight of distance in a candidate's score (default 0).
+    #[serde(default)]
+    pub lambda: f64,
+}
+
+/// `[headroom]`: `headroom.csv` and `fig_headroom.png`, every method's
+/// final RMSE and distance with standard errors, paired t-tests against
+/// `reference` and against the `frontier` (a `cf-frontier` method)
+/// interpolated at the method's distance.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadroomConfig {
+    /// The reference method (e.g. "LS-2").
+    pub reference: String,
+    /// The name of a `cf-frontier` method.
+    pub frontier: String,
 }
 
 #[cfg(test)]
@@ -307,5 +395,32 @@ mod tests {
                 .unwrap_err()
                 .contains("unknown variant")
         );
+    }
+
+    #[test]
+    fn the_headroom_kinds_parse_with_their_defaults() {
+        let c = parse(
+            "[[method]]\nname = \"O\"\nkind = \"oracle\"\nactions = [2, 1]\nlookahead = \"rollout\"\n\
+             [[method]]\nname = \"B\"\nkind = \"belief-rollout\"\nactions = [2, 1]\n\
+             [[method]]\nname = \"F\"\nkind = \"cf-frontier\"\nactions = [2, 1]\np = [0, 1]\n",
+        )
+        .unwrap();
+        let MethodConfig::Oracle(o) = &c.method[0] else {
+            panic!("{:?}", c.method[0]);
+        };
+        assert_eq!(
+            (o.lookahead, o.base, o.lambda),
+            (ipp_env::Lookahead::Rollout, 2.0, 0.0)
+        );
+        let MethodConfig::BeliefRollout(b) = &c.method[1] else {
+            panic!("{:?}", c.method[1]);
+        };
+        assert_eq!((b.samples, b.base, b.lambda), (16, 2.0, 0.0));
+        assert!(matches!(&c.method[2], MethodConfig::CfFrontier(f) if f.p == [0.0, 1.0]));
+        let e = parse(
+            "[[method]]\nname = \"O\"\nkind = \"oracle\"\nactions = [2]\nlookahead = \"far\"\n",
+        )
+        .unwrap_err();
+        assert!(e.contains("unknown variant `far`"), "{e}");
     }
 }

@@ -8,11 +8,13 @@
 
 mod cf;
 mod config;
+pub mod headroom;
 mod plan;
 
 pub use cf::{CfReport, CfRow};
 pub use config::{
-    CfComparisonConfig, CfConfig, EvalConfig, FieldSet, Figure1Config, GsTspConfig, LsConfig,
-    MethodConfig, Named, RlConfig, SolverName, TestKind,
+    BeliefRolloutConfig, CfComparisonConfig, CfConfig, CfFrontierConfig, EvalConfig, FieldSet,
+    Figure1Config, GsTspConfig, HeadroomConfig, LsConfig, MethodConfig, Named, OracleConfig,
+    RlConfig, SolverName, TestKind,
 };
 pub use plan::{EvalPlan, Evaluation, Role};

@@ -12,15 +12,22 @@ use rand::{SeedableRng, rngs::StdRng};
 use super::cf::CfReport;
 use super::config::{EvalConfig, FieldSet, MethodConfig};
 use crate::error::{ExperimentError, Result, as_input};
-use crate::policy::{SelectorFactory, TrainedPolicy, ls_labels};
+use crate::policy::{Prototype, TrainedPolicy, ls_labels};
 
-/// What a method is to the plan: a baseline, a trained policy (with its
-/// LS actions) or the context-free baseline of the policy at an index of
-/// the plan's methods.
+/// What a method is to the plan: a baseline, a context-free mixture, a
+/// trained policy (with its LS actions), the context-free baseline of the
+/// policy at an index of the plan's methods, a truth oracle or a
+/// non-learned adaptive selector.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Role {
     /// A planner of `ipp-planners`.
     Baseline,
+    /// A context-free mixture with given probabilities.
+    Mixture,
+    /// A truth oracle: a bound, it reads the ground truth.
+    Oracle,
+    /// An adaptive selector that learns nothing (the belief rollout).
+    Adaptive,
     /// A trained policy over these LS radii.
     Policy {
         /// Its LS radii, in action order.
@@ -39,6 +46,8 @@ pub enum Role {
 pub struct EvalPlan {
     path: PathBuf,
     cfg: EvalConfig,
+    /// Method names in config order, `cf-frontier` methods expanded.
+    names: Vec<String>,
     dataset: Dataset,
     ids: Vec<usize>,
     episode: EpisodeConfig,
@@ -71,7 +80,8 @@ impl EvalPlan {
         if cfg.method.is_empty() {
             return Err(bad("no [[method]]".into()));
         }
-        let names: Vec<&str> = cfg.method.iter().map(MethodConfig::name).collect();
+        let entries = expand(&cfg.method);
+        let names: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
         for (i, n) in names.iter().enumerate() {
             if n.is_empty() || n.contains([',', '"', '\n', '|']) {
                 return Err(bad(format!(
@@ -95,14 +105,15 @@ impl EvalPlan {
         if cfg.runs == 0 {
             return Err(bad("runs = 0, expected at least 1".into()));
         }
-        let mut methods = Vec::with_capacity(cfg.method.len());
-        let mut roles = Vec::with_capacity(cfg.method.len());
-        for m in &cfg.method {
-            let (method, role) = build_method(m, &cfg, &names)
-                .map_err(|e| bad(format!("method {:?}: {e}", m.name())))?;
+        let mut methods = Vec::with_capacity(entries.len());
+        let mut roles = Vec::with_capacity(entries.len());
+        for e in &entries {
+            let (method, role) = build_method(e, &cfg, &entries)
+                .map_err(|msg| bad(format!("method {:?}: {msg}", e.name)))?;
             methods.push(method);
             roles.push(role);
         }
+        let names: Vec<String> = entries.iter().map(|e| e.name.clone()).collect();
         let (dataset, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
         let mut ids: Vec<usize> = match cfg.fields {
             FieldSet::Test => meta.test.clone(),
@@ -122,6 +133,7 @@ impl EvalPlan {
         let plan = EvalPlan {
             path: path.to_path_buf(),
             cfg,
+            names,
             dataset,
             ids,
             episode,
@@ -160,6 +172,18 @@ impl EvalPlan {
                 return Err(bad(format!("sample {s} outside 1..={budget}")));
             }
         }
+        if let Some(h) = &self.cfg.headroom {
+            let bad = |msg: String| ExperimentError::input(&self.path, format!("headroom: {msg}"));
+            if self.index(&h.reference).is_none() {
+                return Err(bad(format!("no method named {:?}", h.reference)));
+            }
+            if self.frontier_of(&h.frontier).len() < 2 {
+                return Err(bad(format!(
+                    "frontier = {:?}: expected a cf-frontier method with at least two points",
+                    h.frontier
+                )));
+            }
+        }
         if let Some(cmp) = &self.cfg.cf_comparison {
             let bad =
                 |msg: String| ExperimentError::input(&self.path, format!("cf_comparison: {msg}"));
@@ -181,8 +205,24 @@ impl EvalPlan {
         Ok(())
     }
 
+    /// The method indices of the `cf-frontier` method `name`.
+    fn frontier_of(&self, name: &str) -> Vec<usize> {
+        let prefix = format!("{name} p=");
+        let is_frontier = self
+            .cfg
+            .method
+            .iter()
+            .any(|m| matches!(m, MethodConfig::CfFrontier(f) if f.name == name));
+        if !is_frontier {
+            return Vec::new();
+        }
+        (0..self.names.len())
+            .filter(|&i| self.names[i].starts_with(&prefix) && self.roles[i] == Role::Mixture)
+            .collect()
+    }
+
     fn index(&self, name: &str) -> Option<usize> {
-        self.cfg.method.iter().position(|m| m.name() == name)
+        self.names.iter().position(|m| m == name)
     }
 
     /// The config.
@@ -202,7 +242,7 @@ impl EvalPlan {
 
     /// Episodes [`EvalPlan::run`] runs (for a progress bar).
     pub fn episodes(&self) -> usize {
-        self.cfg.method.len() * self.ids.len() * self.cfg.runs
+        self.names.len() * self.ids.len() * self.cfg.runs
     }
 
     /// The default output folder of a config: `results/<config stem>/`.
@@ -250,18 +290,16 @@ impl EvalPlan {
             let freq = ipp_eval::report::pooled_frequencies(&first, pi, actions.len());
             let selector =
                 ipp_env::Selector::context_free(actions, cfg.budget, &freq).map_err(|e| {
-                    ExperimentError::input(
-                        &self.path,
-                        format!("method {:?}: {e}", self.cfg.method[i].name()),
-                    )
+                    ExperimentError::input(&self.path, format!("method {:?}: {e}", self.names[i]))
                 })?;
             phase2.push(Method {
-                name: self.cfg.method[i].name().to_string(),
-                kind: MethodKind::Custom(Factory {
-                    description: format!("context-free over LS {actions:?} with P = {freq:?}"),
-                    choice_labels: ls_labels(actions),
-                    factory: Arc::new(SelectorFactory(selector)),
-                }),
+                name: self.names[i].clone(),
+                kind: custom(
+                    format!("context-free over LS {actions:?} with P = {freq:?}"),
+                    actions,
+                    false,
+                    selector,
+                ),
             });
         }
         let second = ipp_eval::run_suite(&phase2, fields, cfg.runs, cfg.seed, ep, progress)?;
@@ -362,13 +400,22 @@ impl Evaluation<'_> {
         ipp_eval::plots::tradeoff(&report, &out.join("fig4a_tradeoff.png"))?;
         self.figure2(&out.join("fig2_paths.png"))?;
         for (i, m) in self.methods.iter().enumerate() {
-            if matches!(self.plan.roles[i], Role::Policy { .. }) {
+            if matches!(
+                self.plan.roles[i],
+                Role::Policy { .. } | Role::Oracle | Role::Adaptive
+            ) {
                 let file = format!("fig5_actions_{}.png", file_stem(&m.name));
                 ipp_eval::plots::choices(&report, i, &out.join(file))?;
             }
         }
         if let Some(f1) = &self.plan.cfg.figure1 {
             self.figure1(f1, &out.join("fig1_episode.png"))?;
+        }
+        if let Some(h) = &self.plan.cfg.headroom {
+            let reference = self.plan.index(&h.reference).unwrap_or(0);
+            let frontier = self.plan.frontier_of(&h.frontier);
+            let rows = super::headroom::rows(&report, &self.plan.roles, reference, &frontier);
+            super::headroom::write(out, &rows, &h.reference)?;
         }
         if let Some(cmp) = &self.plan.cfg.cf_comparison {
             let pick = |name: &str| {
@@ -470,20 +517,80 @@ pub(crate) fn file_stem(name: &str) -> String {
     name.to_lowercase().replace(' ', "_")
 }
 
-/// A method of the config and its role; `None` for CF methods (built in
-/// phase 2). Errors are the message after `method "<name>": `.
+/// One method of the plan: a config entry, or one point of a
+/// `cf-frontier` (its probability of the first action).
+struct Entry<'c> {
+    name: String,
+    cfg: &'c MethodConfig,
+    p: Option<f64>,
+}
+
+/// The config's methods with every `cf-frontier` expanded.
+fn expand(methods: &[MethodConfig]) -> Vec<Entry<'_>> {
+    let mut out = Vec::new();
+    for m in methods {
+        match m {
+            MethodConfig::CfFrontier(f) => out.extend(f.p.iter().map(|&p| Entry {
+                name: format!("{} p={p}", f.name),
+                cfg: m,
+                p: Some(p),
+            })),
+            _ => out.push(Entry {
+                name: m.name().to_string(),
+                cfg: m,
+                p: None,
+            }),
+        }
+    }
+    out
+}
+
+/// A custom method of a planner prototype.
+fn custom<P>(description: String, actions: &[f64], bound: bool, planner: P) -> MethodKind
+where
+    P: ipp_planners::Planner + Clone + Sync + 'static,
+{
+    MethodKind::Custom(Factory {
+        description,
+        choice_labels: ls_labels(actions),
+        factory: Arc::new(Prototype(planner)),
+        bound,
+    })
+}
+
+/// A context-free mixture with the given probabilities.
+fn mixture(actions: &[f64], probabilities: &[f64], budget: usize) -> Result<MethodKind, String> {
+    let total: f64 = probabilities.iter().sum();
+    if probabilities.iter().any(|p| !(0.0..=1.0).contains(p)) || (total - 1.0).abs() > 1e-9 {
+        return Err(format!(
+            "probabilities = {probabilities:?}, expected one per action in [0, 1] summing to 1"
+        ));
+    }
+    let selector = ipp_env::Selector::context_free(actions, budget, probabilities)
+        .map_err(|e| e.to_string())?;
+    Ok(custom(
+        format!("context-free over LS {actions:?} with P = {probabilities:?}"),
+        actions,
+        false,
+        selector,
+    ))
+}
+
+/// A method of the config and its role; `None` for CF baselines of a
+/// policy (built in phase 2). Errors are the message after
+/// `method "<name>": `.
 fn build_method(
-    m: &MethodConfig,
+    e: &Entry<'_>,
     cfg: &EvalConfig,
-    names: &[&str],
+    entries: &[Entry<'_>],
 ) -> std::result::Result<(Option<Method>, Role), String> {
     let method = |kind| {
         Some(Method {
-            name: m.name().to_string(),
+            name: e.name.clone(),
             kind,
         })
     };
-    Ok(match m {
+    Ok(match e.cfg {
         MethodConfig::Rand(_) => (method(MethodKind::Rand), Role::Baseline),
         MethodConfig::Gs(_) => (method(MethodKind::Gs), Role::Baseline),
         MethodConfig::Ls(c) => {
@@ -510,22 +617,62 @@ fn build_method(
             let p = TrainedPolicy::load(&c.weights, cfg.budget, c.epsilon)
                 .map_err(|e| e.to_string())?;
             let actions = p.card.actions.clone();
-            let kind = MethodKind::Custom(Factory {
-                description: format!("policy {} over LS {actions:?}", c.weights.display()),
-                choice_labels: ls_labels(&actions),
-                factory: Arc::new(SelectorFactory(p.selector)),
-            });
+            let kind = custom(
+                format!("policy {} over LS {actions:?}", c.weights.display()),
+                &actions,
+                false,
+                p.selector,
+            );
             (method(kind), Role::Policy { actions })
         }
-        MethodConfig::Cf(c) => {
-            let policy = names
-                .iter()
-                .position(|n| *n == c.policy)
-                .filter(|&i| matches!(cfg.method[i], MethodConfig::Rl(_)))
-                .ok_or_else(|| {
-                    format!("policy {:?} is not an rl method of this config", c.policy)
-                })?;
-            (None, Role::ContextFree { policy })
+        MethodConfig::Cf(c) => match (&c.policy, &c.actions, &c.probabilities) {
+            (Some(policy), None, None) => {
+                let policy = entries
+                    .iter()
+                    .position(|o| o.name == *policy)
+                    .filter(|&i| matches!(entries[i].cfg, MethodConfig::Rl(_)))
+                    .ok_or_else(|| {
+                        format!("policy {policy:?} is not an rl method of this config")
+                    })?;
+                (None, Role::ContextFree { policy })
+            }
+            (None, Some(actions), Some(probabilities)) => (
+                method(mixture(actions, probabilities, cfg.budget)?),
+                Role::Mixture,
+            ),
+            _ => {
+                return Err(
+                    "kind \"cf\" takes either `policy` or `actions` with `probabilities`".into(),
+                );
+            }
+        },
+        MethodConfig::CfFrontier(c) => {
+            if c.actions.len() != 2 {
+                return Err(format!("actions = {:?}, expected two LS radii", c.actions));
+            }
+            let p = e.p.unwrap_or(0.0);
+            (
+                method(mixture(&c.actions, &[p, 1.0 - p], cfg.budget)?),
+                Role::Mixture,
+            )
+        }
+        MethodConfig::Oracle(c) => {
+            let o = ipp_env::Oracle::new(&c.actions, c.lookahead, c.base, c.lambda)
+                .map_err(|e| e.to_string())?;
+            let what = format!(
+                "{:?} truth oracle over LS {:?} (base LS-{}, lambda {})",
+                c.lookahead, c.actions, c.base, c.lambda
+            );
+            (method(custom(what, &c.actions, true, o)), Role::Oracle)
+        }
+        MethodConfig::BeliefRollout(c) => {
+            let b = ipp_env::BeliefRollout::new(&c.actions, c.samples, c.base, c.lambda)
+                .map_err(|e| e.to_string())?;
+            let what = format!(
+                "belief rollout over LS {:?} (K = {}, base LS-{}, lambda {})",
+                c.actions, c.samples, c.base, c.lambda
+            );
+            (method(custom(what, &c.actions, false, b)), Role::Adaptive)
         }
     })
 }

@@ -1,0 +1,167 @@
+//! The headroom report: every method's final RMSE and distance with
+//! standard errors, against a reference and against the context-free
+//! frontier interpolated at the method's distance.
+
+use std::path::Path;
+
+use ipp_eval::plots::{FrontierPoint, PointStyle};
+use ipp_eval::report::{PerField, Report};
+use ipp_eval::stats::{TTest, mean, p_value, sample_std};
+
+use super::plan::Role;
+use crate::error::Result;
+
+/// One row of `headroom.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeadroomRow {
+    /// Method.
+    pub method: String,
+    /// `fixed`, `mixture`, `frontier`, `policy`, `adaptive` or `bound`.
+    pub kind: &'static str,
+    /// Mean over fields of the per-field mean final RMSE.
+    pub rmse: f64,
+    /// Its standard error over fields.
+    pub rmse_se: f64,
+    /// Mean final distance.
+    pub distance: f64,
+    /// Its standard error.
+    pub distance_se: f64,
+    /// Paired t-test of the per-field RMSE against the reference's.
+    pub p_vs_reference: f64,
+    /// The frontier's RMSE at this method's mean distance (linear between
+    /// the two frontier points around it; the end point outside).
+    pub frontier_rmse: f64,
+    /// Paired t-test of the per-field RMSE against the frontier's
+    /// per-field RMSE interpolated the same way.
+    pub p_vs_frontier: f64,
+}
+
+fn se(v: &[f64]) -> f64 {
+    sample_std(v) / (v.len() as f64).sqrt()
+}
+
+/// The rows: `frontier` lists the indices of the frontier's methods.
+pub fn rows(
+    report: &Report<'_>,
+    roles: &[Role],
+    reference: usize,
+    frontier: &[usize],
+) -> Vec<HeadroomRow> {
+    let PerField { rmse, distance } = report.per_field(report.budget);
+    let mut front: Vec<usize> = frontier.to_vec();
+    front.sort_by(|&a, &b| mean(&distance[a]).total_cmp(&mean(&distance[b])));
+    let fd: Vec<f64> = front.iter().map(|&i| mean(&distance[i])).collect();
+    // Weights of the frontier's points at distance d.
+    let weights = |d: f64| -> Vec<(usize, f64)> {
+        match fd.iter().position(|&x| x >= d) {
+            Some(0) | None if fd.is_empty() => Vec::new(),
+            Some(0) => vec![(front[0], 1.0)],
+            None => vec![(front[front.len() - 1], 1.0)],
+            Some(j) => {
+                let w = (d - fd[j - 1]) / (fd[j] - fd[j - 1]).max(1e-12);
+                vec![(front[j - 1], 1.0 - w), (front[j], w)]
+            }
+        }
+    };
+    let fields = rmse.first().map_or(0, Vec::len);
+    report
+        .methods
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let d = mean(&distance[i]);
+            let w = weights(d);
+            let f: Vec<f64> = (0..fields)
+                .map(|k| w.iter().map(|&(j, wj)| wj * rmse[j][k]).sum())
+                .collect();
+            let kind = if frontier.contains(&i) {
+                "frontier"
+            } else {
+                match roles[i] {
+                    Role::Baseline => "fixed",
+                    Role::Mixture | Role::ContextFree { .. } => "mixture",
+                    Role::Policy { .. } => "policy",
+                    Role::Adaptive => "adaptive",
+                    Role::Oracle => "bound",
+                }
+            };
+            HeadroomRow {
+                method: m.name.clone(),
+                kind,
+                rmse: mean(&rmse[i]),
+                rmse_se: se(&rmse[i]),
+                distance: d,
+                distance_se: se(&distance[i]),
+                p_vs_reference: p_value(&rmse[i], &rmse[reference], TTest::Paired),
+                frontier_rmse: mean(&f),
+                p_vs_frontier: p_value(&rmse[i], &f, TTest::Paired),
+            }
+        })
+        .collect()
+}
+
+/// Writes `headroom.csv`, `headroom.md` and `fig_headroom.png` into `out`.
+pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str) -> Result<()> {
+    let mut csv = format!(
+        "method,kind,rmse_mean,rmse_se,distance_mean,distance_se,p_rmse_vs_{reference},frontier_rmse_at_distance,p_rmse_vs_frontier\n"
+    );
+    let mut md = format!(
+        "| method | kind | final RMSE (SE) | distance (SE) | p vs {reference} | CF frontier at that distance | p vs frontier |\n| --- | --- | --- | --- | --- | --- | --- |\n"
+    );
+    for r in rows {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            r.method,
+            r.kind,
+            r.rmse,
+            r.rmse_se,
+            r.distance,
+            r.distance_se,
+            r.p_vs_reference,
+            r.frontier_rmse,
+            r.p_vs_frontier
+        ));
+        md.push_str(&format!(
+            "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} |\n",
+            r.method,
+            r.kind,
+            r.rmse,
+            r.rmse_se,
+            r.distance,
+            r.distance_se,
+            r.p_vs_reference,
+            r.frontier_rmse,
+            r.p_vs_frontier
+        ));
+    }
+    ipp_eval::report::write(out, "headroom.csv", &csv)?;
+    ipp_eval::report::write(out, "headroom.md", &md)?;
+    let mut line: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.kind == "frontier")
+        .map(|r| (r.distance, r.rmse))
+        .collect();
+    line.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let points: Vec<FrontierPoint> = rows
+        .iter()
+        .map(|r| FrontierPoint {
+            label: r.method.clone(),
+            distance: r.distance,
+            distance_se: r.distance_se,
+            rmse: r.rmse,
+            rmse_se: r.rmse_se,
+            style: match r.kind {
+                "bound" => PointStyle::Bound,
+                "policy" | "adaptive" => PointStyle::Adaptive,
+                _ => PointStyle::Fixed,
+            },
+        })
+        .collect();
+    ipp_eval::plots::frontier(
+        &out.join("fig_headroom.png"),
+        "Final RMSE against distance: CF frontier (line), bounds (open), adaptive (filled)",
+        &line,
+        &points,
+    )?;
+    Ok(())
+}
