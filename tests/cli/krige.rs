@@ -187,3 +187,27 @@ fn bench_prints_json_last_line() {
     let r = ipp(&["bench", "krige", "--points", "1", "--reps", "3"]);
     assert_eq!(r.status.code(), Some(2));
 }
+
+/// Outputs replace only regular files: `--output /dev/null` (and `dataset
+/// show --png /dev/null`) are refused, and /dev/null stays a device.
+#[cfg(unix)]
+#[test]
+fn outputs_never_replace_a_device_or_a_symlink() {
+    use std::os::unix::fs::FileTypeExt as _;
+    let input = root().join("datasets/examples/episode15.json");
+    let r = krige(&input, Path::new("/dev/null"));
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("only replaces regular files"));
+    let r = ipp(&["dataset", "show", "--instance", "0", "--png", "/dev/null"]);
+    assert_ne!(r.status.code(), Some(0));
+    let t = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
+    assert!(t.is_char_device(), "/dev/null is still a device");
+    // A symlink at the output path is refused; its target is untouched.
+    let dir = tmpdir("symlink");
+    let victim = dir.join("victim.json");
+    std::fs::write(&victim, "keep").unwrap();
+    std::os::unix::fs::symlink(&victim, dir.join("out.json")).unwrap();
+    let r = krige(&input, &dir.join("out.json"));
+    assert_eq!(r.status.code(), Some(2));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+}

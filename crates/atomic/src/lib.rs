@@ -7,12 +7,19 @@
 //! new one, never a part. A folder (a training checkpoint) is written the
 //! same way as a whole ([`replace_dir`]).
 //!
-//! Temporary names are `.<name>.tmp<pid>_<n>` with `<name>`'s extension
-//! kept at the end (`.model.bpk.tmp4242_0.bpk`), so writers that choose a
-//! format by extension (plotters) or add one (burn) still work. A process
-//! killed mid-write leaves such a file behind: [`remove_stale`] removes the
-//! ones of processes that no longer run, and every ipp command that writes
-//! into a folder calls it first.
+//! Temporary names are `.<name>.tmp<pid>_<random>` with `<name>`'s
+//! extension kept at the end (`.model.bpk.tmp4242_9f3c...bpk`), so writers
+//! that choose a format by extension (plotters) or add one (burn) still
+//! work. A temporary is created exclusively (`O_CREAT | O_EXCL`: never
+//! through a symlink planted at its name, never over another file), with a
+//! name no other process can predict. A process killed mid-write leaves
+//! such a file behind: [`remove_stale`] removes the ones of processes that
+//! no longer run, and every ipp command that writes into a folder calls it
+//! first.
+//!
+//! Only regular files are replaced: a target that exists as anything else
+//! (`/dev/null`, a folder, a symlink, a FIFO) is refused with an error,
+//! and nothing is written.
 //!
 //! ```
 //! let dir = std::env::temp_dir().join(format!("ipp-atomic-doc-{}", std::process::id()));
@@ -52,19 +59,72 @@ fn err(path: &Path, source: std::io::Error) -> AtomicError {
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// 64 unpredictable bits: std's per-process random hash keys, mixed with a
+/// counter and the clock (no dependency, no seeded RNG: temporary names
+/// change no output).
+fn unpredictable() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    h.write_u128(nanos);
+    h.finish()
+}
+
 /// A fresh temporary name for `path`, in the same folder:
-/// `.<name>.tmp<pid>_<n>[.<ext>]`.
+/// `.<name>.tmp<pid>_<random hex>[.<ext>]`.
 pub fn tmp_path(path: &Path) -> PathBuf {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let ext = path
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}_{n}{ext}", std::process::id()))
+    path.with_file_name(format!(
+        ".{name}.tmp{}_{:016x}{ext}",
+        std::process::id(),
+        unpredictable()
+    ))
+}
+
+/// Refuses a target that exists and is not a regular file (a device, a
+/// folder, a symlink, a FIFO): only regular files are replaced.
+pub fn check_target(path: &Path) -> Result<(), AtomicError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_file() => Ok(()),
+        Ok(m) => {
+            let what = if m.file_type().is_symlink() {
+                "a symbolic link"
+            } else if m.is_dir() {
+                "a folder"
+            } else {
+                "not a regular file (a device, FIFO or socket)"
+            };
+            Err(err(
+                path,
+                std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    format!("exists and is {what}; ipp only replaces regular files"),
+                ),
+            ))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(err(path, e)),
+    }
+}
+
+/// Creates the temporary `tmp` exclusively (fails if anything, a symlink
+/// included, is already there).
+fn create_exclusive(tmp: &Path) -> std::io::Result<File> {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(tmp)
 }
 
 /// The process id in a temporary name made by [`tmp_path`] (or by the
@@ -82,7 +142,7 @@ pub fn tmp_owner(file_name: &str) -> Option<u32> {
         || after.starts_with('.')
         || after
             .strip_prefix('_')
-            .is_some_and(|t| t.starts_with(|c: char| c.is_ascii_digit()));
+            .is_some_and(|t| t.starts_with(|c: char| c.is_ascii_hexdigit()));
     if at == 0 || digits.is_empty() || !tail_ok {
         return None;
     }
@@ -169,11 +229,17 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<(), AtomicError> {
 
 /// Writes `bytes` to `path` atomically and durably.
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), AtomicError> {
-    write_with(path, |tmp| {
-        let mut f = File::create(tmp)?;
+    check_target(path)?;
+    let tmp = tmp_path(path);
+    let written = create_exclusive(&tmp).and_then(|mut f| {
         f.write_all(bytes)?;
         f.flush()
-    })
+    });
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(err(path, e));
+    }
+    commit(&tmp, path)
 }
 
 /// Lets `fill` write the temporary file (a library that takes a path:
@@ -183,7 +249,10 @@ pub fn write_with<E: std::fmt::Display>(
     path: &Path,
     fill: impl FnOnce(&Path) -> Result<(), E>,
 ) -> Result<(), AtomicError> {
+    check_target(path)?;
     let tmp = tmp_path(path);
+    // Claimed exclusively before the library opens (and truncates) it.
+    create_exclusive(&tmp).map_err(|e| err(path, e))?;
     if let Err(e) = fill(&tmp) {
         let _ = std::fs::remove_file(&tmp);
         return Err(err(path, std::io::Error::other(e.to_string())));
@@ -195,12 +264,15 @@ pub fn write_with<E: std::fmt::Display>(
 /// written: every temporary first, then the renames, then one fsync of
 /// each folder.
 pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
+    for (path, _) in files {
+        check_target(path)?;
+    }
     let mut tmps = Vec::with_capacity(files.len());
     let staged = (|| {
         for (path, bytes) in files {
             let tmp = tmp_path(path);
+            let mut f = create_exclusive(&tmp).map_err(|e| err(path, e))?;
             tmps.push(tmp.clone());
-            let mut f = File::create(&tmp).map_err(|e| err(path, e))?;
             f.write_all(bytes)
                 .and_then(|()| f.sync_all())
                 .map_err(|e| err(path, e))?;
@@ -222,10 +294,11 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
     Ok(())
 }
 
-/// A fresh, empty temporary folder for `dir` (see [`replace_dir`]).
+/// A fresh, empty temporary folder for `dir` (see [`replace_dir`]),
+/// created exclusively.
 pub fn tmp_dir(dir: &Path) -> Result<PathBuf, AtomicError> {
     let tmp = tmp_path(dir);
-    std::fs::create_dir_all(&tmp).map_err(|e| err(dir, e))?;
+    std::fs::create_dir(&tmp).map_err(|e| err(dir, e))?;
     Ok(tmp)
 }
 
@@ -233,6 +306,18 @@ pub fn tmp_dir(dir: &Path) -> Result<PathBuf, AtomicError> {
 /// `dir`: fsync of every file in it and of the folder, removal of an old
 /// `dir`, rename, fsync of the parent. On error `tmp` is removed.
 pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
+    if let Ok(m) = std::fs::symlink_metadata(dir)
+        && !m.is_dir()
+    {
+        let _ = std::fs::remove_dir_all(tmp);
+        return Err(err(
+            dir,
+            std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "exists and is not a folder; ipp only replaces folders it wrote",
+            ),
+        ));
+    }
     let r = (|| -> std::io::Result<()> {
         for e in std::fs::read_dir(tmp)? {
             let p = e?.path();
@@ -324,6 +409,36 @@ mod tests {
         assert!(e.path.ends_with("no/such/b.txt"));
         let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().collect();
         assert_eq!(left.len(), 1, "{left:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn only_regular_files_are_replaced_and_temporaries_follow_no_symlink() {
+        let d = scratch("special");
+        // A device: refused, left as it is.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt as _;
+            let e = write(Path::new("/dev/null"), b"x").unwrap_err();
+            assert!(e.to_string().contains("only replaces regular files"), "{e}");
+            let t = std::fs::symlink_metadata("/dev/null").unwrap().file_type();
+            assert!(t.is_char_device());
+        }
+        // A folder and a symlink: refused, untouched.
+        std::fs::create_dir_all(d.join("folder")).unwrap();
+        assert!(write(&d.join("folder"), b"x").is_err());
+        let victim = d.join("victim.txt");
+        std::fs::write(&victim, "keep").unwrap();
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(&victim, d.join("link.txt")).unwrap();
+            assert!(write(&d.join("link.txt"), b"x").is_err());
+            assert!(write_with(&d.join("link.txt"), |_| Ok::<(), String>(())).is_err());
+        }
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        // Temporary names are not predictable from the target and the pid.
+        let (a, b) = (tmp_path(&victim), tmp_path(&victim));
+        assert_ne!(a, b);
         std::fs::remove_dir_all(&d).unwrap();
     }
 

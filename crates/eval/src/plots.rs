@@ -452,7 +452,12 @@ pub fn choices(report: &Report<'_>, method: usize, path: &Path) -> Result<(), Ev
     let (ox, oy) = (60i32, 40i32);
     let w = ox as u32 + cw * nd as u32 + 120;
     let h = oy as u32 + ch * nf as u32 + 40;
-    let name = report.methods[method].name.clone();
+    let m = &report.methods[method];
+    let name = if m.is_bound() {
+        format!("{} (bound: reads the truth)", m.name)
+    } else {
+        m.name.clone()
+    };
     let seeds = report.seeds;
     atomic_png(path, (w, h), |root| {
         root.draw(&Text::new(

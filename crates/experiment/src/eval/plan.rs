@@ -447,7 +447,7 @@ impl Evaluation<'_> {
                 }
             })?;
             let visits = records.iter().map(|r| r.cell).collect();
-            panels.push((m.name.clone(), mean, visits));
+            panels.push((label(m), mean, visits));
         }
         ipp_eval::plots::paths(
             path,
@@ -497,7 +497,8 @@ impl Evaluation<'_> {
             path,
             &format!(
                 "{} on field {} (run 0): ground truth, prediction and path; kriging variance",
-                m.name, f1.field
+                label(m),
+                f1.field
             ),
             plan.dataset.field(f1.field).unwrap_or_default(),
             plan.dataset.nx(),
@@ -509,6 +510,15 @@ impl Evaluation<'_> {
             &snaps,
         )?;
         Ok(())
+    }
+}
+
+/// A method's name in figures: bounds (oracles) marked.
+fn label(m: &Method) -> String {
+    if m.is_bound() {
+        format!("{} (bound)", m.name)
+    } else {
+        m.name.clone()
     }
 }
 
