@@ -124,6 +124,13 @@ fn bad_eval_configs_exit_2() {
                 .to_string(),
             "unknown field `solver`",
         ),
+        // Reliability: a name that would write outside --out.
+        (
+            "name-escapes-out",
+            "[[method]]\nname = \"../../x\"\nkind = \"gs\"\n".to_string(),
+            "name must be non-empty",
+        ),
+        // Reliability: sizes beyond the limits, refused before any work.
         (
             "solver",
             "[[method]]\nname = \"T\"\nkind = \"gs-tsp\"\nsolver = \"fast\"\n".to_string(),
@@ -208,4 +215,80 @@ fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
     let r = ipp(&["eval", "--config", bad.to_str().unwrap()]);
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("either `policy` or `actions`"));
+}
+
+/// Reliability: sizes a user sets are bounded and checked before any work,
+/// and budget or seed errors exit 2 naming the config (once).
+#[test]
+fn eval_limits_budget_and_seeds_are_checked_up_front() {
+    let dir = tmpdir("evallimits");
+    let data = root().join("datasets/intel-lab");
+    for (name, head, want) in [
+        (
+            "runs-overflow",
+            "runs = 18446744073709551615\n",
+            "runs = 18446744073709551615, expected 1 to 1000",
+        ),
+        ("runs-huge", "runs = 1000000000\n", "expected 1 to 1000"),
+        ("budget-huge", "runs = 1\nbudget = 1024\n", "budget = 1024"),
+        ("budget-seeds", "runs = 1\nbudget = 3\n", "budget = 3"),
+        (
+            "seed-off-grid",
+            "runs = 1\nseeds = [[1, 1], [40, 2]]\n",
+            "seeds: [40, 2] is off the 32 x 32 grid",
+        ),
+        (
+            "seed-twice",
+            "runs = 1\nseeds = [[1, 1], [1, 1]]\n",
+            "appears twice",
+        ),
+    ] {
+        let cfg = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &cfg,
+            format!(
+                "dataset = \"{}\"\nseed = 0\n{head}{METHODS}",
+                data.display()
+            ),
+        )
+        .unwrap();
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(
+            err.contains(cfg.to_str().unwrap()) && err.contains(want),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("panicked") && !out.exists(), "{name}: {err}");
+    }
+    // A model card whose network is not the environment's: exit 2, no panic.
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("models/rl21.json")).unwrap())
+            .unwrap();
+    let mut bad = card.clone();
+    bad["net"]["channels"] = 0.into();
+    std::fs::copy(root().join("models/rl21.bpk"), dir.join("m.bpk")).unwrap();
+    std::fs::write(dir.join("m.json"), bad.to_string()).unwrap();
+    let cfg = dir.join("card.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "dataset = \"{}\"\nseed = 0\nruns = 1\nlimit = 1\nreferences = [\"P\"]\n[[method]]\nname = \"P\"\nkind = \"rl\"\nweights = \"{}\"\n",
+            data.display(),
+            dir.join("m.bpk").display()
+        ),
+    )
+    .unwrap();
+    let r = ipp(&["eval", "--config", cfg.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("m.json") && err.contains("channels"), "{err}");
 }

@@ -186,6 +186,10 @@ fn bench_prints_json_last_line() {
     assert!(last["median_us"].as_f64().unwrap() > 0.0);
     let r = ipp(&["bench", "krige", "--points", "1", "--reps", "3"]);
     assert_eq!(r.status.code(), Some(2));
+    // Reliability: no panic on zero runs.
+    let r = ipp(&["bench", "reward-ablation", "--runs", "0"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--runs"));
 }
 
 /// Outputs replace only regular files: `--output /dev/null` (and `dataset

@@ -264,6 +264,35 @@ fn bad_train_configs_exit_2() {
             "actions = [2, 1]\n[network]\nconv = [0]\n",
             "network.conv",
         ),
+        // Reliability: settings that make training meaningless.
+        (
+            "lr",
+            "actions = [2, 1]\n[dqn]\nlearning_rate = 1e30\n",
+            "learning_rate",
+        ),
+        (
+            "buffer",
+            "actions = [2, 1]\n[dqn]\nbuffer_size = 1\n",
+            "buffer_size",
+        ),
+        (
+            "gradsteps",
+            "actions = [2, 1]\n[dqn]\ngradient_steps = 0\n",
+            "gradient_steps",
+        ),
+        ("dup-actions", "actions = [2, 2]\n", "appears twice"),
+        ("budget", "actions = [2, 1]\nbudget = 3\n", "budget = 3"),
+        (
+            "seeds",
+            "actions = [2, 1]\nseeds = [[1, 1], [99, 0]]\n",
+            "off the 32 x 32 grid",
+        ),
+        ("c", "actions = [2, 1]\n[reward]\nc = 1.0\n", "reward.c"),
+        (
+            "huge-net",
+            "actions = [2, 1]\n[network]\nhidden = 1000000000\n",
+            "at most 65536",
+        ),
     ] {
         let p = dir.join(format!("{name}.toml"));
         std::fs::write(&p, format!("dataset = \"datasets/intel-lab\"\n{text}")).unwrap();
@@ -272,6 +301,14 @@ fn bad_train_configs_exit_2() {
         assert_eq!(r.status.code(), Some(2), "{name}: {err}");
         assert!(err.contains(want) && err.contains(&s(&p)), "{name}: {err}");
         assert_eq!(err.lines().count(), 1, "{name}: {err}");
+        // Nothing written, and --check finds the same.
+        assert!(!dir.join(name).exists(), "{name}: run folder made");
+        let r = ipp(&["train", "--config", &s(&p), "--check"]);
+        assert_eq!(r.status.code(), Some(2), "{name}: --check");
+        assert!(
+            String::from_utf8_lossy(&r.stderr).contains(want),
+            "{name}: --check"
+        );
     }
     let r = ipp(&["train", "--resume", &s(&dir.join("nothing"))]);
     assert_eq!(r.status.code(), Some(2));

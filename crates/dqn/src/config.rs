@@ -78,14 +78,20 @@ impl DqnConfig {
         }
         let bad =
             |field: &str, want: &str| Err(DqnError::Config(format!("{field}: expected {want}")));
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad("learning_rate", "a positive number");
-        }
-        if self.buffer_size == 0 {
-            return bad("buffer_size", "at least 1");
+        if !(self.learning_rate.is_finite()
+            && self.learning_rate > 0.0
+            && self.learning_rate <= 1.0)
+        {
+            return bad("learning_rate", "a number in (0, 1]");
         }
         if self.batch_size == 0 {
             return bad("batch_size", "at least 1");
+        }
+        if self.buffer_size < self.batch_size {
+            return bad("buffer_size", "at least batch_size");
+        }
+        if self.gradient_steps == 0 {
+            return bad("gradient_steps", "at least 1");
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return bad("gamma", "a number in [0, 1]");

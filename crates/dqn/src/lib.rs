@@ -35,7 +35,7 @@ pub use burn::prelude::Device;
 pub use checkpoint::{CheckpointExtra, Resumed};
 pub use config::{CheckedDqnConfig, DqnConfig};
 pub use error::DqnError;
-pub use net::{NetWidths, QNet, QNetConfig};
+pub use net::{MAX_WIDTH, NetWidths, QNet, QNetConfig};
 pub use policy::GreedyPolicy;
 pub use replay::{Replay, Sample};
 pub use train::{Dqn, EpisodeLog, Played};

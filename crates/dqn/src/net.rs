@@ -53,7 +53,51 @@ impl NetWidths {
                 "hidden / scalar_width: expected at least 1".into(),
             ));
         }
+        let widest = self
+            .conv
+            .iter()
+            .chain([&self.hidden, &self.scalar_width])
+            .max();
+        if widest.is_some_and(|&w| w > MAX_WIDTH) {
+            return Err(crate::DqnError::Config(format!(
+                "conv / hidden / scalar_width: expected at most {MAX_WIDTH} (the paper's widest is 1024)"
+            )));
+        }
         Ok(())
+    }
+}
+
+/// The widest layer a network may have (refused above it before anything
+/// is allocated: 65 536 units; the paper's widest is 1024).
+pub const MAX_WIDTH: usize = 1 << 16;
+
+impl QNetConfig {
+    /// Checks a network read from a file (a model card, a checkpoint):
+    /// every size positive, the widths within [`MAX_WIDTH`], planes at
+    /// most 1024 x 1024 with at most 64 channels, at most 64 actions.
+    pub fn check_shape(&self) -> Result<(), crate::DqnError> {
+        let bad = |m: String| Err(crate::DqnError::Config(m));
+        if self.channels == 0 || self.channels > 64 {
+            return bad(format!("channels = {}: expected 1 to 64", self.channels));
+        }
+        if !(1..=1024).contains(&self.height) || !(1..=1024).contains(&self.width) {
+            return bad(format!(
+                "planes {} x {}: expected 1 to 1024 on each side",
+                self.height, self.width
+            ));
+        }
+        if self.scalars > 64 || self.actions == 0 || self.actions > 64 {
+            return bad(format!(
+                "scalars = {}, actions = {}: expected at most 64 scalars and 1 to 64 actions",
+                self.scalars, self.actions
+            ));
+        }
+        NetWidths {
+            conv: self.conv.clone(),
+            scalar_width: self.scalar_width,
+            hidden: self.hidden,
+        }
+        .check(self.height, self.width)
     }
 }
 

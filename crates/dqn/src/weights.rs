@@ -36,6 +36,8 @@ pub(crate) fn load_module(
     if !path.is_file() {
         return Err(file_err(path, "no such weights file"));
     }
+    net.check_shape()
+        .map_err(|e| file_err(path, format!("the network's shape: {e}")))?;
     net.init(device)
         .try_load_file(path)
         .map_err(|e| file_err(path, format!("not weights of this network: {e:?}")))

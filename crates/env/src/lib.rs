@@ -109,6 +109,12 @@ pub fn check_actions(actions: &[f64]) -> Result<(), EnvError> {
             "actions: expected a non-empty list of LS radii R > 0".into(),
         ));
     }
+    if let Some(i) = (1..actions.len()).find(|&i| actions[..i].contains(&actions[i])) {
+        return Err(EnvError::Failed(format!(
+            "actions: LS-{} appears twice, expected distinct radii",
+            actions[i]
+        )));
+    }
     Ok(())
 }
 

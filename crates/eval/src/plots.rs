@@ -838,11 +838,11 @@ pub fn frontier(
                     )))?;
                 }
             }
-            chart.draw_series(std::iter::once(Text::new(
-                p.label.clone(),
-                (x, y),
-                ("sans-serif", 13).into_font(),
-            )))?;
+            // The label beside its marker, not over it.
+            chart.draw_series(std::iter::once(
+                EmptyElement::at((x, y))
+                    + Text::new(p.label.clone(), (8, -14), ("sans-serif", 13).into_font()),
+            ))?;
         }
         Ok(())
     })

@@ -124,8 +124,17 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
     use rand::RngExt;
+    if runs == 0 {
+        return Err(ExperimentError::Input("--runs: expected at least 1".into()));
+    }
     let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
+    if fields.is_empty() {
+        return Err(ExperimentError::Input(format!(
+            "{}: the default split has no train fields",
+            dataset.display()
+        )));
+    }
     // A huge C so that no step errors: the RMSEs are what is measured.
     let cfg = |normalise| IppEnvConfig {
         episode: ipp_planners::EpisodeConfig::default(),

@@ -30,6 +30,39 @@ pub use error::{ExperimentError, Result};
 pub use policy::{ModelCard, TrainedPolicy};
 pub use toml_config::{parse_toml, read_toml};
 
+/// The largest budget a config takes (samples per episode).
+pub const MAX_BUDGET: usize = 256;
+
+/// Checks a config's `budget` and `seeds` against an `nx` x `ny` dataset:
+/// at least one planned sample after distinct seeds on the grid, at most
+/// [`MAX_BUDGET`] samples and no more than the cells. The message names
+/// the key.
+pub fn check_episode(
+    e: &ipp_planners::EpisodeConfig,
+    nx: usize,
+    ny: usize,
+) -> std::result::Result<(), String> {
+    if e.seeds.is_empty() {
+        return Err("seeds: expected at least one cell".into());
+    }
+    if let Some(&(x, y)) = e.seeds.iter().find(|&&(x, y)| x >= nx || y >= ny) {
+        return Err(format!("seeds: [{x}, {y}] is off the {nx} x {ny} grid"));
+    }
+    if let Some(i) = (1..e.seeds.len()).find(|&i| e.seeds[..i].contains(&e.seeds[i])) {
+        let (x, y) = e.seeds[i];
+        return Err(format!("seeds: [{x}, {y}] appears twice"));
+    }
+    let most = MAX_BUDGET.min(nx * ny);
+    if e.budget <= e.seeds.len() || e.budget > most {
+        return Err(format!(
+            "budget = {}, expected more than the {} seeds and at most {most}",
+            e.budget,
+            e.seeds.len()
+        ));
+    }
+    Ok(())
+}
+
 /// The default budget of a config: [`ipp_planners::EpisodeConfig`]'s.
 pub(crate) fn default_budget() -> usize {
     ipp_planners::EpisodeConfig::default().budget

@@ -69,7 +69,23 @@ impl TrainedPolicy {
     /// differs from the card's, weights of another network) are input
     /// errors naming the file.
     pub fn load(weights: &Path, budget: usize, epsilon: f64) -> Result<Self> {
-        let card = ModelCard::read(&ModelCard::path_of(weights))?;
+        let card_path = ModelCard::path_of(weights);
+        let card = ModelCard::read(&card_path)?;
+        let n = &card.net;
+        if (n.channels, n.scalars, n.actions) != (3, 1, card.actions.len()) {
+            return Err(ExperimentError::input(
+                &card_path,
+                format!(
+                    "net: {} channels, {} scalars and {} actions; a policy of the IPP environment has 3, 1 and one per entry of `actions` ({})",
+                    n.channels,
+                    n.scalars,
+                    n.actions,
+                    card.actions.len()
+                ),
+            ));
+        }
+        n.check_shape()
+            .map_err(|e| ExperimentError::input(&card_path, format!("net: {e}")))?;
         if card.budget != budget {
             return Err(ExperimentError::Input(format!(
                 "the policy was trained with budget {}, the evaluation uses {budget}",

@@ -14,6 +14,9 @@ use super::config::{EvalConfig, FieldSet, MethodConfig};
 use crate::error::{ExperimentError, Result, as_input};
 use crate::policy::{Prototype, TrainedPolicy, ls_labels};
 
+/// The most runs an evaluation (or its CF comparison) takes.
+pub const MAX_RUNS: usize = 1000;
+
 /// What a method is to the plan: a baseline, a context-free mixture, a
 /// trained policy (with its LS actions), the context-free baseline of the
 /// policy at an index of the plan's methods, a truth oracle or a
@@ -83,9 +86,13 @@ impl EvalPlan {
         let entries = expand(&cfg.method);
         let names: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
         for (i, n) in names.iter().enumerate() {
-            if n.is_empty() || n.contains([',', '"', '\n', '|']) {
+            if n.is_empty()
+                || n.starts_with('.')
+                || n.contains([',', '"', '|', '/', '\\'])
+                || n.chars().any(char::is_control)
+            {
                 return Err(bad(format!(
-                    "method {n:?}: name must be non-empty without commas, quotes or bars"
+                    "method {n:?}: name must be non-empty, without commas, quotes, bars, slashes, control characters or a leading dot"
                 )));
             }
             if names[..i].contains(n) {
@@ -102,8 +109,19 @@ impl EvalPlan {
                     .ok_or_else(|| bad(format!("references: no method named {r:?}")))
             })
             .collect::<Result<Vec<_>>>()?;
-        if cfg.runs == 0 {
-            return Err(bad("runs = 0, expected at least 1".into()));
+        if !(1..=MAX_RUNS).contains(&cfg.runs) {
+            return Err(bad(format!(
+                "runs = {}, expected 1 to {MAX_RUNS}",
+                cfg.runs
+            )));
+        }
+        if let Some(c) = &cfg.cf_comparison
+            && c.runs > MAX_RUNS
+        {
+            return Err(bad(format!(
+                "cf_comparison: runs = {}, expected at most {MAX_RUNS}",
+                c.runs
+            )));
         }
         let mut methods = Vec::with_capacity(entries.len());
         let mut roles = Vec::with_capacity(entries.len());
@@ -130,6 +148,7 @@ impl EvalPlan {
             budget: cfg.budget,
             seeds: cfg.seeds.clone(),
         };
+        crate::check_episode(&episode, dataset.nx(), dataset.ny()).map_err(bad)?;
         let plan = EvalPlan {
             path: path.to_path_buf(),
             cfg,

@@ -112,6 +112,13 @@ impl TrainConfig {
             .check(32, 32)
             .map_err(|e| bad(format!("network.{}", trim(&e))))?;
         self.reward.validate().map_err(|e| bad(e.to_string()))?;
+        if self.reward.normalise && self.reward.c <= 1.0 {
+            // RMSE / RMSE after the seeds is 1 at the first decision.
+            return Err(bad(format!(
+                "reward.c = {}: with normalise, C must exceed 1 (the normalised RMSE after the seeds), or the reward is undefined",
+                self.reward.c
+            )));
+        }
         let dqn = self
             .dqn
             .clone()
