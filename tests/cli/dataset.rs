@@ -180,6 +180,12 @@ fn bad_dataset_configs_exit_2() {
             good.replace("dir = \"datasets/intel-lab/raw\"", "dir = \"nowhere\""),
             "nowhere",
         ),
+        // Reliability: a grid beyond the cap, refused before any work.
+        (
+            "huge_grid",
+            good.replace("nx = 32", "nx = 100000"),
+            "at most 65536 cells",
+        ),
     ];
     for (name, text, needle) in cases {
         let cfg = dir.join(format!("{name}.toml"));
@@ -220,4 +226,35 @@ fn bad_dataset_configs_exit_2() {
         "{}",
         String::from_utf8_lossy(&r.stderr)
     );
+}
+
+/// Reliability: `dataset synth` refuses zero fields and sizes beyond the cap.
+#[test]
+fn synth_sizes_are_bounded() {
+    let dir = tmpdir("synthcap");
+    let good = std::fs::read_to_string(root().join("configs/dataset/synth.toml")).unwrap();
+    for (name, text, want) in [
+        ("zero", good.replace("n = 240", "n = 0"), "n = 0"),
+        (
+            "huge",
+            good.replace("n = 240", "n = 1000000000"),
+            "n = 1000000000",
+        ),
+    ] {
+        let cfg = dir.join(format!("{name}.toml"));
+        std::fs::write(&cfg, text).unwrap();
+        let out = dir.join(name);
+        let r = ipp(&[
+            "dataset",
+            "synth",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(want), "{name}: {err}");
+        assert!(!out.exists(), "{name}");
+    }
 }

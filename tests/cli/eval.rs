@@ -132,6 +132,12 @@ fn bad_eval_configs_exit_2() {
         ),
         // Reliability: sizes beyond the limits, refused before any work.
         (
+            "tsp-initial",
+            "references = [\"T\"]\n[[method]]\nname = \"T\"\nkind = \"gs-tsp\"\ninitial = 1000000\n"
+                .to_string(),
+            "initial = 1000000",
+        ),
+        (
             "solver",
             "[[method]]\nname = \"T\"\nkind = \"gs-tsp\"\nsolver = \"fast\"\n".to_string(),
             "unknown variant `fast`",

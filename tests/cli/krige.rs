@@ -215,3 +215,30 @@ fn outputs_never_replace_a_device_or_a_symlink() {
     assert_eq!(r.status.code(), Some(2));
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
 }
+
+/// Reliability: global kriging is capped (10 000 points) and the input
+/// file's size too.
+#[test]
+fn krige_refuses_too_many_points() {
+    let dir = tmpdir("krigecap");
+    let n = 10_001;
+    let xs: Vec<String> = (0..n).map(|i| (i % 200).to_string()).collect();
+    let ys: Vec<String> = (0..n).map(|i| (i / 200).to_string()).collect();
+    let zs = vec!["1.5"; n];
+    let input = dir.join("big.json");
+    std::fs::write(
+        &input,
+        format!(
+            "{{\"xs\": [{}], \"ys\": [{}], \"zs\": [{}]}}",
+            xs.join(","),
+            ys.join(","),
+            zs.join(",")
+        ),
+    )
+    .unwrap();
+    let r = krige(&input, &dir.join("out.json"));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("limit of 10000"), "{err}");
+    assert!(!dir.join("out.json").exists());
+}

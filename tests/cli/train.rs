@@ -415,3 +415,50 @@ fn every_shipped_train_config_checks() {
         }
     }
 }
+
+/// Reliability: a run killed before its first checkpoint starts again in
+/// place (and `--resume` says so); an edited config.toml is refused on
+/// resume.
+#[test]
+fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
+    let dir = tmpdir("train-restart");
+    let cfg = tiny_train_config(&dir, "");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let run = dir.join("run");
+    // What a kill before the first checkpoint leaves.
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::copy(&cfg, run.join("config.toml")).unwrap();
+    std::fs::write(run.join("train.csv"), "episode,timesteps\n0,12\n").unwrap();
+    let r = ipp(&["train", "--resume", &s(&run)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("start it again in place"));
+    let r = ipp(&[
+        "train",
+        "--config",
+        &s(&cfg),
+        "--out",
+        &s(&run),
+        "--until",
+        "40",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(read(&run.join("train.log")).contains("started again in place"));
+    assert_eq!(read(&run.join("train.csv")).lines().count(), 1 + 4);
+    // Edit the config: the resume is refused, naming the file.
+    let text = read(&run.join("config.toml"));
+    std::fs::write(
+        run.join("config.toml"),
+        text.replace("validate_every = 24", "validate_every = 25"),
+    )
+    .unwrap();
+    let r = ipp(&["train", "--resume", &s(&run)]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("config.toml") && err.contains("edited since the checkpoint"),
+        "{err}"
+    );
+    std::fs::write(run.join("config.toml"), text).unwrap();
+    let r = ipp(&["train", "--resume", &s(&run)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}

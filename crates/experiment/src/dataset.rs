@@ -68,6 +68,31 @@ pub struct GridConfig {
     pub ny: usize,
 }
 
+/// The most cells a dataset's grid may have (256 x 256).
+pub const MAX_GRID_CELLS: usize = 1 << 16;
+
+/// The most values (fields x cells) a synthetic dataset may hold (1 GB of
+/// float64).
+pub const MAX_VALUES: usize = 1 << 27;
+
+impl GridConfig {
+    /// Both sides positive and at most [`MAX_GRID_CELLS`] cells, checked
+    /// without overflow.
+    fn check(&self, config: &Path) -> Result<()> {
+        let cells = self.nx.checked_mul(self.ny);
+        if self.nx == 0 || self.ny == 0 || cells.is_none_or(|c| c > MAX_GRID_CELLS) {
+            return Err(ExperimentError::input(
+                config,
+                format!(
+                    "[grid] {} x {}: expected positive sides and at most {MAX_GRID_CELLS} cells",
+                    self.nx, self.ny
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// `configs/dataset/intel-lab.toml`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -220,6 +245,7 @@ fn read_source(
 /// into the dataset folder `out`; returns the line to print.
 pub fn build(config: &Path, out: &Path) -> Result<String> {
     let cfg: IntelConfig = crate::read_toml(config)?;
+    cfg.grid.check(config)?;
     let src = &cfg.source;
     let locations = intel::read_mote_locations(&src.mote_locations).map_err(input)?;
     let Source {
@@ -329,6 +355,17 @@ fn variogram_from(table: &toml::Table, path: &Path) -> Result<Variogram> {
 /// `config` into `out`; returns the line to print.
 pub fn synth(config: &Path, out: &Path) -> Result<String> {
     let cfg: SynthConfig = crate::read_toml(config)?;
+    cfg.grid.check(config)?;
+    let values = cfg.n.checked_mul(cfg.grid.nx * cfg.grid.ny);
+    if cfg.n == 0 || values.is_none_or(|v| v > MAX_VALUES) {
+        return Err(ExperimentError::input(
+            config,
+            format!(
+                "n = {}: expected 1 or more fields of at most {MAX_VALUES} values in all",
+                cfg.n
+            ),
+        ));
+    }
     let variogram = variogram_from(&cfg.variogram, config)?;
     let spec = SynthSpec {
         n: cfg.n,

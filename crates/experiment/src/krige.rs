@@ -22,6 +22,32 @@ use serde_json::{Map, Value, json};
 
 use crate::error::{ExperimentError, Result};
 
+/// The most samples `ipp krige` krigs globally (one dense system of
+/// `(n + 1)^2` values: 800 MB at this limit).
+pub const MAX_POINTS: usize = 10_000;
+
+/// The largest input file `ipp krige` reads (256 MB: far more than
+/// [`MAX_POINTS`] samples need; a device such as `/dev/urandom` is cut
+/// off here instead of read forever).
+pub const MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// Reads `path` as UTF-8, at most [`MAX_INPUT_BYTES`].
+fn read_capped(path: &Path) -> Result<String> {
+    use std::io::Read as _;
+    let f = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
+    let mut bytes = Vec::new();
+    f.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| bad(path, format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(bad(
+            path,
+            format!("larger than the limit of {MAX_INPUT_BYTES} bytes"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| bad(path, format!("not UTF-8 text: {e}")))
+}
+
 /// The largest grid `ipp krige` accepts (1024 x 1024 nodes): its output
 /// JSON is then about 40 MB.
 pub const MAX_GRID_CELLS: usize = 1 << 20;
@@ -146,8 +172,7 @@ fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
 /// result to `output` (atomically). Every input error names `input` and
 /// the field.
 pub fn run(input: &Path, output: &Path) -> Result<()> {
-    let text =
-        std::fs::read_to_string(input).map_err(|e| bad(input, format!("cannot read: {e}")))?;
+    let text = read_capped(input)?;
     let root: Value =
         serde_json::from_str(&text).map_err(|e| bad(input, format!("malformed JSON: {e}")))?;
     let obj = root
@@ -162,6 +187,16 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     let xs = numbers(input, obj, "xs")?;
     let ys = numbers(input, obj, "ys")?;
     let zs = numbers(input, obj, "zs")?;
+    if xs.len() > MAX_POINTS {
+        return Err(bad(
+            input,
+            format!(
+                "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB)",
+                xs.len(),
+                (xs.len() + 1) * (xs.len() + 1) * 8 / 1_000_000
+            ),
+        ));
+    }
     if xs.len() != ys.len() || xs.len() != zs.len() {
         return Err(bad(
             input,

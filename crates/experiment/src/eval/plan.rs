@@ -123,6 +123,13 @@ impl EvalPlan {
                 c.runs
             )));
         }
+        let episode = EpisodeConfig {
+            budget: cfg.budget,
+            seeds: cfg.seeds.clone(),
+        };
+        // Budget and seeds before the methods that depend on them (the
+        // grid is checked again once the dataset is read).
+        crate::check_episode(&episode, 1 << 16, 1 << 16).map_err(bad)?;
         let mut methods = Vec::with_capacity(entries.len());
         let mut roles = Vec::with_capacity(entries.len());
         for e in &entries {
@@ -144,10 +151,6 @@ impl EvalPlan {
         if ids.is_empty() {
             return Err(bad("no fields to evaluate".into()));
         }
-        let episode = EpisodeConfig {
-            budget: cfg.budget,
-            seeds: cfg.seeds.clone(),
-        };
         crate::check_episode(&episode, dataset.nx(), dataset.ny()).map_err(bad)?;
         let plan = EvalPlan {
             path: path.to_path_buf(),
@@ -627,6 +630,13 @@ fn build_method(
                 return Err(format!("r = {}, expected a positive number", c.r));
             }
             (method(MethodKind::Ls { r: c.r }), Role::Baseline)
+        }
+        MethodConfig::GsTsp(c) if c.initial > cfg.budget.saturating_sub(cfg.seeds.len()) => {
+            return Err(format!(
+                "initial = {}, expected at most the {} planned samples (budget less seeds)",
+                c.initial,
+                cfg.budget.saturating_sub(cfg.seeds.len())
+            ));
         }
         MethodConfig::GsTsp(c) => (
             method(MethodKind::GsTsp {

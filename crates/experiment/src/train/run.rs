@@ -116,11 +116,15 @@ pub struct CheckReport {
 }
 
 /// What a checkpoint stores beside the agent (`state.json`'s `extra`).
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RunState {
     /// The best validation so far, whose weights `best_model.bpk` holds.
     best: Option<Best>,
+    /// SHA-256 of the run's `config.toml` when the checkpoint was written
+    /// (a resume refuses an edited config).
+    #[serde(default)]
+    config_sha256: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -225,8 +229,13 @@ impl Session {
                 .unwrap_or(0),
             final_rmse: self.best,
         });
-        let state = serde_json::to_value(RunState { best })
-            .map_err(|e| ExperimentError::io(self.folder.dir(), std::io::Error::other(e)))?;
+        let config = std::fs::read(self.folder.config())
+            .map_err(|e| ExperimentError::io(&self.folder.config(), e))?;
+        let state = serde_json::to_value(RunState {
+            best,
+            config_sha256: Some(ipp_fields::dataset::sha256_hex(&config)),
+        })
+        .map_err(|e| ExperimentError::io(self.folder.dir(), std::io::Error::other(e)))?;
         let extra = CheckpointExtra {
             state,
             files: best_files,
@@ -253,7 +262,10 @@ fn open(
             // The dataset is checked before the run folder is made.
             let fields = load_fields(&plan)?;
             let folder = RunFolder::new(run_dir);
-            if folder.holds_run() {
+            // A run killed before its first checkpoint has logs but nothing
+            // to resume: it starts again in place.
+            let restart = !folder.file("latest").exists() && folder.holds_run();
+            if folder.holds_run() && !restart {
                 return Err(ExperimentError::input(
                     run_dir,
                     format!(
@@ -265,6 +277,9 @@ fn open(
             std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
             ipp_atomic::remove_stale(run_dir)?;
             let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
+            if restart {
+                folder.remove_best()?;
+            }
             ipp_atomic::write(&folder.config(), &text)?;
             let agent = Dqn::new(plan.net.clone(), plan.dqn.clone(), plan.device.clone());
             let s = Session {
@@ -273,10 +288,25 @@ fn open(
                 agent,
                 best: f64::INFINITY,
             };
-            Ok((s, "started".into(), None, Some(fields)))
+            let note = if restart {
+                "started again in place (the earlier run stopped before its first checkpoint)"
+            } else {
+                "started"
+            };
+            Ok((s, note.into(), None, Some(fields)))
         }
         Start::Resume { run_dir } => {
             let folder = RunFolder::new(run_dir);
+            if !folder.file("latest").exists() && folder.config().is_file() {
+                return Err(ExperimentError::input(
+                    run_dir,
+                    format!(
+                        "no checkpoint to resume (the run stopped before its first one); start it again in place with --config {} --out {}",
+                        folder.config().display(),
+                        run_dir.display()
+                    ),
+                ));
+            }
             let plan = read_plan(&folder.config())?;
             ipp_atomic::remove_stale(run_dir)?;
             let (agent, r) = Dqn::resume(run_dir, plan.device.clone()).map_err(as_input)?;
@@ -296,6 +326,19 @@ fn open(
                     ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
                 })?
             };
+            if let Some(want) = &state.config_sha256 {
+                let now = std::fs::read(folder.config())
+                    .map_err(|e| ExperimentError::io(&folder.config(), e))?;
+                if ipp_fields::dataset::sha256_hex(&now) != *want {
+                    return Err(ExperimentError::input(
+                        &folder.config(),
+                        format!(
+                            "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
+                            r.checkpoint.display()
+                        ),
+                    ));
+                }
+            }
             let mut s = Session {
                 plan,
                 folder,
