@@ -298,3 +298,38 @@ fn eval_limits_budget_and_seeds_are_checked_up_front() {
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("m.json") && err.contains("channels"), "{err}");
 }
+
+/// Reliability: an output folder in use by another process is refused
+/// (naming the holder); a lock left by a process that is gone is taken over.
+#[test]
+fn a_locked_output_folder_is_refused() {
+    let dir = tmpdir("evallock");
+    let cfg = small_eval_config(&dir, "lock", METHODS);
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // This test process stands for another ipp holding the folder.
+    std::fs::write(
+        out.join(".ipp.lock"),
+        format!("{} ipp eval\n", std::process::id()),
+    )
+    .unwrap();
+    let args = [
+        "eval",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let r = ipp(&args);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("in use by process") && err.contains(out.to_str().unwrap()),
+        "{err}"
+    );
+    assert!(!out.join("summary.csv").exists());
+    std::fs::write(out.join(".ipp.lock"), format!("{} ipp eval\n", u32::MAX)).unwrap();
+    let r = ipp(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!out.join(".ipp.lock").exists(), "released");
+}

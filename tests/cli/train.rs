@@ -459,6 +459,16 @@ fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
         "{err}"
     );
     std::fs::write(run.join("config.toml"), text).unwrap();
+    // A run folder in use by another process is refused.
+    std::fs::write(
+        run.join(".ipp.lock"),
+        format!("{} ipp train\n", std::process::id()),
+    )
+    .unwrap();
+    let r = ipp(&["train", "--resume", &s(&run)]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("in use by process"));
+    std::fs::remove_file(run.join(".ipp.lock")).unwrap();
     let r = ipp(&["train", "--resume", &s(&run)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }

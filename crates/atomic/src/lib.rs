@@ -338,6 +338,71 @@ pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
     r.map_err(|e| err(dir, e))
 }
 
+/// The name of a folder's lock file.
+pub const LOCK_FILE: &str = ".ipp.lock";
+
+/// An advisory lock on an output folder (a results or run folder): the
+/// file `.ipp.lock` in it, created exclusively and naming the holder's
+/// process id and command. A second ipp process that writes there is
+/// refused while the holder runs; a lock whose holder no longer runs (a
+/// kill) is taken over. Released when dropped.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+impl FolderLock {
+    /// Locks the existing folder `dir` for `what` (e.g. `"ipp eval"`).
+    pub fn acquire(dir: &Path, what: &str) -> Result<FolderLock, AtomicError> {
+        let path = dir.join(LOCK_FILE);
+        for _ in 0..2 {
+            match create_exclusive(&path) {
+                Ok(mut f) => {
+                    let note = format!("{} {what}\n", std::process::id());
+                    f.write_all(note.as_bytes())
+                        .and_then(|()| f.sync_all())
+                        .map_err(|e| err(&path, e))?;
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let text = std::fs::read_to_string(&path).unwrap_or_default();
+                    let holder: Option<u32> =
+                        text.split_whitespace().next().and_then(|p| p.parse().ok());
+                    match holder {
+                        Some(pid) if pid == std::process::id() || alive(pid) => {
+                            return Err(err(
+                                dir,
+                                std::io::Error::new(
+                                    std::io::ErrorKind::WouldBlock,
+                                    format!(
+                                        "in use by process {pid} ({}); wait for it, or remove {} if that process is gone",
+                                        text.split_once(' ').map_or("ipp", |x| x.1.trim()),
+                                        path.display()
+                                    ),
+                                ),
+                            ));
+                        }
+                        // A holder that no longer runs, or a lock file that
+                        // names none: taken over.
+                        _ => std::fs::remove_file(&path).map_err(|e| err(&path, e))?,
+                    }
+                }
+                Err(e) => return Err(err(&path, e)),
+            }
+        }
+        Err(err(
+            &path,
+            std::io::Error::other("could not take over a stale lock"),
+        ))
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -439,6 +504,21 @@ mod tests {
         // Temporary names are not predictable from the target and the pid.
         let (a, b) = (tmp_path(&victim), tmp_path(&victim));
         assert_ne!(a, b);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_locked_folder_is_refused_until_released_and_stale_locks_are_taken_over() {
+        let d = scratch("lock");
+        let lock = FolderLock::acquire(&d, "ipp eval").unwrap();
+        let e = FolderLock::acquire(&d, "ipp eval").unwrap_err();
+        assert!(e.to_string().contains("in use by process"), "{e}");
+        drop(lock);
+        assert!(!d.join(LOCK_FILE).exists());
+        // The lock of a process that no longer runs.
+        std::fs::write(d.join(LOCK_FILE), format!("{} ipp train\n", u32::MAX)).unwrap();
+        let again = FolderLock::acquire(&d, "ipp train").unwrap();
+        drop(again);
         std::fs::remove_dir_all(&d).unwrap();
     }
 

@@ -20,6 +20,7 @@ pub fn bar(len: u64, prefix: &'static str, template: &str) -> indicatif::Progres
 pub fn run(config: &Path, out: Option<&Path>) -> anyhow::Result<()> {
     let plan = EvalPlan::load(config)?;
     let out = out.map_or_else(|| EvalPlan::default_out(config), Path::to_path_buf);
+    let _lock = EvalPlan::lock_output(&out)?;
     let total = plan.episodes();
     let bar = bar(
         total as u64,

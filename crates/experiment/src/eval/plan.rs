@@ -267,6 +267,14 @@ impl EvalPlan {
         self.names.len() * self.ids.len() * self.cfg.runs
     }
 
+    /// Makes the output folder `out` and locks it for this evaluation (a
+    /// second `ipp eval` into it is refused while this one runs; hold the
+    /// lock until [`Evaluation::write`] returns).
+    pub fn lock_output(out: &Path) -> Result<ipp_atomic::FolderLock> {
+        std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+        ipp_atomic::FolderLock::acquire(out, "ipp eval").map_err(as_input)
+    }
+
     /// The default output folder of a config: `results/<config stem>/`.
     pub fn default_out(config: &Path) -> PathBuf {
         let stem = config

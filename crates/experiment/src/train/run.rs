@@ -189,6 +189,8 @@ struct Session {
     folder: RunFolder,
     agent: Dqn,
     best: f64,
+    /// Held while the session runs: a second `ipp train` there is refused.
+    _lock: ipp_atomic::FolderLock,
 }
 
 impl Session {
@@ -261,6 +263,8 @@ fn open(
             let plan = read_plan(config)?;
             // The dataset is checked before the run folder is made.
             let fields = load_fields(&plan)?;
+            std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
+            let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
             let folder = RunFolder::new(run_dir);
             // A run killed before its first checkpoint has logs but nothing
             // to resume: it starts again in place.
@@ -274,7 +278,6 @@ fn open(
                     ),
                 ));
             }
-            std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
             ipp_atomic::remove_stale(run_dir)?;
             let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
             if restart {
@@ -287,6 +290,7 @@ fn open(
                 folder,
                 agent,
                 best: f64::INFINITY,
+                _lock: lock,
             };
             let note = if restart {
                 "started again in place (the earlier run stopped before its first checkpoint)"
@@ -296,6 +300,10 @@ fn open(
             Ok((s, note.into(), None, Some(fields)))
         }
         Start::Resume { run_dir } => {
+            if !run_dir.is_dir() {
+                return Err(ExperimentError::input(run_dir, "no such run folder"));
+            }
+            let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
             let folder = RunFolder::new(run_dir);
             if !folder.file("latest").exists() && folder.config().is_file() {
                 return Err(ExperimentError::input(
@@ -344,6 +352,7 @@ fn open(
                 folder,
                 agent,
                 best: state.best.map_or(f64::INFINITY, |b| b.final_rmse),
+                _lock: lock,
             };
             let exporting = until.is_some_and(|u| u <= s.agent.timesteps());
             let best_note = restore_best(&mut s, &r.checkpoint)?;
