@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The headroom of adaptive selection (issue: oracle bounds, the mixture
 # frontier, the belief rollout): evaluates configs/headroom.toml into
-# results/headroom/ (about 3.5 min on two cores), copies its figure to
+# results/headroom/ (about 2 min on two cores), copies its figure to
 # docs/img/headroom/ and replaces the "# Headroom" section at the end of
 # docs/results.md. scripts/reproduce.sh calls it last;
 # scripts/reproduce-baselines.sh rewrites docs/results.md without it.
