@@ -161,7 +161,10 @@ impl Dqn {
         let name = std::fs::read_to_string(&latest)
             .map_err(|e| file_err(&latest, format!("no checkpoint to resume ({e})")))?;
         let name = name.trim();
-        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+        let well_formed = name
+            .strip_prefix("ckpt-")
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()));
+        if !well_formed {
             return Err(file_err(
                 &latest,
                 "expected the name of a checkpoint folder",
@@ -170,7 +173,10 @@ impl Dqn {
         let dir = run_dir.join(name);
         let sp = dir.join("state.json");
         let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?;
-        let state: State = serde_json::from_str(&text).map_err(|e| file_err(&sp, e))?;
+        // serde's messages quote the file's keys: control characters in
+        // them would break the one-line error.
+        let state: State = serde_json::from_str(&text)
+            .map_err(|e| file_err(&sp, e.to_string().replace(char::is_control, " ")))?;
         if state.format != FORMAT {
             return Err(file_err(
                 &sp,

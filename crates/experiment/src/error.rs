@@ -9,8 +9,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ExperimentError {
-    /// Bad input, one line naming the file (and line or field).
-    #[error("{0}")]
+    /// Bad input, one line naming the file (and line or field); control
+    /// characters the user's text brought in (a path or key with a
+    /// newline) are shown escaped.
+    #[error("{}", printable(.0))]
     Input(String),
     /// An evaluation failed.
     #[error(transparent)]
@@ -34,13 +36,34 @@ pub enum ExperimentError {
     #[error(transparent)]
     Write(#[from] ipp_atomic::AtomicError),
     /// A file could not be read or a folder made.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {source}", printable(&path.display().to_string()))]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// The cause.
         source: std::io::Error,
     },
+}
+
+/// `s` with control characters escaped (`\n` as `\\n`), so that a message
+/// stays one line whatever the user's paths and keys hold.
+///
+/// ```
+/// assert_eq!(ipp_experiment::printable("a\nb\tc"), "a\\nb\\tc");
+/// ```
+pub fn printable(s: &str) -> String {
+    if !s.chars().any(char::is_control) {
+        return s.to_string();
+    }
+    s.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }
 
 impl ExperimentError {

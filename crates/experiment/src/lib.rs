@@ -26,7 +26,7 @@ pub mod policy;
 mod toml_config;
 pub mod train;
 
-pub use error::{ExperimentError, Result};
+pub use error::{ExperimentError, Result, printable};
 pub use policy::{ModelCard, TrainedPolicy};
 pub use toml_config::{parse_toml, read_toml};
 

@@ -41,7 +41,11 @@ impl ModelCard {
                 ),
             )
         })?;
-        serde_json::from_str(&text).map_err(|e| ExperimentError::input(path, e))
+        serde_json::from_str(&text).map_err(|e| {
+            // serde quotes the file's keys: no control characters in a
+            // one-line message.
+            ExperimentError::input(path, e.to_string().replace(char::is_control, " "))
+        })
     }
 
     /// Writes the card to `path` (pretty JSON, atomically).

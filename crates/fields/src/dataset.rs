@@ -242,7 +242,7 @@ impl Dataset {
         let meta: Meta = serde_json::from_str(&text).map_err(|e| FieldsError::Parse {
             path: meta_path.clone(),
             line: e.line(),
-            msg: e.to_string(),
+            msg: e.to_string().replace(char::is_control, " "),
         })?;
         let shape = [meta.n_instances as u64, meta.ny as u64, meta.nx as u64];
         let mut arrays: Vec<Option<Vec<f64>>> = Vec::new();

@@ -290,10 +290,10 @@ fn main() -> ExitCode {
                 .downcast_ref::<ipp_experiment::ExperimentError>()
                 .filter(|x| x.is_input());
             if let Some(input) = input {
-                eprintln!("error: {input}");
+                eprintln!("error: {}", ipp_experiment::printable(&input.to_string()));
                 ExitCode::from(2)
             } else {
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", ipp_experiment::printable(&format!("{e:#}")));
                 ExitCode::from(1)
             }
         }
