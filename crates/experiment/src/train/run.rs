@@ -250,130 +250,138 @@ impl Session {
     }
 }
 
-/// Opens the session of `start`: a fresh agent in a new run folder, or
-/// the newest checkpoint's; the note for the log.
 type Fields = (Dataset, Vec<usize>, Vec<usize>);
 
-fn open(
-    start: &Start,
-    until: Option<u64>,
-) -> Result<(Session, String, Option<PathBuf>, Option<Fields>)> {
+/// What [`open`] gives: the session, the note for the log, the checkpoint
+/// resumed from and (a new run) the fields already loaded.
+type Opened = (Session, String, Option<PathBuf>, Option<Fields>);
+
+/// Opens the session of `start`: a fresh agent in a new run folder, or
+/// the newest checkpoint's.
+fn open(start: &Start, until: Option<u64>) -> Result<Opened> {
     match start {
-        Start::New { config, run_dir } => {
-            let plan = read_plan(config)?;
-            // The dataset is checked before the run folder is made.
-            let fields = load_fields(&plan)?;
-            std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
-            let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
-            let folder = RunFolder::new(run_dir);
-            // A run killed before its first checkpoint has logs but nothing
-            // to resume: it starts again in place.
-            let restart = !folder.file("latest").exists() && folder.holds_run();
-            if folder.holds_run() && !restart {
-                return Err(ExperimentError::input(
-                    run_dir,
-                    format!(
-                        "already holds a run; continue it with --resume {} or choose another --out",
-                        run_dir.display()
-                    ),
-                ));
-            }
-            ipp_atomic::remove_stale(run_dir)?;
-            let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
-            if restart {
-                folder.remove_best()?;
-            }
-            ipp_atomic::write(&folder.config(), &text)?;
-            let agent = Dqn::new(plan.net.clone(), plan.dqn.clone(), plan.device.clone());
-            let s = Session {
-                plan,
-                folder,
-                agent,
-                best: f64::INFINITY,
-                _lock: lock,
-            };
-            let note = if restart {
-                "started again in place (the earlier run stopped before its first checkpoint)"
-            } else {
-                "started"
-            };
-            Ok((s, note.into(), None, Some(fields)))
-        }
-        Start::Resume { run_dir } => {
-            if !run_dir.is_dir() {
-                return Err(ExperimentError::input(run_dir, "no such run folder"));
-            }
-            let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
-            let folder = RunFolder::new(run_dir);
-            if !folder.file("latest").exists() && folder.config().is_file() {
-                return Err(ExperimentError::input(
-                    run_dir,
-                    format!(
-                        "no checkpoint to resume (the run stopped before its first one); start it again in place with --config {} --out {}",
-                        folder.config().display(),
-                        run_dir.display()
-                    ),
-                ));
-            }
-            let plan = read_plan(&folder.config())?;
-            ipp_atomic::remove_stale(run_dir)?;
-            let (agent, r) = Dqn::resume(run_dir, plan.device.clone()).map_err(as_input)?;
-            if agent.net_config() != &plan.net || agent.config() != &*plan.dqn {
-                return Err(ExperimentError::input(
-                    &folder.config(),
-                    format!(
-                        "the config no longer matches the checkpoint's settings ({})",
-                        r.checkpoint.join("state.json").display()
-                    ),
-                ));
-            }
-            let state: RunState = if r.extra.is_null() {
-                RunState::default()
-            } else {
-                serde_json::from_value(r.extra.clone()).map_err(|e| {
-                    ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
-                })?
-            };
-            if let Some(want) = &state.config_sha256 {
-                let now = std::fs::read(folder.config())
-                    .map_err(|e| ExperimentError::io(&folder.config(), e))?;
-                if ipp_fields::dataset::sha256_hex(&now) != *want {
-                    return Err(ExperimentError::input(
-                        &folder.config(),
-                        format!(
-                            "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
-                            r.checkpoint.display()
-                        ),
-                    ));
-                }
-            }
-            let mut s = Session {
-                plan,
-                folder,
-                agent,
-                best: state.best.map_or(f64::INFINITY, |b| b.final_rmse),
-                _lock: lock,
-            };
-            let exporting = until.is_some_and(|u| u <= s.agent.timesteps());
-            let best_note = restore_best(&mut s, &r.checkpoint)?;
-            let note = format!(
-                "resumed from {} at {} steps; replay buffer {}{}",
-                r.checkpoint.display(),
-                s.agent.timesteps(),
-                if r.replay_restored {
-                    format!("restored ({} transitions)", s.agent.replay().len())
-                } else {
-                    "not saved: continuing with an EMPTY buffer (not bit-identical to an uninterrupted run)".into()
-                },
-                if exporting {
-                    String::new()
-                } else {
-                    format!("; {best_note}")
-                }
-            );
-            Ok((s, note, Some(r.checkpoint), None))
+        Start::New { config, run_dir } => open_new(config, run_dir),
+        Start::Resume { run_dir } => open_resume(run_dir, until),
+    }
+}
+
+/// A new run of `config` in `run_dir` (or one started again in place).
+fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
+    let plan = read_plan(config)?;
+    // The dataset is checked before the run folder is made.
+    let fields = load_fields(&plan)?;
+    std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
+    let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
+    let folder = RunFolder::new(run_dir);
+    // A run killed before its first checkpoint has logs but nothing
+    // to resume: it starts again in place.
+    let restart = !folder.file("latest").exists() && folder.holds_run();
+    if folder.holds_run() && !restart {
+        return Err(ExperimentError::input(
+            run_dir,
+            format!(
+                "already holds a run; continue it with --resume {} or choose another --out",
+                run_dir.display()
+            ),
+        ));
+    }
+    ipp_atomic::remove_stale(run_dir)?;
+    let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
+    if restart {
+        folder.remove_best()?;
+    }
+    ipp_atomic::write(&folder.config(), &text)?;
+    let agent = Dqn::new(plan.net.clone(), plan.dqn.clone(), plan.device.clone());
+    let s = Session {
+        plan,
+        folder,
+        agent,
+        best: f64::INFINITY,
+        _lock: lock,
+    };
+    let note = if restart {
+        "started again in place (the earlier run stopped before its first checkpoint)"
+    } else {
+        "started"
+    };
+    Ok((s, note.into(), None, Some(fields)))
+}
+
+/// The run in `run_dir`, from its newest checkpoint.
+fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
+    if !run_dir.is_dir() {
+        return Err(ExperimentError::input(run_dir, "no such run folder"));
+    }
+    let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
+    let folder = RunFolder::new(run_dir);
+    if !folder.file("latest").exists() && folder.config().is_file() {
+        return Err(ExperimentError::input(
+            run_dir,
+            format!(
+                "no checkpoint to resume (the run stopped before its first one); start it again in place with --config {} --out {}",
+                folder.config().display(),
+                run_dir.display()
+            ),
+        ));
+    }
+    let plan = read_plan(&folder.config())?;
+    ipp_atomic::remove_stale(run_dir)?;
+    let (agent, r) = Dqn::resume(run_dir, plan.device.clone()).map_err(as_input)?;
+    if agent.net_config() != &plan.net || agent.config() != &*plan.dqn {
+        return Err(ExperimentError::input(
+            &folder.config(),
+            format!(
+                "the config no longer matches the checkpoint's settings ({})",
+                r.checkpoint.join("state.json").display()
+            ),
+        ));
+    }
+    let state: RunState = if r.extra.is_null() {
+        RunState::default()
+    } else {
+        serde_json::from_value(r.extra.clone()).map_err(|e| {
+            ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
+        })?
+    };
+    if let Some(want) = &state.config_sha256 {
+        let now =
+            std::fs::read(folder.config()).map_err(|e| ExperimentError::io(&folder.config(), e))?;
+        if ipp_fields::dataset::sha256_hex(&now) != *want {
+            return Err(ExperimentError::input(
+                &folder.config(),
+                format!(
+                    "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
+                    r.checkpoint.display()
+                ),
+            ));
         }
     }
+    let mut s = Session {
+        plan,
+        folder,
+        agent,
+        best: state.best.map_or(f64::INFINITY, |b| b.final_rmse),
+        _lock: lock,
+    };
+    let exporting = until.is_some_and(|u| u <= s.agent.timesteps());
+    let best_note = restore_best(&mut s, &r.checkpoint)?;
+    let note = format!(
+        "resumed from {} at {} steps; replay buffer {}{}",
+        r.checkpoint.display(),
+        s.agent.timesteps(),
+        if r.replay_restored {
+            format!("restored ({} transitions)", s.agent.replay().len())
+        } else {
+            "not saved: continuing with an EMPTY buffer (not bit-identical to an uninterrupted run)"
+                .into()
+        },
+        if exporting {
+            String::new()
+        } else {
+            format!("; {best_note}")
+        }
+    );
+    Ok((s, note, Some(r.checkpoint), None))
 }
 
 /// On resume: the run folder's best model becomes the checkpoint's copy;
