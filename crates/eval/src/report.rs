@@ -339,7 +339,10 @@ impl Report<'_> {
         }
         // Bounds (oracles that read the truth): a last CSV column, and the
         // name marked in the Markdown table.
-        let mut csv = head.join(",") + ",bound\n";
+        // Only an evaluation with bounds gets the column, so tables without
+        // oracles keep their format.
+        let any_bound = rows.iter().any(|r| r.bound);
+        let mut csv = head.join(",") + if any_bound { ",bound\n" } else { "\n" };
         let mut md = format!(
             "| {} |\n|{}\n",
             head.join(" | "),
@@ -379,7 +382,9 @@ impl Report<'_> {
                 raw.push(pr.to_string());
                 raw.push(pd.to_string());
             }
-            raw.push(row.bound.to_string());
+            if any_bound {
+                raw.push(row.bound.to_string());
+            }
             csv += &(raw.join(",") + "\n");
             md += &format!("| {} |\n", cells.join(" | "));
         }

@@ -173,15 +173,8 @@ fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
 /// the field.
 pub fn run(input: &Path, output: &Path) -> Result<()> {
     let text = read_capped(input)?;
-    let root: Value = serde_json::from_str(&text).map_err(|e| {
-        bad(
-            input,
-            format!(
-                "malformed JSON: {}",
-                e.to_string().replace(char::is_control, " ")
-            ),
-        )
-    })?;
+    let root: Value =
+        serde_json::from_str(&text).map_err(|e| bad(input, format!("malformed JSON: {e}")))?;
     let obj = root
         .as_object()
         .ok_or_else(|| bad(input, "expected a JSON object with fields xs, ys, zs"))?;

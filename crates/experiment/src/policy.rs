@@ -41,11 +41,7 @@ impl ModelCard {
                 ),
             )
         })?;
-        serde_json::from_str(&text).map_err(|e| {
-            // serde quotes the file's keys: no control characters in a
-            // one-line message.
-            ExperimentError::input(path, e.to_string().replace(char::is_control, " "))
-        })
+        serde_json::from_str(&text).map_err(|e| ExperimentError::input(path, e))
     }
 
     /// Writes the card to `path` (pretty JSON, atomically).

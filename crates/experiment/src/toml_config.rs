@@ -36,16 +36,10 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Re
             .and_then(|i| text.lines().nth(i))
             .map(str::trim)
         {
-            Some(l) if !l.is_empty() => format!(
-                " `{}`",
-                l.chars()
-                    .take(60)
-                    .map(|c| if c.is_control() { ' ' } else { c })
-                    .collect::<String>()
-            ),
+            Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
             _ => String::new(),
         };
-        let msg = e.message().replace(char::is_control, " ");
+        let msg = e.message().replace('\n', " ");
         ExperimentError::Input(format!("{}:{line}{shown}: {}", path.display(), msg.trim()))
     })
 }

@@ -51,6 +51,8 @@ pub struct EvalPlan {
     cfg: EvalConfig,
     /// Method names in config order, `cf-frontier` methods expanded.
     names: Vec<String>,
+    /// The index in `cfg.method` each method comes from.
+    origins: Vec<usize>,
     dataset: Dataset,
     ids: Vec<usize>,
     episode: EpisodeConfig,
@@ -139,6 +141,7 @@ impl EvalPlan {
             roles.push(role);
         }
         let names: Vec<String> = entries.iter().map(|e| e.name.clone()).collect();
+        let origins: Vec<usize> = entries.iter().map(|e| e.origin).collect();
         let (dataset, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
         let mut ids: Vec<usize> = match cfg.fields {
             FieldSet::Test => meta.test.clone(),
@@ -156,6 +159,7 @@ impl EvalPlan {
             path: path.to_path_buf(),
             cfg,
             names,
+            origins,
             dataset,
             ids,
             episode,
@@ -229,17 +233,16 @@ impl EvalPlan {
 
     /// The method indices of the `cf-frontier` method `name`.
     fn frontier_of(&self, name: &str) -> Vec<usize> {
-        let prefix = format!("{name} p=");
-        let is_frontier = self
+        let Some(origin) = self
             .cfg
             .method
             .iter()
-            .any(|m| matches!(m, MethodConfig::CfFrontier(f) if f.name == name));
-        if !is_frontier {
+            .position(|m| matches!(m, MethodConfig::CfFrontier(f) if f.name == name))
+        else {
             return Vec::new();
-        }
+        };
         (0..self.names.len())
-            .filter(|&i| self.names[i].starts_with(&prefix) && self.roles[i] == Role::Mixture)
+            .filter(|&i| self.origins[i] == origin)
             .collect()
     }
 
@@ -562,22 +565,26 @@ pub(crate) fn file_stem(name: &str) -> String {
 struct Entry<'c> {
     name: String,
     cfg: &'c MethodConfig,
+    /// Its index in the config's methods.
+    origin: usize,
     p: Option<f64>,
 }
 
 /// The config's methods with every `cf-frontier` expanded.
 fn expand(methods: &[MethodConfig]) -> Vec<Entry<'_>> {
     let mut out = Vec::new();
-    for m in methods {
+    for (origin, m) in methods.iter().enumerate() {
         match m {
             MethodConfig::CfFrontier(f) => out.extend(f.p.iter().map(|&p| Entry {
                 name: format!("{} p={p}", f.name),
                 cfg: m,
+                origin,
                 p: Some(p),
             })),
             _ => out.push(Entry {
                 name: m.name().to_string(),
                 cfg: m,
+                origin,
                 p: None,
             }),
         }

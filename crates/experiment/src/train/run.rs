@@ -188,7 +188,10 @@ struct Session {
     plan: TrainPlan,
     folder: RunFolder,
     agent: Dqn,
-    best: f64,
+    /// The best validation so far (whose weights `best_model.bpk` holds).
+    best: Option<Best>,
+    /// SHA-256 of the run's `config.toml`, kept in every checkpoint.
+    config_sha256: String,
     /// Held while the session runs: a second `ipp train` there is refused.
     _lock: ipp_atomic::FolderLock,
 }
@@ -225,17 +228,9 @@ impl Session {
             .map(|e| self.folder.file(&format!("{BEST}.{e}")))
             .filter(|p| p.is_file())
             .collect();
-        let best = self.best.is_finite().then(|| Best {
-            timesteps: ModelCard::read(&self.folder.file(&format!("{BEST}.json")))
-                .map(|c| c.timesteps)
-                .unwrap_or(0),
-            final_rmse: self.best,
-        });
-        let config = std::fs::read(self.folder.config())
-            .map_err(|e| ExperimentError::io(&self.folder.config(), e))?;
         let state = serde_json::to_value(RunState {
-            best,
-            config_sha256: Some(ipp_fields::dataset::sha256_hex(&config)),
+            best: self.best,
+            config_sha256: Some(self.config_sha256.clone()),
         })
         .map_err(|e| ExperimentError::io(self.folder.dir(), std::io::Error::other(e)))?;
         let extra = CheckpointExtra {
@@ -296,7 +291,8 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
         plan,
         folder,
         agent,
-        best: f64::INFINITY,
+        best: None,
+        config_sha256: ipp_fields::dataset::sha256_hex(&text),
         _lock: lock,
     };
     let note = if restart {
@@ -343,24 +339,26 @@ fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
             ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
         })?
     };
-    if let Some(want) = &state.config_sha256 {
-        let now =
-            std::fs::read(folder.config()).map_err(|e| ExperimentError::io(&folder.config(), e))?;
-        if ipp_fields::dataset::sha256_hex(&now) != *want {
-            return Err(ExperimentError::input(
-                &folder.config(),
-                format!(
-                    "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
-                    r.checkpoint.display()
-                ),
-            ));
-        }
+    let now =
+        std::fs::read(folder.config()).map_err(|e| ExperimentError::io(&folder.config(), e))?;
+    let config_sha256 = ipp_fields::dataset::sha256_hex(&now);
+    if let Some(want) = &state.config_sha256
+        && config_sha256 != *want
+    {
+        return Err(ExperimentError::input(
+            &folder.config(),
+            format!(
+                "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
+                r.checkpoint.display()
+            ),
+        ));
     }
     let mut s = Session {
         plan,
         folder,
         agent,
-        best: state.best.map_or(f64::INFINITY, |b| b.final_rmse),
+        best: state.best,
+        config_sha256,
         _lock: lock,
     };
     let exporting = until.is_some_and(|u| u <= s.agent.timesteps());
@@ -389,7 +387,7 @@ fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
 /// what to say in the log.
 fn restore_best(s: &mut Session, checkpoint: &Path) -> Result<String> {
     if RunFolder::new(checkpoint).copy_best(s.folder.dir())? {
-        if !s.best.is_finite() {
+        if s.best.is_none() {
             // A checkpoint from before the best RMSE was kept in its
             // state: the validation row of the best model's steps.
             let card = ModelCard::read(&s.folder.file(&format!("{BEST}.json")))?;
@@ -398,11 +396,14 @@ fn restore_best(s: &mut Session, checkpoint: &Path) -> Result<String> {
                 .read_rows::<ValidationRow>("validation.csv")?
                 .iter()
                 .find(|r| r.timesteps == card.timesteps)
-                .map_or(f64::INFINITY, |r| r.mean_final_rmse);
+                .map(|r| Best {
+                    timesteps: r.timesteps,
+                    final_rmse: r.mean_final_rmse,
+                });
         }
         return Ok(format!("{BEST}.bpk restored from the checkpoint"));
     }
-    s.best = f64::INFINITY;
+    s.best = None;
     let card = s.folder.file(&format!("{BEST}.json"));
     if card.is_file() && ModelCard::read(&card)?.timesteps > s.agent.timesteps() {
         s.folder.remove_best()?;
@@ -603,8 +604,11 @@ impl<'a> Loop<'a> {
             "validation at {now} steps: mean reward {:.4e}, final RMSE {:.4}, distance {:.1}",
             v.mean_reward, v.mean_final_rmse, v.mean_final_distance
         ))?;
-        if v.mean_final_rmse < self.s.best {
-            self.s.best = v.mean_final_rmse;
+        if v.mean_final_rmse < self.s.best.map_or(f64::INFINITY, |b| b.final_rmse) {
+            self.s.best = Some(Best {
+                timesteps: now,
+                final_rmse: v.mean_final_rmse,
+            });
             self.s.write_model(BEST)?;
             self.event(&format!(
                 "best validation so far: {BEST}.bpk holds the weights of {now} steps"
