@@ -115,14 +115,14 @@ impl Dqn {
         self.online
             .valid()
             .save_file(tmp.join("online.bpk"))
-            .map_err(|e| file_err(&tmp.join("online.bpk"), format!("{e:?}")))?;
+            .map_err(|e| file_err(&tmp.join("online.bpk"), e.to_string()))?;
         self.target
             .clone()
             .save_file(tmp.join("target.bpk"))
-            .map_err(|e| file_err(&tmp.join("target.bpk"), format!("{e:?}")))?;
+            .map_err(|e| file_err(&tmp.join("target.bpk"), e.to_string()))?;
         self.optim
             .save(tmp.join("optim.bpk"))
-            .map_err(|e| file_err(&tmp.join("optim.bpk"), format!("{e:?}")))?;
+            .map_err(|e| file_err(&tmp.join("optim.bpk"), e.to_string()))?;
         if with_replay {
             let p = tmp.join("replay.bin");
             let f = std::fs::File::create(&p).map_err(|e| file_err(&p, e))?;
@@ -198,7 +198,7 @@ impl Dqn {
         agent.optim = agent
             .optim
             .load(&op)
-            .map_err(|e| file_err(&op, format!("{e:?}")))?;
+            .map_err(|e| file_err(&op, e.to_string()))?;
         let rp = dir.join("replay.bin");
         let replay_restored = state.replay && rp.is_file();
         if replay_restored {

@@ -37,7 +37,7 @@ impl GreedyPolicy {
             .forward(planes, scalars)
             .into_data()
             .try_to_vec::<f32>()
-            .map_err(|e| DqnError::Data(format!("{e:?}")))
+            .map_err(|e| DqnError::Data(e.to_string()))
     }
 }
 

@@ -169,7 +169,7 @@ impl Dqn {
             .forward(p, s)
             .into_data()
             .try_to_vec::<f32>()
-            .map_err(|e| DqnError::Data(format!("{e:?}")))
+            .map_err(|e| DqnError::Data(e.to_string()))
     }
 
     /// The greedy action (ties to the lowest index).
@@ -369,7 +369,7 @@ impl Dqn {
             .clone()
             .into_data()
             .try_to_vec::<f32>()
-            .map_err(|e| DqnError::Data(format!("{e:?}")))?
+            .map_err(|e| DqnError::Data(e.to_string()))?
             .first()
             .copied()
             .unwrap_or(f32::NAN);

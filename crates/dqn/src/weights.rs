@@ -22,7 +22,7 @@ pub(crate) fn save_module(module: &QNet, path: &Path) -> Result<(), DqnError> {
             .clone()
             .save_file(tmp)
             .map(|_| ())
-            .map_err(|e| format!("{e:?}"))
+            .map_err(|e| e.to_string())
     })
     .map_err(|e| file_err(path, e.source))
 }
@@ -40,5 +40,5 @@ pub(crate) fn load_module(
         .map_err(|e| file_err(path, format!("the network's shape: {e}")))?;
     net.init(device)
         .try_load_file(path)
-        .map_err(|e| file_err(path, format!("not weights of this network: {e:?}")))
+        .map_err(|e| file_err(path, format!("not weights of this network: {e}")))
 }

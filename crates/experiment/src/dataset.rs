@@ -401,9 +401,37 @@ pub fn synth(config: &Path, out: &Path) -> Result<String> {
     ))
 }
 
+/// Checks a `--png` path before any work: a `.png` name in a folder that
+/// exists, not a device or a symlink.
+fn check_png(png: &Path) -> Result<()> {
+    if !png
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        return Err(ExperimentError::input(
+            png,
+            "--png: expected a file name ending in .png",
+        ));
+    }
+    let parent = match png.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(ExperimentError::input(
+            png,
+            format!("--png: the folder {} does not exist", parent.display()),
+        ));
+    }
+    ipp_atomic::check_target(png).map_err(|e| ExperimentError::Input(e.to_string()))
+}
+
 /// `ipp dataset show`: a field's statistics (the lines to print), and its
 /// heatmap drawn to `png` when given.
 pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> Result<Vec<String>> {
+    if let Some(png) = png {
+        check_png(png)?;
+    }
     let mut lines = Vec::new();
     let (ds, meta) = Dataset::load(dir).map_err(input)?;
     if instance >= ds.len() {

@@ -175,6 +175,7 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     let text = read_capped(input)?;
     let root: Value =
         serde_json::from_str(&text).map_err(|e| bad(input, format!("malformed JSON: {e}")))?;
+    crate::json::no_duplicate_keys(&text).map_err(|e| bad(input, e))?;
     let obj = root
         .as_object()
         .ok_or_else(|| bad(input, "expected a JSON object with fields xs, ys, zs"))?;

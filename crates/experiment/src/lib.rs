@@ -21,6 +21,7 @@ pub mod bench;
 pub mod dataset;
 mod error;
 pub mod eval;
+pub mod json;
 pub mod krige;
 pub mod policy;
 mod toml_config;

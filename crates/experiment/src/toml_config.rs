@@ -23,8 +23,11 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     parse_toml(&text, path)
 }
 
-/// [`read_toml`] on text already read from `path`.
+/// [`read_toml`] on text already read from `path`. The failing line is
+/// quoted only from a `.toml` file: another file given by mistake (`--config
+/// /etc/passwd`) is not echoed.
 pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    let is_toml = path.extension().is_some_and(|e| e == "toml");
     toml::from_str(text).map_err(|e| {
         let line = e
             .span()
@@ -36,10 +39,21 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Re
             .and_then(|i| text.lines().nth(i))
             .map(str::trim)
         {
-            Some(l) if !l.is_empty() => format!(" `{}`", l.chars().take(60).collect::<String>()),
+            Some(l) if !l.is_empty() && is_toml => {
+                format!(" `{}`", l.chars().take(60).collect::<String>())
+            }
             _ => String::new(),
         };
         let msg = e.message().replace('\n', " ");
-        ExperimentError::Input(format!("{}:{line}{shown}: {}", path.display(), msg.trim()))
+        let hint = if is_toml {
+            ""
+        } else {
+            " (expected a TOML config, a .toml file)"
+        };
+        ExperimentError::Input(format!(
+            "{}:{line}{shown}: {}{hint}",
+            path.display(),
+            msg.trim()
+        ))
     })
 }

@@ -86,7 +86,7 @@ pub fn generate(spec: &SynthSpec) -> Result<Vec<f64>, FieldsError> {
     }
     let llt = cov
         .llt(Side::Lower)
-        .map_err(|e| FieldsError::Setting(format!("covariance not positive definite: {e:?}")))?;
+        .map_err(|e| FieldsError::Setting(format!("covariance not positive definite: {e}")))?;
     let l = llt.L();
     let mut rng = StdRng::seed_from_u64(spec.seed);
     let mut out = Vec::with_capacity(spec.n * cells);

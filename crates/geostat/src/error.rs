@@ -1,5 +1,20 @@
 //! The crate's one error type.
 
+/// The largest coordinate magnitude accepted: squared distances of points
+/// this far apart stay finite.
+pub const MAX_COORDINATE: f64 = 1e150;
+
+/// A number in few characters: plain in [1e-4, 1e15), else in scientific
+/// notation (Rust's `{}` writes 1e-300 with 300 digits).
+pub(crate) fn short(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) || !a.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Everything that can go wrong in `ipp-geostat`. Each variant names the
 /// input at fault, so that a caller can point its user at it.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -26,7 +41,7 @@ pub enum GeostatError {
         zs: usize,
     },
     /// A NaN or infinite input.
-    #[error("{field}[{index}] is {value}, expected a finite number")]
+    #[error("{field}[{index}] is {}, expected a finite number", short(*value))]
     NonFinite {
         /// The input (`"xs"`, `"ys"`, `"zs"`, a target's `"x"` or `"y"`).
         field: &'static str,
@@ -35,25 +50,60 @@ pub enum GeostatError {
         /// The offending value.
         value: f64,
     },
-    /// Two sample points share a location (within 1e-10), which makes the
-    /// kriging system singular.
-    #[error("points {first} and {second} share the location ({x}, {y})")]
+    /// Two sample points share a location (within
+    /// [`EXACT_EPS`](crate::EXACT_EPS)), which makes the kriging system
+    /// singular.
+    #[error(
+        "points {first} and {second} share the location ({}, {}): they are {} apart, at most {}; merge them (e.g. average their values)",
+        short(*x), short(*y), short(*distance), short(crate::EXACT_EPS)
+    )]
     DuplicatePoint {
         /// Index of the first point.
         first: usize,
         /// Index of the second point.
         second: usize,
-        /// The shared x.
+        /// The first point's x.
         x: f64,
-        /// The shared y.
+        /// The first point's y.
         y: f64,
+        /// Their distance.
+        distance: f64,
     },
-    /// The kriging matrix could not be factored (a zero pivot), e.g. a
-    /// variogram that is 0 everywhere.
-    #[error("the kriging system is singular (pivot {pivot}); check the variogram parameters")]
+    /// A coordinate so large that distances between points overflow (or
+    /// lose all precision): above [`MAX_COORDINATE`] in magnitude.
+    #[error(
+        "{field}[{index}] is {}: coordinates must be at most {} in magnitude, or distances overflow; rescale them (e.g. to metres)",
+        short(*value), short(MAX_COORDINATE)
+    )]
+    CoordinateRange {
+        /// `"xs"`, `"ys"` or a target's `"x"` / `"y"`.
+        field: &'static str,
+        /// Its index.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// The kriging matrix could not be factored (a zero pivot at equation
+    /// `pivot` of `size`).
+    #[error(
+        "the kriging system of {size} equations is singular (at equation {}) with the {} variogram {variogram}; {}",
+        pivot + 1,
+        if *fitted { "fitted" } else { "given" },
+        if *fitted {
+            "the fit left the samples (almost) indistinguishable: give a variogram with a nugget above 0, or fewer, less clustered points"
+        } else {
+            "a variogram that is flat (sill or slope 0) or a nugget of 0 with near-duplicate points makes it so: check its parameters or add a nugget"
+        }
+    )]
     SingularSystem {
-        /// Index of the failing pivot.
+        /// Index (from 0) of the failing pivot.
         pivot: usize,
+        /// Equations in the system (samples + 1).
+        size: usize,
+        /// The variogram in use.
+        variogram: crate::Variogram,
+        /// Whether it was fitted (else given).
+        fitted: bool,
     },
     /// A variogram parameter outside its range.
     #[error("{model} variogram: {param} = {value}, expected {expected}")]

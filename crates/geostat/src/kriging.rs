@@ -359,6 +359,7 @@ impl OrdinaryKriging {
                         second: j,
                         x: xs[i],
                         y: ys[i],
+                        distance: (xs[i] - xs[j]).hypot(ys[i] - ys[j]),
                     });
                 }
                 d.push(dij);
@@ -386,7 +387,16 @@ impl OrdinaryKriging {
         let solver = if constant && source == VariogramSource::Fitted {
             Solver::Constant(zs[0])
         } else {
-            Solver::Lblt(Box::new(Self::factor(xs, ys, zs, &variogram, &d)?))
+            Solver::Lblt(Box::new(
+                Self::factor(xs, ys, zs, &variogram, &d).map_err(|pivot| {
+                    GeostatError::SingularSystem {
+                        pivot,
+                        size: n + 1,
+                        variogram,
+                        fitted: source == VariogramSource::Fitted,
+                    }
+                })?,
+            ))
         };
         Ok(OrdinaryKriging {
             xs: xs.to_vec(),
@@ -405,7 +415,7 @@ impl OrdinaryKriging {
         zs: &[f64],
         v: &Variogram,
         d: &[f64],
-    ) -> Result<Factor, GeostatError> {
+    ) -> Result<Factor, usize> {
         let n = xs.len();
         let n1 = n + 1;
         let mut gd = vec![0.0; d.len()];
@@ -433,7 +443,7 @@ impl OrdinaryKriging {
             if s == 0.0 {
                 let di = diag[i];
                 if di.is_nan() || di.abs() <= tol {
-                    return Err(GeostatError::SingularSystem { pivot: i });
+                    return Err(i);
                 }
                 binv_diag[i] = 1.0 / di;
                 i += 1;
@@ -441,7 +451,7 @@ impl OrdinaryKriging {
                 let (d0, d1) = (diag[i], diag[i + 1]);
                 let det = d0 * d1 - s * s;
                 if det.is_nan() || det.abs() <= tol * tol {
-                    return Err(GeostatError::SingularSystem { pivot: i });
+                    return Err(i);
                 }
                 binv_diag[i] = d1 / det;
                 binv_diag[i + 1] = d0 / det;
@@ -482,7 +492,7 @@ impl OrdinaryKriging {
             w[r] = s;
         }
         if !w.iter().all(|v| v.is_finite()) {
-            return Err(GeostatError::SingularSystem { pivot: 0 });
+            return Err(0);
         }
         let l = lblt.L();
         let mut lpack = Vec::with_capacity(n1 * n / 2);
@@ -581,6 +591,17 @@ impl OrdinaryKriging {
         for (field, vals) in [("x", xs), ("y", ys)] {
             if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(GeostatError::NonFinite {
+                    field,
+                    index,
+                    value,
+                });
+            }
+            if let Some((index, &value)) = vals
+                .iter()
+                .enumerate()
+                .find(|(_, v)| v.abs() > crate::MAX_COORDINATE)
+            {
+                return Err(GeostatError::CoordinateRange {
                     field,
                     index,
                     value,
@@ -688,6 +709,13 @@ impl OrdinaryKriging {
         for (field, value) in [("x", x), ("y", y)] {
             if !value.is_finite() {
                 return Err(GeostatError::NonFinite {
+                    field,
+                    index: 0,
+                    value,
+                });
+            }
+            if value.abs() > crate::MAX_COORDINATE {
+                return Err(GeostatError::CoordinateRange {
                     field,
                     index: 0,
                     value,

@@ -57,7 +57,7 @@ pub mod simulate;
 mod trf;
 pub mod variogram;
 
-pub use error::GeostatError;
+pub use error::{GeostatError, MAX_COORDINATE};
 pub use experimental::{DEFAULT_N_LAGS, ExperimentalVariogram};
 pub use fit::{FitOptions, FitProblem, FitReport, fit_variogram, soft_l1_cost};
 pub use kriging::{
@@ -92,6 +92,19 @@ pub(crate) fn validate_samples(
     for (field, vals) in [("xs", xs), ("ys", ys), ("zs", zs)] {
         if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(GeostatError::NonFinite {
+                field,
+                index,
+                value,
+            });
+        }
+    }
+    for (field, vals) in [("xs", xs), ("ys", ys)] {
+        if let Some((index, &value)) = vals
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.abs() > error::MAX_COORDINATE)
+        {
+            return Err(GeostatError::CoordinateRange {
                 field,
                 index,
                 value,

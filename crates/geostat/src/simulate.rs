@@ -92,7 +92,7 @@ impl ConditionalSimulator {
                         l: Some(llt.L().to_owned()),
                     });
                 }
-                Err(e) => last = format!("{e:?}"),
+                Err(e) => last = e.to_string(),
             }
         }
         Err(GeostatError::Simulation(format!(

@@ -224,6 +224,24 @@ pub enum Variogram {
     },
 }
 
+impl std::fmt::Display for Variogram {
+    /// The model and its parameters in PyKrige's order, e.g.
+    /// `spherical (psill 1.5, range 4, nugget 0)`.
+    ///
+    /// ```
+    /// let v = ipp_geostat::Variogram::Linear { slope: 2.0, nugget: 1e-21 };
+    /// assert_eq!(v.to_string(), "linear (slope 2, nugget 1e-21)");
+    /// ```
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} (", self.kind())?;
+        for (i, (p, v)) in self.named_params().into_iter().enumerate() {
+            let sep = if i == 0 { "" } else { ", " };
+            write!(f, "{sep}{p} {}", crate::error::short(v))?;
+        }
+        f.write_str(")")
+    }
+}
+
 impl Variogram {
     /// The model's family.
     pub fn kind(&self) -> ModelKind {

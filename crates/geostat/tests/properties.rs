@@ -256,3 +256,43 @@ fn bad_inputs_are_errors_not_panics() {
             .is_err()
     );
 }
+
+/// Reliability issue, "misleading messages": huge coordinates, points
+/// 1e-300 apart and a singular system each get a message that says what
+/// is wrong and what to do.
+#[test]
+fn messages_name_the_cause_in_few_characters() {
+    // 15 points at 1e300: distances overflow; before, "a variogram fit needs
+    // at least 2, got 0".
+    let xs: Vec<f64> = (0..15).map(|i| 1e300 * (i + 1) as f64 / 15.0).collect();
+    let ys: Vec<f64> = (0..15).map(|i| ((i * 7) % 15) as f64).collect();
+    let zs: Vec<f64> = (0..15).map(|i| i as f64).collect();
+    let e = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap_err();
+    assert!(matches!(e, GeostatError::CoordinateRange { field: "xs", index: 0, .. }));
+    assert!(e.to_string().contains("rescale"), "{e}");
+    // Points 1e-300 apart: a short message, not 300 digits.
+    let xs: Vec<f64> = (0..15).map(|i| 1e-300 * i as f64).collect();
+    let e = OrdinaryKriging::new(&xs, &[0.0; 15], &zs, FitOptions::default()).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.len() < 200 && msg.contains("1e-300 apart"), "{msg}");
+    // Far targets are refused too.
+    let ok = OrdinaryKriging::new(&[0.0, 1.0, 2.0], &[0.0; 3], &[1.0, 2.0, 4.0], FitOptions::default())
+        .unwrap();
+    assert!(matches!(
+        ok.predict(1e200, 0.0),
+        Err(GeostatError::CoordinateRange { field: "x", .. })
+    ));
+    // A singular system names the variogram, whether given or fitted.
+    let zero = Variogram::Spherical {
+        psill: 0.0,
+        range: 5.0,
+        nugget: 0.0,
+    };
+    let e = OrdinaryKriging::new(&[0.0, 1.0, 2.0], &[0.0; 3], &[1.0, 2.0, 3.0], zero).unwrap_err();
+    let msg = e.to_string();
+    assert!(
+        msg.contains("given variogram spherical (psill 0, range 5, nugget 0)")
+            && msg.contains("4 equations"),
+        "{msg}"
+    );
+}

@@ -52,7 +52,27 @@ pub struct EpisodeConfig {
     /// Samples in all, seeds included (the paper's T = 15).
     pub budget: usize,
     /// Cells sampled first, in order.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "deserialize_cells"))]
     pub seeds: Vec<Cell>,
+}
+
+/// Deserialises a list of `[x, y]` cells, refusing an entry of another
+/// length (serde's tuples ignore a third number in TOML). For configs'
+/// `seeds` fields: `#[serde(deserialize_with = "ipp_planners::deserialize_cells")]`.
+#[cfg(feature = "serde")]
+pub fn deserialize_cells<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Cell>, D::Error> {
+    use serde::Deserialize as _;
+    let raw = Vec::<Vec<usize>>::deserialize(d)?;
+    raw.into_iter()
+        .enumerate()
+        .map(|(i, c)| match c[..] {
+            [x, y] => Ok((x, y)),
+            _ => Err(serde::de::Error::custom(format!(
+                "seeds[{i}] has {} numbers, expected an [x, y] pair",
+                c.len()
+            ))),
+        })
+        .collect()
 }
 
 impl Default for EpisodeConfig {

@@ -30,6 +30,8 @@
 mod episode;
 mod planners;
 
+#[cfg(feature = "serde")]
+pub use episode::deserialize_cells;
 pub use episode::{
     Cell, Episode, EpisodeConfig, PlanError, Samples, StepRecord, VisitOrigin, dist,
 };

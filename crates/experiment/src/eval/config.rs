@@ -32,7 +32,10 @@ pub struct EvalConfig {
     #[serde(default = "crate::default_budget")]
     pub budget: usize,
     /// Seed cells (default: [`ipp_planners::EpisodeConfig`]'s).
-    #[serde(default = "crate::default_seeds")]
+    #[serde(
+        default = "crate::default_seeds",
+        deserialize_with = "ipp_planners::deserialize_cells"
+    )]
     pub seeds: Vec<Cell>,
     /// The field drawn in fig2_paths.png (a dataset instance; default the
     /// first evaluated field).

@@ -23,7 +23,10 @@ pub struct TrainConfig {
     #[serde(default = "crate::default_budget")]
     pub budget: usize,
     /// Seed cells (default: [`EpisodeConfig`]'s).
-    #[serde(default = "crate::default_seeds")]
+    #[serde(
+        default = "crate::default_seeds",
+        deserialize_with = "ipp_planners::deserialize_cells"
+    )]
     pub seeds: Vec<Cell>,
     /// Train fields held out for validation (drawn with the DQN seed;
     /// default 12, a tenth of the shipped train split).
