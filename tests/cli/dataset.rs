@@ -83,6 +83,26 @@ fn dataset_show_prints_stats_and_draws_a_png() {
     assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     let r = ipp(&["dataset", "show", "--instance", "240"]);
     assert_eq!(r.status.code(), Some(2));
+    // Reliability, misleading messages: an unknown extension gave a Debug
+    // dump of the image library's error (`ImageError(Unsupported(...))`)
+    // after the work; a missing folder exited 1.
+    for (png, needle) in [
+        (tmp.join("f.bmpz"), "expected a file name ending in .png"),
+        (tmp.join("no/f.png"), "does not exist"),
+    ] {
+        let r = ipp(&[
+            "dataset",
+            "show",
+            "--instance",
+            "7",
+            "--png",
+            png.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle) && !err.contains("Error("), "{err}");
+        assert!(r.stdout.is_empty());
+    }
 }
 
 #[test]

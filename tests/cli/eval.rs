@@ -142,6 +142,13 @@ fn bad_eval_configs_exit_2() {
             "[[method]]\nname = \"T\"\nkind = \"gs-tsp\"\nsolver = \"fast\"\n".to_string(),
             "unknown variant `fast`",
         ),
+        // Reliability, misleading messages: a third number in a seed pair
+        // was dropped silently.
+        (
+            "misleading_message_seed_triple",
+            format!("seeds = [[1, 1, 7], [2, 2], [3, 3]]\n{METHODS}"),
+            "seeds[0] has 3 numbers, expected an [x, y] pair",
+        ),
     ];
     for (name, methods, needle) in cases {
         let cfg = small_eval_config(&dir, name, &methods);
@@ -332,4 +339,23 @@ fn a_locked_output_folder_is_refused() {
     let r = ipp(&args);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(!out.join(".ipp.lock").exists(), "released");
+}
+
+/// Reliability, misleading messages: `--config /etc/passwd` echoed the
+/// file's first line; a file that is not `.toml` is not quoted.
+#[test]
+fn misleading_message_a_config_that_is_not_toml_is_not_echoed() {
+    let dir = tmpdir("notoml");
+    let cfg = dir.join("passwd");
+    std::fs::write(&cfg, "root:x:0:0:secret-line:/root:/bin/bash\n").unwrap();
+    for args in [
+        vec!["eval", "--config", cfg.to_str().unwrap(), "--out", "x"],
+        vec!["train", "--config", cfg.to_str().unwrap(), "--check"],
+    ] {
+        let r = ipp(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(!err.contains("secret-line"), "{err}");
+        assert!(err.contains("expected a TOML config"), "{err}");
+    }
 }

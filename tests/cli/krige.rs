@@ -144,6 +144,27 @@ fn bad_inputs_exit_2_with_one_line() {
             "unknown field `extra`",
         ),
         ("not_object", r#"[1,2,3]"#, "expected a JSON object"),
+        // Reliability, misleading messages: each says what is wrong.
+        (
+            "misleading_message_huge_coordinates",
+            r#"{"xs":[1e300,2e300,3e300],"ys":[1,2,3],"zs":[1,2,3]}"#,
+            "xs[0] is 1e300: coordinates must be at most 1e150",
+        ),
+        (
+            "misleading_message_points_1e-300_apart",
+            r#"{"xs":[0,1e-300,3],"ys":[0,0,3],"zs":[1,2,3]}"#,
+            "they are 1e-300 apart, at most 1e-10",
+        ),
+        (
+            "misleading_message_duplicate_keys",
+            "{\"xs\":[1,2,3],\"ys\":[1,2,3],\n\"xs\":[4,5,6],\"zs\":[1,2,3]}",
+            "duplicate field `xs` at line 2",
+        ),
+        (
+            "misleading_message_singular_given_variogram",
+            r#"{"xs":[1,2,3],"ys":[1,2,3],"zs":[1,2,3],"variogram":{"psill":0,"range":3,"nugget":0}}"#,
+            "singular (at equation",
+        ),
     ];
     for (name, text, needle) in cases {
         let input = dir.join(format!("{name}.json"));
