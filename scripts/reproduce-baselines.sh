@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q -p ipp-runner
 IPP=./target/release/ipp
-$IPP dataset build --config configs/dataset/intel-lab.toml
+$IPP dataset build --config configs/dataset/intel-lab.toml --out datasets/intel-lab
 OUT=results/baselines
 $IPP eval --config configs/baselines.toml --out "$OUT" | tail -n 1 > "$OUT/wall.txt"
 mkdir -p docs/img/baselines

@@ -304,6 +304,35 @@ fn eval_limits_budget_and_seeds_are_checked_up_front() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("m.json") && err.contains("channels"), "{err}");
+    // Reliability, no integrity checks: a card with swapped actions, and
+    // weights with a flipped byte or garbage appended, loaded before.
+    let mut swapped = card.clone();
+    swapped["actions"] = serde_json::json!([1.0, 2.0]);
+    std::fs::write(dir.join("m.json"), swapped.to_string()).unwrap();
+    let r = ipp(&["eval", "--config", cfg.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("m.json") && err.contains("card_sha256 does not match"),
+        "{err}"
+    );
+    std::fs::write(dir.join("m.json"), card.to_string()).unwrap();
+    let weights = std::fs::read(root().join("models/rl21.bpk")).unwrap();
+    let mut flipped = weights.clone();
+    let at = flipped.len() / 2;
+    flipped[at] ^= 0x10;
+    let mut longer = weights.clone();
+    longer.extend_from_slice(b"garbage");
+    for bytes in [flipped, longer] {
+        std::fs::write(dir.join("m.bpk"), &bytes).unwrap();
+        let r = ipp(&["eval", "--config", cfg.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("m.bpk") && err.contains("weights_sha256"),
+            "{err}"
+        );
+    }
 }
 
 /// Reliability: an output folder in use by another process is refused

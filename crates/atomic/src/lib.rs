@@ -165,7 +165,9 @@ fn alive(pid: u32) -> bool {
 
 /// Removes the temporaries (files or folders) that processes no longer
 /// running left in `dir` (a kill mid-write); returns what it removed. A
-/// missing `dir` has none.
+/// backup of a folder swap ([`replace_dir`]) whose folder is complete is
+/// removed too; one whose folder is missing (a kill between the swap's
+/// renames) is renamed back. A missing `dir` has none.
 pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>, AtomicError> {
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
@@ -175,6 +177,21 @@ pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>, AtomicError> {
     let mut removed = Vec::new();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
+        if let Some((pid, original)) = backup_owner(&name) {
+            if alive(pid) {
+                continue;
+            }
+            let (p, orig) = (e.path(), dir.join(original));
+            if std::fs::symlink_metadata(&orig).is_ok() {
+                std::fs::remove_dir_all(&p).map_err(|e| err(&p, e))?;
+                removed.push(p);
+            } else {
+                // Killed between the two renames of a swap: the old folder
+                // is the only complete one.
+                std::fs::rename(&p, &orig).map_err(|e| err(&orig, e))?;
+            }
+            continue;
+        }
         let Some(pid) = tmp_owner(&name) else {
             continue;
         };
@@ -303,8 +320,13 @@ pub fn tmp_dir(dir: &Path) -> Result<PathBuf, AtomicError> {
 }
 
 /// Moves the finished temporary folder `tmp` (from [`tmp_dir`]) over
-/// `dir`: fsync of every file in it and of the folder, removal of an old
-/// `dir`, rename, fsync of the parent. On error `tmp` is removed.
+/// `dir`, so that readers see the old folder or the new one, never a mix:
+/// fsync of every file in it (subfolders included) and of the folder; an
+/// old `dir` is first renamed aside to a backup (`.<name>.old<pid>_<hex>`),
+/// `tmp` renamed to `dir`, the parent flushed, and the backup removed. A
+/// crash between the two renames leaves the backup and no `dir`: the next
+/// [`remove_stale`] of the parent renames it back. On error `tmp` is
+/// removed and the old `dir` is left as it was.
 pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
     if let Ok(m) = std::fs::symlink_metadata(dir)
         && !m.is_dir()
@@ -318,24 +340,135 @@ pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
             ),
         ));
     }
-    let r = (|| -> std::io::Result<()> {
-        for e in std::fs::read_dir(tmp)? {
-            let p = e?.path();
-            if p.is_file() {
-                File::open(&p)?.sync_all()?;
+    let r = (|| -> std::io::Result<Option<PathBuf>> {
+        sync_tree(tmp)?;
+        if std::fs::symlink_metadata(dir).is_ok() {
+            let old = backup_path(dir);
+            std::fs::rename(dir, &old)?;
+            if let Err(e) = std::fs::rename(tmp, dir) {
+                let _ = std::fs::rename(&old, dir);
+                return Err(e);
             }
+            sync_dir(parent(dir))?;
+            Ok(Some(old))
+        } else {
+            std::fs::rename(tmp, dir)?;
+            sync_dir(parent(dir))?;
+            Ok(None)
         }
-        sync_dir(tmp)?;
-        if dir.exists() {
-            std::fs::remove_dir_all(dir)?;
-        }
-        std::fs::rename(tmp, dir)?;
-        sync_dir(parent(dir))
     })();
-    if r.is_err() {
-        let _ = std::fs::remove_dir_all(tmp);
+    match r {
+        Ok(old) => {
+            if let Some(old) = old {
+                // A failure here leaves a stale backup beside a complete
+                // `dir`: the next remove_stale deletes it.
+                let _ = std::fs::remove_dir_all(old);
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(tmp);
+            Err(err(dir, e))
+        }
     }
-    r.map_err(|e| err(dir, e))
+}
+
+/// fsync of every regular file under `dir` and of every folder in it.
+fn sync_tree(dir: &Path) -> std::io::Result<()> {
+    for e in std::fs::read_dir(dir)? {
+        let e = e?;
+        let t = e.file_type()?;
+        if t.is_file() {
+            File::open(e.path())?.sync_all()?;
+        } else if t.is_dir() {
+            sync_tree(&e.path())?;
+        }
+    }
+    sync_dir(dir)
+}
+
+/// The backup name an old folder is renamed to while [`replace_dir`]
+/// swaps: `.<name>.old<pid>_<random hex>`.
+fn backup_path(dir: &Path) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    dir.with_file_name(format!(
+        ".{name}.old{}_{:016x}",
+        std::process::id(),
+        unpredictable()
+    ))
+}
+
+/// The process id and the original name in a backup name made by
+/// [`replace_dir`] (`.<name>.old<pid>_<hex>`); `None` for any other name.
+pub fn backup_owner(file_name: &str) -> Option<(u32, &str)> {
+    let rest = file_name.strip_prefix('.')?;
+    let at = rest.rfind(".old")?;
+    let (pid, hex) = rest[at + 4..].split_once('_')?;
+    let ok = at > 0
+        && !pid.is_empty()
+        && pid.bytes().all(|b| b.is_ascii_digit())
+        && !hex.is_empty()
+        && hex.bytes().all(|b| b.is_ascii_hexdigit());
+    if !ok {
+        return None;
+    }
+    Some((pid.parse().ok()?, &rest[..at]))
+}
+
+/// Links (or, where a hard link fails, copies) every entry of the folder
+/// `from` into the folder `to` that `to` does not have and `skip` does not
+/// name, recursing into subfolders: the files a folder replacement
+/// ([`replace_dir`]) should keep that its writer does not own (a dataset's
+/// `raw/` sources). Symbolic links are recreated as links. Temporaries,
+/// backups and lock files are never carried. A missing `from` has none.
+pub fn carry_over(from: &Path, to: &Path, skip: &dyn Fn(&str) -> bool) -> Result<(), AtomicError> {
+    let entries = match std::fs::read_dir(from) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(err(from, e)),
+    };
+    for e in entries {
+        let e = e.map_err(|e| err(from, e))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if skip(&name)
+            || name == LOCK_FILE
+            || tmp_owner(&name).is_some()
+            || backup_owner(&name).is_some()
+        {
+            continue;
+        }
+        let (src, dst) = (e.path(), to.join(e.file_name()));
+        if std::fs::symlink_metadata(&dst).is_ok() {
+            continue;
+        }
+        let t = e.file_type().map_err(|e| err(&src, e))?;
+        let r = if t.is_dir() {
+            std::fs::create_dir(&dst)
+                .map_err(|e| err(&dst, e))
+                .and_then(|()| carry_over(&src, &dst, &|_| false))
+        } else if t.is_symlink() {
+            copy_link(&src, &dst).map_err(|e| err(&dst, e))
+        } else {
+            std::fs::hard_link(&src, &dst)
+                .or_else(|_| std::fs::copy(&src, &dst).map(|_| ()))
+                .map_err(|e| err(&dst, e))
+        };
+        r?;
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+fn copy_link(src: &Path, dst: &Path) -> std::io::Result<()> {
+    std::os::unix::fs::symlink(std::fs::read_link(src)?, dst)
+}
+
+#[cfg(not(unix))]
+fn copy_link(src: &Path, dst: &Path) -> std::io::Result<()> {
+    std::fs::copy(src, dst).map(|_| ())
 }
 
 /// The name of a folder's lock file.
@@ -543,6 +676,69 @@ mod tests {
         ];
         assert!(write_all(&files).is_err());
         assert!(!d.join("c").exists());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_folder_swap_killed_between_its_renames_is_undone_and_backups_go() {
+        let d = scratch("swap");
+        let target = d.join("results");
+        std::fs::create_dir_all(target.join("sub")).unwrap();
+        std::fs::write(target.join("sub/old.csv"), "old").unwrap();
+        // A kill after the old folder was renamed aside, before the new one
+        // took its place: the backup is restored.
+        let backup = d.join(format!(".results.old{}_00ff", u32::MAX));
+        std::fs::rename(&target, &backup).unwrap();
+        let tmp = d.join(format!(".results.tmp{}_00ff", u32::MAX));
+        std::fs::create_dir_all(&tmp).unwrap();
+        assert_eq!(backup_owner(".results.old12_00ff"), Some((12, "results")));
+        assert_eq!(backup_owner(".results.old12"), None);
+        remove_stale(&d).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(target.join("sub/old.csv")).unwrap(),
+            "old"
+        );
+        assert!(!backup.exists() && !tmp.exists());
+        // A backup beside a complete folder (a kill before its removal) goes.
+        std::fs::create_dir_all(&backup).unwrap();
+        remove_stale(&d).unwrap();
+        assert!(!backup.exists() && target.is_dir());
+        // A whole swap replaces subfolders too and leaves no backup.
+        let tmp = tmp_dir(&target).unwrap();
+        std::fs::create_dir_all(tmp.join("sub")).unwrap();
+        std::fs::write(tmp.join("sub/new.csv"), "new").unwrap();
+        replace_dir(&tmp, &target).unwrap();
+        assert!(target.join("sub/new.csv").is_file() && !target.join("sub/old.csv").exists());
+        let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn carried_entries_are_linked_and_owned_names_skipped() {
+        let d = scratch("carry");
+        let (from, to) = (d.join("from"), d.join("to"));
+        std::fs::create_dir_all(from.join("raw")).unwrap();
+        std::fs::create_dir_all(&to).unwrap();
+        std::fs::write(from.join("raw/a.csv"), "a").unwrap();
+        std::fs::write(from.join("meta.json"), "old").unwrap();
+        std::fs::write(from.join(LOCK_FILE), "1 x").unwrap();
+        std::fs::write(from.join(".meta.json.tmp1_ab"), "t").unwrap();
+        std::fs::write(to.join("meta.json"), "new").unwrap();
+        carry_over(&from, &to, &|n| n == "meta.json").unwrap();
+        assert_eq!(std::fs::read_to_string(to.join("raw/a.csv")).unwrap(), "a");
+        assert_eq!(
+            std::fs::read_to_string(to.join("meta.json")).unwrap(),
+            "new"
+        );
+        let mut names: Vec<_> = std::fs::read_dir(&to)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["meta.json", "raw"]);
+        carry_over(&d.join("missing"), &to, &|_| false).unwrap();
         std::fs::remove_dir_all(&d).unwrap();
     }
 }

@@ -8,7 +8,10 @@
 //! checkpoints are removed afterwards. A crash at any point leaves `latest` naming a complete
 //! checkpoint. Each checkpoint holds `online.bpk` and `target.bpk`
 //! (burnpack weights), `optim.bpk` (Adam's moments and step counts),
-//! `state.json` (settings and counters) and, when asked, `replay.bin`.
+//! `state.json` (settings and counters) and, when asked, `replay.bin`,
+//! and last `manifest.json`: the SHA-256 of every other file in it.
+//! [`Dqn::resume`] verifies them all before it reads anything, so an edited
+//! `state.json` or a damaged weights file is refused, never trained on.
 
 use std::path::{Path, PathBuf};
 
@@ -150,7 +153,8 @@ impl Dqn {
         };
         let json = serde_json::to_vec_pretty(&state).map_err(|e| file_err(tmp, e))?;
         std::fs::write(tmp.join("state.json"), json)
-            .map_err(|e| file_err(&tmp.join("state.json"), e))
+            .map_err(|e| file_err(&tmp.join("state.json"), e))?;
+        write_manifest(tmp)
     }
 
     /// The agent of the newest checkpoint in `run_dir`, on `device`. Without
@@ -171,6 +175,7 @@ impl Dqn {
             ));
         }
         let dir = run_dir.join(name);
+        verify_manifest(&dir)?;
         let sp = dir.join("state.json");
         let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?;
         // serde's messages quote the file's keys: control characters in
@@ -223,4 +228,109 @@ impl Dqn {
             },
         ))
     }
+}
+
+/// The name of a checkpoint's manifest.
+pub const MANIFEST: &str = "manifest.json";
+
+/// A checkpoint's `manifest.json`: the SHA-256 (hex) of each of its files.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    format: u32,
+    sha256: std::collections::BTreeMap<String, String>,
+}
+
+/// SHA-256 (lowercase hex) of the file at `path`, read in 1 MB blocks.
+pub fn sha256_file(path: &Path) -> std::io::Result<String> {
+    use sha2::Digest as _;
+    use std::io::Read as _;
+    let mut f = std::fs::File::open(path)?;
+    let mut h = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The regular files of a checkpoint folder but its manifest, by name.
+fn checkpoint_files(dir: &Path) -> Result<Vec<String>, DqnError> {
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| file_err(dir, e))? {
+        let e = e.map_err(|e| file_err(dir, e))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name != MANIFEST && e.file_type().is_ok_and(|t| t.is_file()) {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
+}
+
+fn write_manifest(dir: &Path) -> Result<(), DqnError> {
+    let mut sha256 = std::collections::BTreeMap::new();
+    for name in checkpoint_files(dir)? {
+        let p = dir.join(&name);
+        sha256.insert(name, sha256_file(&p).map_err(|e| file_err(&p, e))?);
+    }
+    let m = Manifest { format: 1, sha256 };
+    let p = dir.join(MANIFEST);
+    let json = serde_json::to_vec_pretty(&m).map_err(|e| file_err(&p, e))?;
+    std::fs::write(&p, json).map_err(|e| file_err(&p, e))
+}
+
+/// Checks every file of the checkpoint `dir` against its manifest: none
+/// missing, none added, each with its SHA-256.
+fn verify_manifest(dir: &Path) -> Result<(), DqnError> {
+    let mp = dir.join(MANIFEST);
+    let recover = "the checkpoint was edited or damaged after it was written; restore the file from a copy, or start the run again (ipp train --config C --out NEW_DIR)";
+    let text = std::fs::read_to_string(&mp).map_err(|e| {
+        file_err(
+            &mp,
+            format!("cannot read the checkpoint's manifest ({e}); {recover}"),
+        )
+    })?;
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| {
+        file_err(
+            &mp,
+            format!(
+                "{}; {recover}",
+                e.to_string().replace(char::is_control, " ")
+            ),
+        )
+    })?;
+    if m.format != 1 {
+        return Err(file_err(&mp, format!("format {}: expected 1", m.format)));
+    }
+    let present = checkpoint_files(dir)?;
+    for name in &present {
+        if !m.sha256.contains_key(name) {
+            return Err(file_err(
+                &dir.join(name),
+                format!("not in the checkpoint's manifest; {recover}"),
+            ));
+        }
+    }
+    for (name, want) in &m.sha256 {
+        let p = dir.join(name);
+        if !present.contains(name) {
+            return Err(file_err(
+                &p,
+                format!("missing (the manifest lists it); {recover}"),
+            ));
+        }
+        let got = sha256_file(&p).map_err(|e| file_err(&p, e))?;
+        if &got != want {
+            return Err(file_err(
+                &p,
+                format!("SHA-256 {got} does not match the manifest's {want}; {recover}"),
+            ));
+        }
+    }
+    Ok(())
 }

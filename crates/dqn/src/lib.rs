@@ -32,7 +32,7 @@ mod weights;
 pub use backend::Backend;
 /// burn's device type (what [`Backend::device`] gives).
 pub use burn::prelude::Device;
-pub use checkpoint::{CheckpointExtra, Resumed};
+pub use checkpoint::{CheckpointExtra, MANIFEST, Resumed, sha256_file};
 pub use config::{CheckedDqnConfig, DqnConfig};
 pub use error::DqnError;
 pub use net::{MAX_WIDTH, NetWidths, QNet, QNetConfig};

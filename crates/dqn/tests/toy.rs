@@ -271,11 +271,56 @@ fn bad_checkpoints_are_errors() {
     let bytes = std::fs::read(&rp).unwrap();
     std::fs::write(&rp, &bytes[..bytes.len() / 2]).unwrap();
     let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
-    assert!(e.contains("replay.bin"), "{e}");
+    assert!(e.contains("replay.bin") && e.contains("manifest"), "{e}");
+    std::fs::write(&rp, &bytes).unwrap();
+    assert!(Dqn::resume(&dir, Device::flex()).is_ok());
     std::fs::write(ck.join("state.json"), "{").unwrap();
     let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
     assert!(e.contains("state.json"), "{e}");
     std::fs::write(dir.join("latest"), "../x").unwrap();
     assert!(Dqn::resume(&dir, Device::flex()).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Reliability, resume trusts edited files: a `state.json` edited into
+/// other valid counters (which once cut train.csv from 125 rows to 1), a
+/// flipped byte in the weights, an added or a removed file: each refused
+/// by the checkpoint's manifest, naming the file.
+#[test]
+fn tampered_checkpoints_are_refused_by_their_manifest() {
+    let dir = tmp_dir("tamper");
+    let (a, _) = toy_agent(13);
+    let ck = a.save_checkpoint(&dir, false).unwrap();
+    assert!(ck.join(ipp_dqn::MANIFEST).is_file());
+    let sp = ck.join("state.json");
+    let state = std::fs::read_to_string(&sp).unwrap();
+    let edited = state.replacen("\"episodes\": ", "\"episodes\": 1", 1);
+    assert_ne!(edited, state);
+    std::fs::write(&sp, &edited).unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(
+        e.contains("state.json") && e.contains("does not match the manifest"),
+        "{e}"
+    );
+    std::fs::write(&sp, &state).unwrap();
+    let wp = ck.join("online.bpk");
+    let mut w = std::fs::read(&wp).unwrap();
+    let mid = w.len() / 2;
+    w[mid] ^= 1;
+    std::fs::write(&wp, &w).unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(e.contains("online.bpk"), "{e}");
+    w[mid] ^= 1;
+    std::fs::write(&wp, &w).unwrap();
+    std::fs::write(ck.join("extra.txt"), "x").unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(
+        e.contains("extra.txt") && e.contains("not in the checkpoint's manifest"),
+        "{e}"
+    );
+    std::fs::remove_file(ck.join("extra.txt")).unwrap();
+    std::fs::remove_file(ck.join("target.bpk")).unwrap();
+    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    assert!(e.contains("target.bpk") && e.contains("missing"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -23,6 +23,13 @@ pub struct ModelCard {
     pub timesteps: u64,
     /// Gradient steps taken.
     pub gradient_steps: u64,
+    /// SHA-256 (hex) of the weights file the card describes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_sha256: Option<String>,
+    /// SHA-256 (hex) of the card itself without this field (compact JSON
+    /// in field order): an edited card (swapped actions) is detected.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub card_sha256: Option<String>,
 }
 
 impl ModelCard {
@@ -44,11 +51,59 @@ impl ModelCard {
         serde_json::from_str(&text).map_err(|e| ExperimentError::input(path, e))
     }
 
-    /// Writes the card to `path` (pretty JSON, atomically).
+    /// Writes the card to `path` (pretty JSON, atomically) as it is.
     pub fn write(&self, path: &Path) -> Result<()> {
         let bytes = serde_json::to_vec_pretty(self)
             .map_err(|e| ExperimentError::io(path, std::io::Error::other(e)))?;
         ipp_atomic::write(path, &bytes)?;
+        Ok(())
+    }
+
+    /// Fills both checksums for the weights file `weights` and writes the
+    /// card beside it ([`ModelCard::path_of`]).
+    pub fn write_sealed(&mut self, weights: &Path) -> Result<()> {
+        self.weights_sha256 =
+            Some(ipp_dqn::sha256_file(weights).map_err(|e| ExperimentError::io(weights, e))?);
+        self.card_sha256 = Some(self.content_sha256());
+        self.write(&Self::path_of(weights))
+    }
+
+    /// SHA-256 of the card without `card_sha256`.
+    fn content_sha256(&self) -> String {
+        let mut c = self.clone();
+        c.card_sha256 = None;
+        let bytes = serde_json::to_vec(&c).unwrap_or_default();
+        ipp_fields::dataset::sha256_hex(&bytes)
+    }
+
+    /// Checks the card (read from `card_path`) against its own checksum and
+    /// the weights file `weights` against the card's: an edited card or
+    /// damaged weights are input errors saying which file and what to do.
+    pub fn verify(&self, card_path: &Path, weights: &Path) -> Result<()> {
+        let reseal = "cards written before ipp kept checksums get them with `cargo run --release -p ipp-experiment --example seal_card -- WEIGHTS.bpk`";
+        let (Some(card_sum), Some(weights_sum)) = (&self.card_sha256, &self.weights_sha256) else {
+            return Err(ExperimentError::input(
+                card_path,
+                format!("no card_sha256 / weights_sha256: the card cannot be checked; {reseal}"),
+            ));
+        };
+        if *card_sum != self.content_sha256() {
+            return Err(ExperimentError::input(
+                card_path,
+                "card_sha256 does not match the card: it was edited after training (e.g. its actions); restore it from the run folder (model.json, best_model.json)",
+            ));
+        }
+        let got = ipp_dqn::sha256_file(weights).map_err(|e| {
+            ExperimentError::input(weights, format!("cannot read the weights ({e})"))
+        })?;
+        if got != *weights_sum {
+            return Err(ExperimentError::input(
+                weights,
+                format!(
+                    "SHA-256 {got} does not match the card's weights_sha256 {weights_sum}: the weights are damaged or belong to another card; restore them from the run folder"
+                ),
+            ));
+        }
         Ok(())
     }
 }
@@ -86,6 +141,7 @@ impl TrainedPolicy {
         }
         n.check_shape()
             .map_err(|e| ExperimentError::input(&card_path, format!("net: {e}")))?;
+        card.verify(&card_path, weights)?;
         if card.budget != budget {
             return Err(ExperimentError::Input(format!(
                 "the policy was trained with budget {}, the evaluation uses {budget}",

@@ -13,7 +13,7 @@
 //! build never leaves a mixture of old and new files.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -198,13 +198,23 @@ impl Dataset {
         self.humidity.as_deref()
     }
 
-    /// Writes the arrays and `meta` into `dir` (created if missing),
-    /// filling `meta.checksums` and the shape fields; all files are
-    /// written under temporary names, then renamed into place.
+    /// Writes the arrays and `meta` into `dir`, filling `meta.checksums`
+    /// and the shape fields. The folder is replaced as a whole: the files
+    /// are written into a sibling temporary folder, the entries of an old
+    /// `dir` that a dataset does not own (a `raw/` folder of sources, a
+    /// README) are carried into it (hard links), and it is swapped in
+    /// ([`ipp_atomic::replace_dir`]). Readers see the old dataset or the new
+    /// one, never a mix; on any error the old one stays. An existing `dir`
+    /// must be a folder that is empty or holds a dataset (`meta.json`).
     pub fn save(&self, dir: &Path, meta: &mut Meta) -> Result<(), FieldsError> {
-        std::fs::create_dir_all(dir).map_err(|e| FieldsError::io(dir, e))?;
-        // Temporaries a killed earlier save left behind.
-        ipp_atomic::remove_stale(dir).map_err(|e| FieldsError::io(e.path, e.source))?;
+        check_dataset_target(dir)?;
+        let up = match dir.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        std::fs::create_dir_all(up).map_err(|e| FieldsError::io(up, e))?;
+        // Temporaries and swap backups a killed earlier save left behind.
+        ipp_atomic::remove_stale(up).map_err(|e| FieldsError::io(e.path, e.source))?;
         meta.n_instances = self.n;
         meta.nx = self.nx;
         meta.ny = self.ny;
@@ -213,7 +223,7 @@ impl Dataset {
             .filter(|a| **a == "temperature" || self.humidity.is_some())
             .map(|a| a.to_string())
             .collect();
-        let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
+        let mut files: Vec<(String, Vec<u8>)> = Vec::new();
         meta.checksums.clear();
         for (name, data) in [
             ("temperature", Some(&self.temperature)),
@@ -224,13 +234,28 @@ impl Dataset {
                 .map_err(|e| FieldsError::io(dir.join(format!("{name}.npy")), e))?;
             meta.checksums
                 .insert(format!("{name}.npy"), sha256_hex(&bytes));
-            files.push((dir.join(format!("{name}.npy")), bytes));
+            files.push((format!("{name}.npy"), bytes));
         }
         let mut json = serde_json::to_vec_pretty(meta)
             .map_err(|e| FieldsError::invalid(dir.join("meta.json"), e.to_string()))?;
         json.push(b'\n');
-        files.push((dir.join("meta.json"), json));
-        write_all_atomic(&files)
+        files.push(("meta.json".into(), json));
+        let tmp = ipp_atomic::tmp_dir(dir).map_err(|e| FieldsError::io(e.path, e.source))?;
+        let filled = (|| {
+            for (name, bytes) in &files {
+                let p = tmp.join(name);
+                std::fs::write(&p, bytes).map_err(|e| FieldsError::io(dir.join(name), e))?;
+            }
+            // Every file a dataset owns is rewritten or dropped (an old
+            // humidity.npy of a dataset that no longer has one).
+            let owned = |n: &str| n == "meta.json" || n.ends_with(".npy");
+            ipp_atomic::carry_over(dir, &tmp, &owned).map_err(|e| FieldsError::io(e.path, e.source))
+        })();
+        if let Err(e) = filled {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+        ipp_atomic::replace_dir(&tmp, dir).map_err(|e| FieldsError::io(e.path, e.source))
     }
 
     /// Reads a dataset folder written by [`Dataset::save`], checking shapes
@@ -350,8 +375,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FieldsError> {
     ipp_atomic::write(path, bytes).map_err(|e| FieldsError::io(e.path, e.source))
 }
 
-/// Writes every file under a temporary name, then renames them all; on any
-/// error nothing is replaced ([`ipp_atomic::write_all`]).
-fn write_all_atomic(files: &[(PathBuf, Vec<u8>)]) -> Result<(), FieldsError> {
-    ipp_atomic::write_all(files).map_err(|e| FieldsError::io(e.path, e.source))
+/// Refuses a dataset target that [`Dataset::save`] must not replace:
+/// anything but a folder, or a folder that holds files and no `meta.json`
+/// (`--out ~` would otherwise be swapped away).
+fn check_dataset_target(dir: &Path) -> Result<(), FieldsError> {
+    let m = match std::fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(FieldsError::io(dir, e)),
+    };
+    if !m.is_dir() {
+        return Err(FieldsError::invalid(
+            dir,
+            "exists and is not a folder; a dataset is a folder",
+        ));
+    }
+    let mut entries = std::fs::read_dir(dir).map_err(|e| FieldsError::io(dir, e))?;
+    let empty = entries.next().is_none();
+    if !empty && !dir.join("meta.json").is_file() {
+        return Err(FieldsError::invalid(
+            dir,
+            "holds files but no dataset (no meta.json); a dataset build replaces its --out folder, so give a new or empty folder, or a dataset's",
+        ));
+    }
+    Ok(())
 }

@@ -10,8 +10,10 @@
 //!   default 16, 17, 21, 44; see the dataset's provenance note).
 //! * [`read_raw_log`]: the raw `data.txt` log (`date time epoch moteid
 //!   temperature humidity light voltage`). Lines with missing fields, mote
-//!   ids absent from the location file and readings above 100 C (or humidity
-//!   outside 0..100 %) are the log's known dirt and are skipped; each mote's
+//!   ids absent from the location file and readings outside the sensors'
+//!   plausible range ([`TEMPERATURE_RANGE_C`], [`HUMIDITY_RANGE_PCT`]: 122 C
+//!   is the log's known failure value) are the log's known dirt and are
+//!   skipped; each mote's
 //!   valid readings are averaged per 30-minute window; motes with readings in
 //!   fewer than `min_coverage` of the windows are dropped as faulty; windows
 //!   where every kept mote has a reading are kept, in time order.
@@ -88,6 +90,52 @@ fn finite(path: &Path, line: usize, what: &str, tok: &str) -> Result<f64, Fields
             format!("{what} {tok:?} is not a number"),
         )),
     }
+}
+
+/// The temperatures (C) a reading may have: the lab's SHT11 sensors
+/// measure from -40 C, and readings above 100 C are failures (the log's
+/// 122.153 C of dying batteries). Raw-log readings outside are skipped;
+/// a value outside in the processed files is an error.
+pub const TEMPERATURE_RANGE_C: (f64, f64) = (-40.0, 100.0);
+
+/// The relative humidities (%) a reading may have.
+pub const HUMIDITY_RANGE_PCT: (f64, f64) = (0.0, 100.0);
+
+/// [`read_matrix_csv`] of sensor readings: every value must lie in
+/// `range` (inclusive), else the error names the line, the column, the
+/// value and the range of `what` (e.g. `"temperature (C)"`).
+pub fn read_readings_csv(
+    path: &Path,
+    what: &str,
+    range: (f64, f64),
+) -> Result<Vec<Vec<f64>>, FieldsError> {
+    let rows = read_matrix_csv(path)?;
+    // Line numbers: read_matrix_csv skips blank lines.
+    let text = std::fs::read_to_string(path).map_err(|e| FieldsError::io(path, e))?;
+    let lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, _)| i + 1);
+    for (row, line_no) in rows.iter().zip(lines) {
+        if let Some((c, v)) = row
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(range.0..=range.1).contains(*v))
+        {
+            return Err(FieldsError::parse(
+                path,
+                line_no,
+                format!(
+                    "column {}: {what} {v:e} is outside the plausible {}..{} of the lab's sensors",
+                    c + 1,
+                    range.0,
+                    range.1
+                ),
+            ));
+        }
+    }
+    Ok(rows)
 }
 
 /// A comma-separated matrix without header (rows = sensors, columns =
@@ -232,10 +280,12 @@ impl ProcessedFiles {
 /// files, then of the test files. Returns the snapshots and the number of
 /// rows (sensors).
 pub fn read_processed(files: &ProcessedFiles) -> Result<(Snapshots, usize), FieldsError> {
-    let tt = read_matrix_csv(&files.temperature_train)?;
-    let te = read_matrix_csv(&files.temperature_test)?;
-    let ht = read_matrix_csv(&files.humidity_train)?;
-    let he = read_matrix_csv(&files.humidity_test)?;
+    let t = |p| read_readings_csv(p, "temperature (C)", TEMPERATURE_RANGE_C);
+    let h = |p| read_readings_csv(p, "humidity (%)", HUMIDITY_RANGE_PCT);
+    let tt = t(&files.temperature_train)?;
+    let te = t(&files.temperature_test)?;
+    let ht = h(&files.humidity_train)?;
+    let he = h(&files.humidity_test)?;
     let rows = tt.len();
     for (m, p) in [
         (&te, &files.temperature_test),
@@ -382,7 +432,11 @@ pub fn read_raw_log(
         let mote = mote_id(path, line_no, t[3])?;
         let temp = finite(path, line_no, "temperature", t[4])?;
         let hum = finite(path, line_no, "humidity", t[5])?;
-        if !locations.contains_key(&mote) || temp > 100.0 || !(0.0..=100.0).contains(&hum) {
+        let plausible = |v: f64, r: (f64, f64)| (r.0..=r.1).contains(&v);
+        if !locations.contains_key(&mote)
+            || !plausible(temp, TEMPERATURE_RANGE_C)
+            || !plausible(hum, HUMIDITY_RANGE_PCT)
+        {
             skipped += 1;
             continue;
         }

@@ -387,16 +387,14 @@ impl OrdinaryKriging {
         let solver = if constant && source == VariogramSource::Fitted {
             Solver::Constant(zs[0])
         } else {
-            Solver::Lblt(Box::new(
-                Self::factor(xs, ys, zs, &variogram, &d).map_err(|pivot| {
-                    GeostatError::SingularSystem {
-                        pivot,
-                        size: n + 1,
-                        variogram,
-                        fitted: source == VariogramSource::Fitted,
-                    }
-                })?,
-            ))
+            Solver::Lblt(Box::new(Self::factor(xs, ys, zs, &variogram, &d).map_err(
+                |pivot| GeostatError::SingularSystem {
+                    pivot,
+                    size: n + 1,
+                    variogram,
+                    fitted: source == VariogramSource::Fitted,
+                },
+            )?))
         };
         Ok(OrdinaryKriging {
             xs: xs.to_vec(),

@@ -268,7 +268,14 @@ fn messages_name_the_cause_in_few_characters() {
     let ys: Vec<f64> = (0..15).map(|i| ((i * 7) % 15) as f64).collect();
     let zs: Vec<f64> = (0..15).map(|i| i as f64).collect();
     let e = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap_err();
-    assert!(matches!(e, GeostatError::CoordinateRange { field: "xs", index: 0, .. }));
+    assert!(matches!(
+        e,
+        GeostatError::CoordinateRange {
+            field: "xs",
+            index: 0,
+            ..
+        }
+    ));
     assert!(e.to_string().contains("rescale"), "{e}");
     // Points 1e-300 apart: a short message, not 300 digits.
     let xs: Vec<f64> = (0..15).map(|i| 1e-300 * i as f64).collect();
@@ -276,8 +283,13 @@ fn messages_name_the_cause_in_few_characters() {
     let msg = e.to_string();
     assert!(msg.len() < 200 && msg.contains("1e-300 apart"), "{msg}");
     // Far targets are refused too.
-    let ok = OrdinaryKriging::new(&[0.0, 1.0, 2.0], &[0.0; 3], &[1.0, 2.0, 4.0], FitOptions::default())
-        .unwrap();
+    let ok = OrdinaryKriging::new(
+        &[0.0, 1.0, 2.0],
+        &[0.0; 3],
+        &[1.0, 2.0, 4.0],
+        FitOptions::default(),
+    )
+    .unwrap();
     assert!(matches!(
         ok.predict(1e200, 0.0),
         Err(GeostatError::CoordinateRange { field: "x", .. })

@@ -6,7 +6,7 @@
 //!
 //! * `ipp krige --input IN.json --output OUT.json`: Ordinary Kriging of a
 //!   JSON sample file onto a grid (`ipp_experiment::krige` has the schema);
-//! * `ipp dataset build --config C [--out DIR]`, `ipp dataset synth --config
+//! * `ipp dataset build --config C --out DIR`, `ipp dataset synth --config
 //!   C [--out DIR]`, `ipp dataset show [--dataset DIR] --instance K [--png
 //!   FILE]`: field datasets (`ipp_experiment::dataset`);
 //! * `ipp eval --config C [--out DIR]`: methods x fields x runs, tables and
@@ -115,8 +115,9 @@ enum DatasetCommand {
         /// TOML config (e.g. configs/dataset/intel-lab.toml).
         #[arg(long)]
         config: PathBuf,
-        /// Output folder.
-        #[arg(long, default_value = "datasets/intel-lab")]
+        /// Output folder, replaced as a whole (required: no default, so
+        /// that the shipped datasets/intel-lab is rebuilt only when named).
+        #[arg(long)]
         out: PathBuf,
     },
     /// Print a field's statistics and optionally draw it as a PNG heatmap.

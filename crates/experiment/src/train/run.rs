@@ -200,16 +200,18 @@ impl Session {
     /// Writes the online network's weights and card as `<stem>.bpk` and
     /// `<stem>.json` in the run folder.
     fn write_model(&self, stem: &str) -> Result<()> {
-        self.agent
-            .save_weights(&self.folder.file(&format!("{stem}.bpk")))?;
+        let weights = self.folder.file(&format!("{stem}.bpk"));
+        self.agent.save_weights(&weights)?;
         ModelCard {
             net: self.agent.net_config().clone(),
             actions: self.plan.config.actions.clone(),
             budget: self.plan.config.budget,
             timesteps: self.agent.timesteps(),
             gradient_steps: self.agent.gradient_steps(),
+            weights_sha256: None,
+            card_sha256: None,
         }
-        .write(&self.folder.file(&format!("{stem}.json")))
+        .write_sealed(&weights)
     }
 
     /// Cuts both CSVs to the agent's checkpoint (rows of later episodes
