@@ -240,6 +240,8 @@ impl Dataset {
             .map_err(|e| FieldsError::invalid(dir.join("meta.json"), e.to_string()))?;
         json.push(b'\n');
         files.push(("meta.json".into(), json));
+        meta.check()
+            .map_err(|msg| FieldsError::invalid(dir.join("meta.json"), msg))?;
         let tmp = ipp_atomic::tmp_dir(dir).map_err(|e| FieldsError::io(e.path, e.source))?;
         let filled = (|| {
             for (name, bytes) in &files {
@@ -269,6 +271,8 @@ impl Dataset {
             line: e.line(),
             msg: e.to_string().replace(char::is_control, " "),
         })?;
+        meta.check()
+            .map_err(|msg| FieldsError::invalid(&meta_path, msg))?;
         let shape = [meta.n_instances as u64, meta.ny as u64, meta.nx as u64];
         let mut arrays: Vec<Option<Vec<f64>>> = Vec::new();
         for name in ATTRIBUTES {
@@ -278,6 +282,7 @@ impl Dataset {
             }
             let path = dir.join(format!("{name}.npy"));
             let bytes = std::fs::read(&path).map_err(|e| FieldsError::io(&path, e))?;
+            // Present: Meta::check requires a checksum per attribute file.
             if let Some(want) = meta.checksums.get(&format!("{name}.npy")) {
                 let got = sha256_hex(&bytes);
                 if &got != want {
@@ -299,7 +304,83 @@ impl Dataset {
     }
 }
 
+/// The format tag [`Dataset::save`] writes and [`Dataset::load`] reads.
+pub const FORMAT: &str = "ipp-fields/1";
+
 impl Meta {
+    /// Checks what serde cannot: the format tag, known attributes (each
+    /// once, temperature among them) with a checksum each, and splits of
+    /// distinct instance ids below `n_instances` whose train and test do
+    /// not overlap, the default one equal to the split it names. The
+    /// message names the key.
+    pub fn check(&self) -> Result<(), String> {
+        if self.format != FORMAT {
+            return Err(format!(
+                "format {:?}: expected {FORMAT:?} (a dataset of another ipp version?)",
+                self.format
+            ));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for a in &self.attributes {
+            if !ATTRIBUTES.contains(&a.as_str()) {
+                return Err(format!(
+                    "attributes: {a:?}, expected {}",
+                    ATTRIBUTES.join(" or ")
+                ));
+            }
+            if !seen.insert(a) {
+                return Err(format!("attributes: {a:?} is listed twice"));
+            }
+            if !self.checksums.contains_key(&format!("{a}.npy")) {
+                return Err(format!("checksums: no entry for {a}.npy"));
+            }
+        }
+        if !seen.contains(&"temperature".to_string()) {
+            return Err("attributes: temperature is missing".into());
+        }
+        let n = self.n_instances;
+        for (key, train, test) in [
+            ("train/test", &self.train, &self.test),
+            (
+                "random_split",
+                &self.random_split.train,
+                &self.random_split.test,
+            ),
+            (
+                "blocked_split",
+                &self.blocked_split.train,
+                &self.blocked_split.test,
+            ),
+        ] {
+            let mut ids = std::collections::BTreeSet::new();
+            for (part, list) in [("train", train), ("test", test)] {
+                for &k in list {
+                    if k >= n {
+                        return Err(format!(
+                            "{key}: {part} instance {k}, expected below n_instances = {n}"
+                        ));
+                    }
+                    if !ids.insert(k) {
+                        return Err(format!(
+                            "{key}: instance {k} appears twice (train and test must not overlap)"
+                        ));
+                    }
+                }
+            }
+        }
+        let named = match self.split {
+            SplitKind::Random => (&self.random_split.train, &self.random_split.test),
+            SplitKind::Blocked => (&self.blocked_split.train, &self.blocked_split.test),
+        };
+        if (&self.train, &self.test) != named {
+            return Err(format!(
+                "train/test differ from the {:?} split that `split` names",
+                self.split
+            ));
+        }
+        Ok(())
+    }
+
     /// A meta record with the splits filled in and everything else empty.
     pub fn new(default: SplitKind, random: RandomSplit, blocked: Split) -> Self {
         let (train, test) = match default {
@@ -307,7 +388,7 @@ impl Meta {
             SplitKind::Blocked => (blocked.train.clone(), blocked.test.clone()),
         };
         Meta {
-            format: "ipp-fields/1".into(),
+            format: FORMAT.into(),
             n_instances: 0,
             nx: 0,
             ny: 0,

@@ -127,8 +127,13 @@ pub fn read_readings_csv(
                 path,
                 line_no,
                 format!(
-                    "column {}: {what} {v:e} is outside the plausible {}..{} of the lab's sensors",
+                    "column {}: {what} {} is outside the plausible {}..{} of the lab's sensors",
                     c + 1,
+                    if v.abs() < 1e15 {
+                        format!("{v}")
+                    } else {
+                        format!("{v:e}")
+                    },
                     range.0,
                     range.1
                 ),

@@ -249,3 +249,174 @@ fn synthetic_fields_are_seeded_and_have_the_model_variance() {
     };
     assert!(generate(&linear).is_err());
 }
+
+fn small_dataset(humidity: bool) -> (Dataset, Meta) {
+    let n = 5;
+    let t: Vec<f64> = (0..n * 12).map(|i| 20.0 + i as f64 * 0.01).collect();
+    let h: Vec<f64> = (0..n * 12).map(|i| 40.0 - i as f64 * 0.01).collect();
+    let ds = Dataset::new(n, 4, 3, t, humidity.then_some(h)).unwrap();
+    let random = Split::random(n, 3, 1).unwrap();
+    let meta = Meta::new(
+        SplitKind::Random,
+        RandomSplit {
+            seed: 1,
+            train: random.train,
+            test: random.test,
+        },
+        Split::blocked(n, 3).unwrap(),
+    );
+    (ds, meta)
+}
+
+/// Reliability, no integrity checks: meta.json with an unknown format
+/// version, overlapping train/test, duplicate or out-of-range ids, an
+/// attribute without its checksum: each refused naming the key.
+#[test]
+fn dataset_meta_integrity_is_checked_on_load() {
+    let dir = tmp("metacheck");
+    let (ds, mut meta) = small_dataset(true);
+    ds.save(&dir, &mut meta).unwrap();
+    let good: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("meta.json")).unwrap()).unwrap();
+    let edits: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+        (
+            "format",
+            Box::new(|m| m["format"] = "ipp-fields/9".into()),
+            "format",
+        ),
+        (
+            "overlap",
+            Box::new(|m| {
+                m["random_split"]["test"][0] = m["random_split"]["train"][0].clone();
+                m["test"] = m["random_split"]["test"].clone();
+            }),
+            "appears twice",
+        ),
+        (
+            "duplicate",
+            Box::new(|m| m["blocked_split"]["train"][1] = 0.into()),
+            "blocked_split: instance 0 appears twice",
+        ),
+        (
+            "range",
+            Box::new(|m| m["blocked_split"]["test"][0] = 99.into()),
+            "expected below n_instances = 5",
+        ),
+        (
+            "default_split",
+            Box::new(|m| m["train"] = serde_json::json!([0])),
+            "train/test differ",
+        ),
+        (
+            "checksum",
+            Box::new(|m| {
+                m["checksums"]
+                    .as_object_mut()
+                    .unwrap()
+                    .remove("humidity.npy");
+            }),
+            "no entry for humidity.npy",
+        ),
+        (
+            "attribute",
+            Box::new(|m| m["attributes"] = serde_json::json!(["temperature", "temperature"])),
+            "listed twice",
+        ),
+    ];
+    for (name, edit, needle) in edits {
+        let mut m = good.clone();
+        edit(&mut m);
+        std::fs::write(dir.join("meta.json"), m.to_string()).unwrap();
+        let e = Dataset::load(&dir).unwrap_err().to_string();
+        assert!(e.contains("meta.json") && e.contains(needle), "{name}: {e}");
+    }
+}
+
+/// Reliability, `dataset build` is not all-or-nothing: a save replaces the
+/// folder as a whole (an old humidity.npy of a dataset that has none goes,
+/// a raw/ folder of sources stays), leaves no temporary, clears what a
+/// killed save left, and refuses a folder that holds no dataset.
+#[test]
+fn dataset_saves_replace_the_folder_whole() {
+    let root = tmp("swap");
+    let dir = root.join("ds");
+    let (ds, mut meta) = small_dataset(true);
+    ds.save(&dir, &mut meta).unwrap();
+    std::fs::create_dir_all(dir.join("raw")).unwrap();
+    std::fs::write(dir.join("raw/source.csv"), "1,2\n").unwrap();
+    // What a save killed mid-way left beside the folder.
+    let stale = root.join(format!(".ds.tmp{}_0abc", u32::MAX));
+    std::fs::create_dir_all(&stale).unwrap();
+    std::fs::write(stale.join("meta.json"), "partial").unwrap();
+    let (ds2, mut meta2) = small_dataset(false);
+    ds2.save(&dir, &mut meta2).unwrap();
+    let (back, m) = Dataset::load(&dir).unwrap();
+    assert_eq!(back, ds2);
+    assert_eq!(m.attributes, vec!["temperature"]);
+    assert!(!dir.join("humidity.npy").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("raw/source.csv")).unwrap(),
+        "1,2\n"
+    );
+    let names: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["ds"]);
+    // A folder of other files is not a dataset: refused, untouched.
+    let home = root.join("home");
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::write(home.join("notes.txt"), "mine").unwrap();
+    let e = ds.save(&home, &mut meta).unwrap_err().to_string();
+    assert!(e.contains("no meta.json"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(home.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    assert_eq!(std::fs::read_dir(&home).unwrap().count(), 1);
+}
+
+/// Reliability, impossible sensor values built a dataset (1e300 C, -273 C,
+/// a raw reading of -1e308 C): the processed files refuse them naming the
+/// line and column; the raw log skips them as dirt.
+#[test]
+fn implausible_sensor_values_are_refused_or_skipped() {
+    let dir = tmp("plausible");
+    for (name, text, needle) in [
+        (
+            "hot.csv",
+            "20.0,21.0\n\n20.5,1e300\n",
+            ":3: column 2: temperature (C) 1e300",
+        ),
+        (
+            "cold.csv",
+            "-273.15,21.0\n",
+            ":1: column 1: temperature (C) -273.15",
+        ),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        let e = intel::read_readings_csv(&p, "temperature (C)", intel::TEMPERATURE_RANGE_C)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle) && e.contains("plausible"), "{name}: {e}");
+    }
+    let p = dir.join("wet.csv");
+    std::fs::write(&p, "50,101\n").unwrap();
+    assert!(intel::read_readings_csv(&p, "humidity (%)", intel::HUMIDITY_RANGE_PCT).is_err());
+    std::fs::write(dir.join("mote_locs.txt"), LOCS).unwrap();
+    let locs = intel::read_mote_locations(&dir.join("mote_locs.txt")).unwrap();
+    let mut log = raw_log();
+    log += "2004-03-01 00:17:00.0 9 3 -273.15 40.0 11.04 2.03397\n";
+    log += "2004-03-01 00:18:00.0 9 3 -1e308 40.0 11.04 2.03397\n";
+    std::fs::write(dir.join("data.txt"), log).unwrap();
+    let raw = intel::read_raw_log(&dir.join("data.txt"), &locs, &[], 0.5).unwrap();
+    assert_eq!(raw.skipped_lines, 7);
+    assert!(
+        raw.snapshots
+            .temperature
+            .iter()
+            .flatten()
+            .all(|t| (-40.0..=100.0).contains(t))
+    );
+}
