@@ -388,3 +388,43 @@ fn misleading_message_a_config_that_is_not_toml_is_not_echoed() {
         assert!(err.contains("expected a TOML config"), "{err}");
     }
 }
+
+/// Reliability: eval outputs are replaced as a whole (a file an earlier run
+/// wrote and this one does not goes; nothing is left beside the folder),
+/// and a folder that is not an earlier evaluation's is refused untouched.
+#[test]
+fn eval_outputs_replace_the_folder_whole() {
+    let dir = tmpdir("evalswap");
+    let cfg = small_eval_config(&dir, "swap", METHODS);
+    let out = dir.join("out");
+    let run = |out: &Path| {
+        ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    assert!(run(&out).status.success());
+    let first = std::fs::read(out.join("summary.csv")).unwrap();
+    std::fs::write(out.join("fig5_actions_gone.png"), "an earlier run's").unwrap();
+    let r = run(&out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!out.join("fig5_actions_gone.png").exists());
+    assert_eq!(std::fs::read(out.join("summary.csv")).unwrap(), first);
+    let beside: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(beside.is_empty(), "{beside:?}");
+    let home = dir.join("home");
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::write(home.join("notes.txt"), "mine").unwrap();
+    let r = run(&home);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("not an ipp eval results folder"), "{err}");
+    assert_eq!(std::fs::read_dir(&home).unwrap().count(), 1);
+}

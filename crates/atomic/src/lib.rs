@@ -531,8 +531,14 @@ impl FolderLock {
 }
 
 impl Drop for FolderLock {
+    /// Removes the lock file if it is still this process's (a folder
+    /// swapped in since holds none, or another process's).
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+        let ours = std::fs::read_to_string(&self.path)
+            .is_ok_and(|t| t.split_whitespace().next() == Some(&std::process::id().to_string()));
+        if ours {
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 }
 

@@ -270,10 +270,13 @@ impl EvalPlan {
         self.names.len() * self.ids.len() * self.cfg.runs
     }
 
-    /// Makes the output folder `out` and locks it for this evaluation (a
-    /// second `ipp eval` into it is refused while this one runs; hold the
-    /// lock until [`Evaluation::write`] returns).
+    /// Checks that `out` may be replaced by an evaluation's results (it is
+    /// missing, empty, or an earlier evaluation's folder: it holds
+    /// `summary.csv`), makes it and locks it for this evaluation (a second
+    /// `ipp eval` into it is refused while this one runs; hold the lock
+    /// until [`Evaluation::write`] returns).
     pub fn lock_output(out: &Path) -> Result<ipp_atomic::FolderLock> {
+        check_results_folder(out)?;
         std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
         ipp_atomic::FolderLock::acquire(out, "ipp eval").map_err(as_input)
     }
@@ -422,10 +425,31 @@ impl Evaluation<'_> {
     }
 
     /// Writes the tables, Figs. 2, 3, 4a and 5 of every policy, Fig. 1
-    /// and the CF comparison (when configured) into `out` (created).
+    /// and the CF comparison (when configured) as the folder `out`: all
+    /// into a sibling temporary folder, then swapped in whole
+    /// ([`ipp_atomic::replace_dir`]), so `out` holds this evaluation's
+    /// results or the earlier ones, never a mix (files of an earlier run
+    /// that this one does not write go). On error `out` is left as it was.
     pub fn write(&self, out: &Path) -> Result<()> {
-        std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
-        ipp_atomic::remove_stale(out)?;
+        check_results_folder(out)?;
+        let up = match out.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&up).map_err(|e| ExperimentError::io(&up, e))?;
+        ipp_atomic::remove_stale(&up)?;
+        let tmp = ipp_atomic::tmp_dir(out)?;
+        let written = self.write_into(&tmp);
+        if written.is_err() {
+            let _ = std::fs::remove_dir_all(&tmp);
+        }
+        written?;
+        ipp_atomic::replace_dir(&tmp, out)?;
+        Ok(())
+    }
+
+    /// [`Evaluation::write`]'s files, into the fresh folder `out`.
+    fn write_into(&self, out: &Path) -> Result<()> {
         let report = self.report();
         report.write_tables(out)?;
         ipp_eval::plots::curves(&report, &out.join("fig3_curves.png"))?;
@@ -729,4 +753,35 @@ fn build_method(
             (method(custom(what, &c.actions, false, b)), Role::Adaptive)
         }
     })
+}
+
+/// Refuses an `--out` that an evaluation must not replace: anything but a
+/// folder, or a folder holding files and no `summary.csv` (an evaluation
+/// replaces its output folder whole, so `--out ~` would lose it).
+fn check_results_folder(out: &Path) -> Result<()> {
+    let m = match std::fs::symlink_metadata(out) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(ExperimentError::io(out, e)),
+    };
+    if !m.is_dir() {
+        return Err(ExperimentError::input(
+            out,
+            "--out exists and is not a folder; ipp eval writes a results folder",
+        ));
+    }
+    let foreign = std::fs::read_dir(out)
+        .map_err(|e| ExperimentError::io(out, e))?
+        .flatten()
+        .any(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n != ipp_atomic::LOCK_FILE && ipp_atomic::tmp_owner(&n).is_none()
+        });
+    if foreign && !out.join("summary.csv").is_file() {
+        return Err(ExperimentError::input(
+            out,
+            "--out holds files but no summary.csv, so it is not an ipp eval results folder; ipp eval replaces its --out folder as a whole: give a new or empty folder",
+        ));
+    }
+    Ok(())
 }
