@@ -428,3 +428,68 @@ fn eval_outputs_replace_the_folder_whole() {
     assert!(err.contains("not an ipp eval results folder"), "{err}");
     assert_eq!(std::fs::read_dir(&home).unwrap().count(), 1);
 }
+
+/// Reliability, late checks destroy earlier results: a bad `figure1`,
+/// `figure_field` or `cf_comparison` was checked only after the tables were
+/// written over a good folder. Now each exits 2 before any work and the
+/// earlier results stay as they were.
+#[test]
+fn late_checks_never_destroy_earlier_results() {
+    let dir = tmpdir("evallate");
+    let out = dir.join("out");
+    let good = small_eval_config(&dir, "good", METHODS);
+    let run = |cfg: &Path| {
+        ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    assert!(run(&good).status.success());
+    let before = std::fs::read(out.join("summary.csv")).unwrap();
+    let names = |d: &Path| {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let listing = names(&out);
+    for (name, head, needle) in [
+        (
+            "figure1",
+            "figure1 = { method = \"Nope\", field = 0 }\n",
+            "figure1",
+        ),
+        ("figure_field", "figure_field = 99999\n", "figure_field"),
+        (
+            "cf_comparison",
+            "[cf_comparison]\npolicy = \"Nope\"\nbaseline = \"GS\"\nruns = 2\n",
+            "Nope",
+        ),
+    ] {
+        let cfg = small_eval_config(&dir, name, &format!("{head}{METHODS}"));
+        // Top-level keys must precede the tables: put [cf_comparison] last.
+        let text = std::fs::read_to_string(&cfg).unwrap();
+        let text = if let Some(i) = text.find("[cf_comparison]") {
+            let j = text.find("[[method]]").unwrap();
+            format!("{}{}{}", &text[..i], &text[j..], &text[i..j])
+        } else {
+            text
+        };
+        std::fs::write(&cfg, text).unwrap();
+        let r = run(&cfg);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert_eq!(
+            std::fs::read(out.join("summary.csv")).unwrap(),
+            before,
+            "{name}"
+        );
+        assert_eq!(names(&out), listing, "{name}");
+    }
+}
