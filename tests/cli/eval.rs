@@ -493,3 +493,26 @@ fn late_checks_never_destroy_earlier_results() {
         assert_eq!(names(&out), listing, "{name}");
     }
 }
+
+/// Reliability: `--input /dev/urandom` read forever. Every reader of a
+/// user's file is bounded: an endless file is refused with exit 2.
+#[cfg(unix)]
+#[test]
+fn endless_inputs_are_refused_not_read_forever() {
+    for args in [
+        vec!["eval", "--config", "/dev/zero", "--out", "/nonexistent/x"],
+        vec!["train", "--config", "/dev/urandom", "--check"],
+        vec![
+            "krige",
+            "--input",
+            "/dev/zero",
+            "--output",
+            "/nonexistent/x.json",
+        ],
+    ] {
+        let r = ipp(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("larger than the limit"), "{args:?}: {err}");
+    }
+}

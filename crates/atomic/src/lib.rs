@@ -1,6 +1,8 @@
 //! `ipp-atomic`: crash-safe writes of files and folders.
 //!
-//! This crate's one job is the durability policy every ipp writer shares:
+//! This crate's one job is the file-system policy every ipp command shares
+//! (and [`read_text`], reads bounded in size), above all the durability
+//! policy of every writer:
 //! a file is written under a temporary name in its own folder, flushed to
 //! disk (`fsync`), renamed over the target, and the folder is flushed so
 //! that the rename itself survives a crash. Readers see the old file or the
@@ -470,6 +472,39 @@ fn copy_link(src: &Path, dst: &Path) -> std::io::Result<()> {
 fn copy_link(src: &Path, dst: &Path) -> std::io::Result<()> {
     std::fs::copy(src, dst).map(|_| ())
 }
+
+/// Reads the text file `path`, at most `max_bytes` of it: a larger file,
+/// or an endless one (`/dev/urandom`, `/dev/zero` given as a config), is an
+/// error of kind `InvalidData` saying so, as is text that is not UTF-8.
+/// Every ipp reader of a user's file reads through it (configs, cards,
+/// checkpoint states, datasets' metadata and sources).
+pub fn read_text(path: &Path, max_bytes: u64) -> std::io::Result<String> {
+    use std::io::Read as _;
+    let f = File::open(path)?;
+    let mut bytes = Vec::new();
+    f.take(max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than the limit of {max_bytes} bytes for this file"),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text ({e})"),
+        )
+    })
+}
+
+/// The limit of [`read_text`] for small files a user writes or edits:
+/// configs, model cards, checkpoint states (16 MB).
+pub const MAX_SMALL_FILE: u64 = 16 << 20;
+
+/// The limit of [`read_text`] for data files (the raw log, CSV sources,
+/// `meta.json`): 4 GB.
+pub const MAX_DATA_FILE: u64 = 4 << 30;
 
 /// The name of a folder's lock file.
 pub const LOCK_FILE: &str = ".ipp.lock";

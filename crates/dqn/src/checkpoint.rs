@@ -162,7 +162,7 @@ impl Dqn {
     /// ([`Resumed::replay_restored`] says which).
     pub fn resume(run_dir: &Path, device: Device) -> Result<(Dqn, Resumed), DqnError> {
         let latest = run_dir.join("latest");
-        let name = std::fs::read_to_string(&latest)
+        let name = ipp_atomic::read_text(&latest, ipp_atomic::MAX_SMALL_FILE)
             .map_err(|e| file_err(&latest, format!("no checkpoint to resume ({e})")))?;
         let name = name.trim();
         let well_formed = name
@@ -177,7 +177,8 @@ impl Dqn {
         let dir = run_dir.join(name);
         verify_manifest(&dir)?;
         let sp = dir.join("state.json");
-        let text = std::fs::read_to_string(&sp).map_err(|e| file_err(&sp, e))?;
+        let text =
+            ipp_atomic::read_text(&sp, ipp_atomic::MAX_SMALL_FILE).map_err(|e| file_err(&sp, e))?;
         // serde's messages quote the file's keys: control characters in
         // them would break the one-line error.
         let state: State = serde_json::from_str(&text)
@@ -289,7 +290,7 @@ fn write_manifest(dir: &Path) -> Result<(), DqnError> {
 fn verify_manifest(dir: &Path) -> Result<(), DqnError> {
     let mp = dir.join(MANIFEST);
     let recover = "the checkpoint was edited or damaged after it was written; restore the file from a copy, or start the run again (ipp train --config C --out NEW_DIR)";
-    let text = std::fs::read_to_string(&mp).map_err(|e| {
+    let text = ipp_atomic::read_text(&mp, ipp_atomic::MAX_SMALL_FILE).map_err(|e| {
         file_err(
             &mp,
             format!("cannot read the checkpoint's manifest ({e}); {recover}"),

@@ -33,19 +33,7 @@ pub const MAX_INPUT_BYTES: u64 = 256 << 20;
 
 /// Reads `path` as UTF-8, at most [`MAX_INPUT_BYTES`].
 fn read_capped(path: &Path) -> Result<String> {
-    use std::io::Read as _;
-    let f = std::fs::File::open(path).map_err(|e| bad(path, format!("cannot read: {e}")))?;
-    let mut bytes = Vec::new();
-    f.take(MAX_INPUT_BYTES + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| bad(path, format!("cannot read: {e}")))?;
-    if bytes.len() as u64 > MAX_INPUT_BYTES {
-        return Err(bad(
-            path,
-            format!("larger than the limit of {MAX_INPUT_BYTES} bytes"),
-        ));
-    }
-    String::from_utf8(bytes).map_err(|e| bad(path, format!("not UTF-8 text: {e}")))
+    ipp_atomic::read_text(path, MAX_INPUT_BYTES).map_err(|e| bad(path, format!("cannot read: {e}")))
 }
 
 /// The largest grid `ipp krige` accepts (1024 x 1024 nodes): its output

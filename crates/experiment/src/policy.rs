@@ -40,7 +40,7 @@ impl ModelCard {
 
     /// Reads `path` (JSON), naming the file in errors.
     pub fn read(path: &Path) -> Result<ModelCard> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = ipp_atomic::read_text(path, ipp_atomic::MAX_SMALL_FILE).map_err(|e| {
             ExperimentError::input(
                 path,
                 format!(

@@ -18,7 +18,7 @@ use crate::error::{ExperimentError, Result};
 /// std::fs::remove_file(&p).unwrap();
 /// ```
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path)
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_SMALL_FILE)
         .map_err(|e| ExperimentError::input(path, format!("cannot read: {e}")))?;
     parse_toml(&text, path)
 }

@@ -264,8 +264,8 @@ impl Dataset {
     /// and checksums against `meta.json`.
     pub fn load(dir: &Path) -> Result<(Self, Meta), FieldsError> {
         let meta_path = dir.join("meta.json");
-        let text =
-            std::fs::read_to_string(&meta_path).map_err(|e| FieldsError::io(&meta_path, e))?;
+        let text = ipp_atomic::read_text(&meta_path, ipp_atomic::MAX_DATA_FILE)
+            .map_err(|e| FieldsError::io(&meta_path, e))?;
         let meta: Meta = serde_json::from_str(&text).map_err(|e| FieldsError::Parse {
             path: meta_path.clone(),
             line: e.line(),

@@ -34,7 +34,8 @@ use crate::error::FieldsError;
 /// Mote id -> position in metres, from `mote_locs.txt` (`moteid x y` per
 /// line, whitespace-separated).
 pub fn read_mote_locations(path: &Path) -> Result<BTreeMap<u32, [f64; 2]>, FieldsError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FieldsError::io(path, e))?;
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| FieldsError::io(path, e))?;
     let mut out = BTreeMap::new();
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
@@ -111,7 +112,8 @@ pub fn read_readings_csv(
 ) -> Result<Vec<Vec<f64>>, FieldsError> {
     let rows = read_matrix_csv(path)?;
     // Line numbers: read_matrix_csv skips blank lines.
-    let text = std::fs::read_to_string(path).map_err(|e| FieldsError::io(path, e))?;
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| FieldsError::io(path, e))?;
     let lines = text
         .lines()
         .enumerate()
@@ -146,7 +148,8 @@ pub fn read_readings_csv(
 /// A comma-separated matrix without header (rows = sensors, columns =
 /// time steps); every row must have the same number of finite values.
 pub fn read_matrix_csv(path: &Path) -> Result<Vec<Vec<f64>>, FieldsError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FieldsError::io(path, e))?;
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| FieldsError::io(path, e))?;
     let mut rows: Vec<Vec<f64>> = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line_no = i + 1;
@@ -402,7 +405,8 @@ pub fn read_raw_log(
             "min_coverage = {min_coverage}, expected a fraction in [0, 1]"
         )));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| FieldsError::io(path, e))?;
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| FieldsError::io(path, e))?;
     // (window, mote) -> (sum T, sum H, count)
     let mut acc: BTreeMap<(i64, u32), (f64, f64, usize)> = BTreeMap::new();
     let mut skipped = 0;

@@ -180,7 +180,7 @@ impl RunFolder {
     /// skipped); an error names the file.
     pub fn read_rows<R: CsvRow>(&self, name: &str) -> Result<Vec<R>> {
         let p = self.file(name);
-        let text = std::fs::read_to_string(&p)
+        let text = ipp_atomic::read_text(&p, ipp_atomic::MAX_DATA_FILE)
             .map_err(|e| ExperimentError::input(&p, format!("cannot read: {e}")))?;
         Ok(text.lines().skip(1).filter_map(R::parse).collect())
     }
