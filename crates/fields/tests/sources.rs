@@ -278,7 +278,8 @@ fn dataset_meta_integrity_is_checked_on_load() {
     ds.save(&dir, &mut meta).unwrap();
     let good: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("meta.json")).unwrap()).unwrap();
-    let edits: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let edits: Vec<(&str, Edit, &str)> = vec![
         (
             "format",
             Box::new(|m| m["format"] = "ipp-fields/9".into()),
