@@ -516,3 +516,50 @@ fn endless_inputs_are_refused_not_read_forever() {
         assert!(err.contains("larger than the limit"), "{args:?}: {err}");
     }
 }
+
+/// The generalisation issue: an evaluation on another split, another
+/// attribute and with sensor noise; `sensor_noise = 0` is today's output
+/// byte for byte, and a noisy run is deterministic.
+#[test]
+fn eval_on_the_blocked_split_humidity_and_noisy_sensors() {
+    let dir = tmpdir("evalgen");
+    let run = |name: &str, head: &str| {
+        let cfg = small_eval_config(&dir, name, &format!("{head}{METHODS}"));
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            r.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+        (read("summary.csv"), read("steps.csv"))
+    };
+    let (base, base_steps) = run("base", "");
+    assert_eq!(run("zero", "sensor_noise = 0.0\n").0, base);
+    // The blocked split's test fields are the last 120 snapshots.
+    let (_, steps) = run("blocked", "split = \"blocked\"\n");
+    let fields: Vec<usize> = steps
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(fields.iter().all(|&f| f >= 120), "{fields:?}");
+    let (_, random_steps) = run("random", "split = \"random\"\n");
+    assert_eq!(random_steps, base_steps);
+    let (humid, _) = run("humidity", "attribute = \"humidity\"\n");
+    assert_ne!(humid, base);
+    let (noisy, _) = run("noisy", "sensor_noise = 0.3\n");
+    assert_ne!(noisy, base);
+    assert_eq!(run("noisy-again", "sensor_noise = 0.3\n").0, noisy);
+    let cfg = small_eval_config(&dir, "bad", &format!("sensor_noise = -1.0\n{METHODS}"));
+    let r = ipp(&["eval", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("sensor_noise = -1"));
+}

@@ -190,6 +190,13 @@ pub enum EvalError {
     Setting(String),
 }
 
+/// The seed of the sensor noise of (field, run): the same for every
+/// method, so that paired comparisons see the same readings
+/// ([`ipp_planners::EpisodeConfig::sensor_noise`]).
+pub fn noise_seed(seed: u64, field: usize, run: usize) -> u64 {
+    ipp_planners::stream_seed(seed, "sensor noise", field, run)
+}
+
 /// Runs every (method, field, run) episode, in parallel on rayon's pool;
 /// the result order (method, field, run) never depends on scheduling, and
 /// each episode's RNG is [`ipp_planners::stream_seed`] of (seed, method
@@ -215,11 +222,12 @@ pub fn run_suite(
                 r,
             ));
             let mut planner = method.planner();
+            let episode = episode.for_episode(noise_seed(seed, fields.ids[f], r));
             let records = ipp_planners::run_episode(
                 fields.truths[f],
                 fields.nx,
                 fields.ny,
-                episode,
+                &episode,
                 planner.as_mut(),
                 &mut rng,
             )

@@ -69,6 +69,62 @@ pub(crate) fn default_budget() -> usize {
     ipp_planners::EpisodeConfig::default().budget
 }
 
+/// `attribute` of an eval config: the field evaluated.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Attribute {
+    /// Temperature (C), the paper's.
+    #[default]
+    Temperature,
+    /// Relative humidity (%).
+    Humidity,
+}
+
+impl Attribute {
+    /// Its name in a dataset (`temperature.npy`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Attribute::Temperature => "temperature",
+            Attribute::Humidity => "humidity",
+        }
+    }
+}
+
+/// The dataset at `dir` with `attribute` as its field, its metadata, and
+/// the train and test instances of `split` (`None`: the dataset's default
+/// split). Errors are input errors naming `config`.
+pub(crate) fn load_dataset(
+    dir: &std::path::Path,
+    attribute: Attribute,
+    split: Option<ipp_fields::split::SplitKind>,
+    config: &std::path::Path,
+) -> Result<(
+    ipp_fields::Dataset,
+    ipp_fields::dataset::Meta,
+    Vec<usize>,
+    Vec<usize>,
+)> {
+    let (ds, meta) = ipp_fields::Dataset::load(dir).map_err(error::as_input)?;
+    let ds = if attribute == Attribute::Temperature {
+        ds
+    } else {
+        ds.select(attribute.name())
+            .map_err(|e| ExperimentError::input(config, e))?
+    };
+    let (train, test) = match split {
+        None => (meta.train.clone(), meta.test.clone()),
+        Some(ipp_fields::split::SplitKind::Random) => (
+            meta.random_split.train.clone(),
+            meta.random_split.test.clone(),
+        ),
+        Some(ipp_fields::split::SplitKind::Blocked) => (
+            meta.blocked_split.train.clone(),
+            meta.blocked_split.test.clone(),
+        ),
+    };
+    Ok((ds, meta, train, test))
+}
+
 /// The default seed cells of a config: [`ipp_planners::EpisodeConfig`]'s.
 pub(crate) fn default_seeds() -> Vec<ipp_planners::Cell> {
     ipp_planners::EpisodeConfig::default().seeds

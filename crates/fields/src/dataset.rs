@@ -188,6 +188,34 @@ impl Dataset {
         (k < self.n).then(|| &data[k * cells..(k + 1) * cells])
     }
 
+    /// This dataset with `attribute` (`"temperature"` or `"humidity"`) as
+    /// its only attribute, so that [`Dataset::field`] gives its fields: how
+    /// an evaluation runs on another attribute. An attribute the dataset
+    /// does not have is an error naming it.
+    ///
+    /// ```
+    /// let ds = ipp_fields::Dataset::new(1, 2, 1, vec![20.0, 21.0], Some(vec![40.0, 41.0])).unwrap();
+    /// assert_eq!(ds.select("humidity").unwrap().field(0), Some(&[40.0, 41.0][..]));
+    /// assert!(ds.select("pressure").is_err());
+    /// ```
+    pub fn select(&self, attribute: &str) -> Result<Dataset, FieldsError> {
+        let data = match attribute {
+            "temperature" => self.temperature.clone(),
+            "humidity" => self.humidity.clone().ok_or_else(|| {
+                FieldsError::Setting(
+                    "attribute = \"humidity\": the dataset has no humidity.npy".into(),
+                )
+            })?,
+            other => {
+                return Err(FieldsError::Setting(format!(
+                    "attribute = {other:?}, expected one of {}",
+                    ATTRIBUTES.join(", ")
+                )));
+            }
+        };
+        Dataset::new(self.n, self.nx, self.ny, data, None)
+    }
+
     /// All values of the temperature attribute.
     pub fn temperature(&self) -> &[f64] {
         &self.temperature

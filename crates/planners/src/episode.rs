@@ -38,10 +38,10 @@ pub enum PlanError {
     Exhausted,
 }
 
-/// Budget and seeds. With the `serde` feature it deserialises from a table
-/// in which both fields are optional (missing ones take
-/// [`EpisodeConfig::default`]) and unknown ones are errors; seeds are
-/// `[x, y]` pairs.
+/// Budget, seeds and sensor noise. With the `serde` feature it
+/// deserialises from a table in which every field is optional (missing
+/// ones take [`EpisodeConfig::default`]) and unknown ones are errors; seeds
+/// are `[x, y]` pairs.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
@@ -54,6 +54,38 @@ pub struct EpisodeConfig {
     /// Cells sampled first, in order.
     #[cfg_attr(feature = "serde", serde(deserialize_with = "deserialize_cells"))]
     pub seeds: Vec<Cell>,
+    /// Standard deviation of the Gaussian measurement noise added to each
+    /// sampled value, in the field's units (0: exact readings, the paper's
+    /// setting). The kriging sees the noisy values and fits its own
+    /// nugget; RMSE stays against the noise-free truth. Each cell has one
+    /// reading per episode (sampling it in a what-if branch reads the same
+    /// value), drawn from [`EpisodeConfig::noise_seed`].
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "is_zero"))]
+    pub sensor_noise: f64,
+    /// The seed of this episode's noise readings: set per episode by the
+    /// caller ([`EpisodeConfig::for_episode`]); unused without noise.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub noise_seed: u64,
+}
+
+#[cfg(feature = "serde")]
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl EpisodeConfig {
+    /// This config with `noise_seed` set for one episode (a copy only when
+    /// there is noise to seed).
+    pub fn for_episode(&self, noise_seed: u64) -> std::borrow::Cow<'_, EpisodeConfig> {
+        if self.sensor_noise > 0.0 {
+            std::borrow::Cow::Owned(EpisodeConfig {
+                noise_seed,
+                ..self.clone()
+            })
+        } else {
+            std::borrow::Cow::Borrowed(self)
+        }
+    }
 }
 
 /// Deserialises a list of `[x, y]` cells, refusing an entry of another
@@ -81,6 +113,8 @@ impl Default for EpisodeConfig {
         EpisodeConfig {
             budget: 15,
             seeds: vec![(1, 1), (2, 2), (3, 3)],
+            sensor_noise: 0.0,
+            noise_seed: 0,
         }
     }
 }
@@ -136,6 +170,9 @@ pub struct Episode<'a> {
     distance: f64,
     robot: Cell,
     records: Vec<StepRecord>,
+    /// The episode's sensor noise per cell (none without noise), shared by
+    /// its clones.
+    noise: Option<std::sync::Arc<[f64]>>,
 }
 
 /// The samples of an episode so far, in order.
@@ -178,6 +215,19 @@ impl<'a> Episode<'a> {
         }
         let grid =
             Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| PlanError::Config(e.to_string()))?;
+        let sd = config.sensor_noise;
+        if !(sd.is_finite() && sd >= 0.0) {
+            return Err(PlanError::Config(format!(
+                "sensor_noise = {sd}, expected a standard deviation >= 0"
+            )));
+        }
+        let noise = (sd > 0.0).then(|| {
+            use rand::{RngExt as _, SeedableRng as _};
+            let mut rng = rand::rngs::StdRng::seed_from_u64(config.noise_seed);
+            (0..nx * ny)
+                .map(|_| sd * rng.sample::<f64, _>(rand_distr::StandardNormal))
+                .collect()
+        });
         let mut ep = Episode {
             truth,
             nx,
@@ -193,6 +243,7 @@ impl<'a> Episode<'a> {
             distance: 0.0,
             robot: config.seeds[0],
             records: Vec::with_capacity(config.budget),
+            noise,
         };
         for &s in &config.seeds {
             ep.sample(s, VisitOrigin::Seed)?;
@@ -227,7 +278,11 @@ impl<'a> Episode<'a> {
         self.visited[y * self.nx + x] = true;
         self.xs.push(x as f64);
         self.ys.push(y as f64);
-        self.zs.push(self.truth[y * self.nx + x]);
+        let reading = match &self.noise {
+            Some(n) => self.truth[y * self.nx + x] + n[y * self.nx + x],
+            None => self.truth[y * self.nx + x],
+        };
+        self.zs.push(reading);
         if self.zs.len() == 1 {
             // One observation: the kriged mean is that value everywhere.
             self.pred.mean.clear();
@@ -373,6 +428,7 @@ impl<'a> Episode<'a> {
             distance: self.distance,
             robot: self.robot,
             records: self.records.clone(),
+            noise: self.noise.clone(),
         })
     }
 

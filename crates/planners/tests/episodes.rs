@@ -134,3 +134,55 @@ fn local_search_with_a_radius_covering_the_grid_is_gs() {
         );
     }
 }
+
+/// Sensor noise (the generalisation issue): readings are truth plus the
+/// episode's noise, one reading per cell (a what-if clone reads the same),
+/// the same seed gives the same readings, RMSE is against the truth, and
+/// no noise is the exact reading.
+#[test]
+fn sensor_noise_is_seeded_per_episode_and_rmse_stays_against_the_truth() {
+    let truth = field();
+    let noisy = |seed| {
+        EpisodeConfig {
+            sensor_noise: 0.3,
+            ..EpisodeConfig::default()
+        }
+        .for_episode(seed)
+        .into_owned()
+    };
+    let a = Episode::new(&truth, 32, 32, &noisy(7)).unwrap();
+    let b = Episode::new(&truth, 32, 32, &noisy(7)).unwrap();
+    let c = Episode::new(&truth, 32, 32, &noisy(8)).unwrap();
+    let exact = Episode::new(&truth, 32, 32, &EpisodeConfig::default()).unwrap();
+    assert_eq!(a.sampled().zs, b.sampled().zs);
+    assert_ne!(a.sampled().zs, c.sampled().zs);
+    for (k, &(x, y)) in EpisodeConfig::default().seeds.iter().enumerate() {
+        assert_eq!(exact.sampled().zs[k], truth[y * 32 + x]);
+        let d = a.sampled().zs[k] - truth[y * 32 + x];
+        assert!(d != 0.0 && d.abs() < 0.3 * 6.0, "{d}");
+    }
+    let (mut a1, mut a2) = (a.clone(), a.clone());
+    a1.sample((10, 10), VisitOrigin::Planned).unwrap();
+    a2.sample((10, 10), VisitOrigin::Planned).unwrap();
+    assert_eq!(a1.sampled().zs, a2.sampled().zs);
+    let m = a1.mean();
+    let rmse = (m
+        .iter()
+        .zip(&truth)
+        .map(|(p, t)| (p - t).powi(2))
+        .sum::<f64>()
+        / 1024.0)
+        .sqrt();
+    assert_eq!(a1.records().last().unwrap().rmse, rmse);
+    // Without noise, for_episode borrows the config unchanged.
+    let plain = EpisodeConfig::default();
+    assert!(matches!(
+        plain.for_episode(3),
+        std::borrow::Cow::Borrowed(_)
+    ));
+    let bad = EpisodeConfig {
+        sensor_noise: f64::NAN,
+        ..EpisodeConfig::default()
+    };
+    assert!(Episode::new(&truth, 32, 32, &bad).is_err());
+}

@@ -13,9 +13,22 @@ use serde::Deserialize;
 pub struct EvalConfig {
     /// Dataset folder.
     pub dataset: PathBuf,
-    /// Which instances of the dataset's default split (default `test`).
+    /// Which instances of the split (default `test`).
     #[serde(default)]
     pub fields: FieldSet,
+    /// The split `fields` refers to: `"random"` or `"blocked"` (default: the
+    /// dataset's default split, `meta.json`'s `split`).
+    pub split: Option<ipp_fields::split::SplitKind>,
+    /// The attribute mapped: `"temperature"` (default) or `"humidity"`.
+    /// Trained policies apply unchanged: their observation is standardised
+    /// per map (an assumption about transfer, not a guarantee).
+    #[serde(default)]
+    pub attribute: crate::Attribute,
+    /// Standard deviation of Gaussian sensor noise on every sampled value,
+    /// in the attribute's units (default 0: exact readings). The noise of
+    /// (field, run) is the same for every method.
+    #[serde(default)]
+    pub sensor_noise: f64,
     /// Use only the first `limit` of those fields (all when absent).
     pub limit: Option<usize>,
     /// Runs (seeds) per field.

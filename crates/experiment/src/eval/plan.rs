@@ -125,9 +125,17 @@ impl EvalPlan {
                 c.runs
             )));
         }
+        if !(cfg.sensor_noise.is_finite() && (0.0..=1e6).contains(&cfg.sensor_noise)) {
+            return Err(bad(format!(
+                "sensor_noise = {}, expected a standard deviation in 0..=1e6",
+                cfg.sensor_noise
+            )));
+        }
         let episode = EpisodeConfig {
             budget: cfg.budget,
             seeds: cfg.seeds.clone(),
+            sensor_noise: cfg.sensor_noise,
+            noise_seed: 0,
         };
         // Budget and seeds before the methods that depend on them (the
         // grid is checked again once the dataset is read).
@@ -142,10 +150,11 @@ impl EvalPlan {
         }
         let names: Vec<String> = entries.iter().map(|e| e.name.clone()).collect();
         let origins: Vec<usize> = entries.iter().map(|e| e.origin).collect();
-        let (dataset, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
+        let (dataset, _, train, test) =
+            crate::load_dataset(&cfg.dataset, cfg.attribute, cfg.split, path)?;
         let mut ids: Vec<usize> = match cfg.fields {
-            FieldSet::Test => meta.test.clone(),
-            FieldSet::Train => meta.train.clone(),
+            FieldSet::Test => test,
+            FieldSet::Train => train,
             FieldSet::All => (0..dataset.len()).collect(),
         };
         if let Some(l) = cfg.limit {
@@ -395,11 +404,14 @@ impl EvalPlan {
             0,
         ));
         let mut planner = method.planner();
+        let episode = self
+            .episode
+            .for_episode(ipp_eval::noise_seed(self.cfg.seed, field, 0));
         let records = ipp_planners::run_episode_observed(
             truth,
             self.dataset.nx(),
             self.dataset.ny(),
-            &self.episode,
+            &episode,
             planner.as_mut(),
             &mut rng,
             observe,

@@ -15,8 +15,10 @@ use crate::error::{ExperimentError, Result};
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
-    /// Dataset folder; training uses its default split's train fields.
+    /// Dataset folder; training uses the train fields of `split`.
     pub dataset: PathBuf,
+    /// `"random"` or `"blocked"` (default: the dataset's default split).
+    pub split: Option<ipp_fields::split::SplitKind>,
     /// The actions, as LS radii (RL-21: `[2, 1]`).
     pub actions: Vec<f64>,
     /// Samples per episode, seeds included (default: [`EpisodeConfig`]'s).
@@ -142,6 +144,7 @@ impl TrainConfig {
         EpisodeConfig {
             budget: self.budget,
             seeds: self.seeds.clone(),
+            ..EpisodeConfig::default()
         }
     }
 }

@@ -143,10 +143,14 @@ fn read_plan(path: &Path) -> Result<TrainPlan> {
 /// split, less a validation subset drawn with the DQN seed.
 fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
     let cfg = &plan.config;
-    let (ds, meta) = Dataset::load(&cfg.dataset).map_err(as_input)?;
+    let (ds, _, mut train_ids, _) = crate::load_dataset(
+        &cfg.dataset,
+        crate::Attribute::Temperature,
+        cfg.split,
+        &plan.path,
+    )?;
     crate::check_episode(&cfg.episode(), ds.nx(), ds.ny())
         .map_err(|m| ExperimentError::input(&plan.path, m))?;
-    let mut train_ids = meta.train.clone();
     if cfg.validation_fields >= train_ids.len() {
         return Err(ExperimentError::input(
             &plan.path,
