@@ -38,7 +38,9 @@ yes() { awk "BEGIN{print ($1) ? \"$2\" : \"$3\"}"; }
 br_beats_ls2=$(yes "$(col BR-21 rmse_mean) < $(col LS-2 rmse_mean) && $(col BR-21 p_rmse_vs_LS-2) < 0.05 && $(col BR-21 distance_mean) <= $(col LS-2 distance_mean)" "beats" "does not beat")
 brd_beats_ls2=$(yes "$(col BR-21-d rmse_mean) < $(col LS-2 rmse_mean) && $(col BR-21-d p_rmse_vs_LS-2) < 0.05" "beats" "does not beat")
 myopic_vs_ls2=$(yes "$(col Oracle-myopic-21 p_rmse_vs_LS-2) < 0.05 && $(col Oracle-myopic-21 rmse_mean) < $(col LS-2 rmse_mean)" "better than" "no better than")
-awk '/^# Headroom/{exit} {print}' docs/results.md > docs/results.md.tmp
+# Replace this script's section (up to the next top-level heading), keep
+# the others (the generalisation section).
+awk -v h="# Headroom" '/^# /{skip=(index($0, h) == 1)} !skip{print}' docs/results.md > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
 {
 cat <<MD

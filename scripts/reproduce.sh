@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the paper with RL, training included:
 #   1. scripts/reproduce-baselines.sh (fields rebuilt, baselines, docs/results.md);
-#   2. trains RL-32, RL-21 and RL-321 (configs/rl/*.toml; a run folder that
+#   2. trains RL-32, RL-21, RL-321 and RL-21-blocked (configs/rl/*.toml; a run folder that
 #      holds a checkpoint is resumed, a finished one is kept), copies each
 #      model, model card, config, training log and learning curve to models/;
 #   3. evaluates configs/paper.toml into results/paper/ and appends the RL
@@ -19,13 +19,15 @@
 #   UNTIL=N          train each policy to N environment steps (default 50000);
 #                    UNTIL=100000 is the paper's full 100K. A run already past
 #                    N exports its newest checkpoint's weights instead.
-#   CONFIG_<p>=file, UNTIL_<p>=N   the same for one policy p (rl32, rl21, rl321)
+#   CONFIG_<p>=file, UNTIL_<p>=N   the same for one policy p (rl32, rl21, rl321,
+#                    rl21_blocked)
 #   IPP_FEATURES=f   cargo features of the ipp build (tch: LibTorch, docs/rl.md)
 # The shipped models: RL-32 as the defaults give (flex, 50K steps); RL-21 and
 # RL-321 on LibTorch for the full 100K (docs/rl-runs.md), which is
 #   IPP_FEATURES=tch CONFIG_rl21=configs/rl/libtorch/rl21.toml UNTIL_rl21=100000 \
 #   CONFIG_rl321=configs/rl/libtorch/rl321.toml UNTIL_rl321=100000 \
 #   LD_LIBRARY_PATH=<torch>/lib scripts/reproduce.sh
+# and RL-21-blocked on flex for the full 100K (UNTIL_rl21_blocked=100000).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RL_CONFIGS=${RL_CONFIGS:-configs/rl}
@@ -41,11 +43,11 @@ if [ -z "${SKIP_BASELINES:-}" ]; then
 fi
 
 mkdir -p "$MODELS"
-for p in rl32 rl21 rl321; do
+for p in rl32 rl21 rl321 rl21-blocked; do
   [ -n "${SKIP_TRAINING:-}" ] && break
   run="$RUNS/$p"
-  cfg_var="CONFIG_$p"
-  until_var="UNTIL_$p"
+  cfg_var="CONFIG_${p//-/_}"
+  until_var="UNTIL_${p//-/_}"
   until=${!until_var:-$UNTIL}
   if [ -f "$run/latest" ]; then
     "$IPP" train --resume "$run" --until "$until"
@@ -154,5 +156,7 @@ MD
 } >> docs/results.md
 echo "docs/results.md: RL section appended (${cf15:+CF test: $cf15})"
 
-# The headroom section (oracles, the CF frontier, the belief rollout) last.
+# The headroom section (oracles, the CF frontier, the belief rollout), then
+# the generalisation section (blocked split, humidity, sensor noise).
 scripts/reproduce-headroom.sh
+scripts/reproduce-generalisation.sh
