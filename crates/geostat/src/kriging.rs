@@ -50,6 +50,25 @@ pub const EXACT_EPS: f64 = 1e-10;
 /// Number of targets solved per triangular-solve block.
 const BLOCK: usize = 256;
 
+/// Multiply-adds (targets x samples^2 / 2) above which a prediction is
+/// split over threads: about 5 ms of work on one core; below it, threads
+/// cost more than they give (the planners' 32 x 32 grids stay on one).
+const PARALLEL_WORK: usize = 1 << 24;
+
+/// How a prediction uses threads. Results are bit-identical either way
+/// (every target takes the same arithmetic, whichever block and thread
+/// solves it).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+pub enum Parallelism {
+    /// Split large predictions over rayon's current pool: the global one
+    /// (`RAYON_NUM_THREADS` sets its size) or the pool a
+    /// `ThreadPool::install` runs it in. The default.
+    #[default]
+    Rayon,
+    /// This thread only.
+    Sequential,
+}
+
 /// Where the variogram comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum VariogramSpec {
@@ -325,9 +344,33 @@ pub struct OrdinaryKriging {
     source: VariogramSource,
     fit: Option<FitReport>,
     solver: Solver,
+    parallelism: Parallelism,
 }
 
 impl OrdinaryKriging {
+    /// This model predicting with `parallelism` (default
+    /// [`Parallelism::Rayon`]).
+    ///
+    /// ```
+    /// use ipp_geostat::{FitOptions, Grid, OrdinaryKriging, Parallelism};
+    /// let (xs, ys, zs) = ([1.0, 5.0, 9.0], [2.0, 8.0, 3.0], [20.1, 21.4, 19.8]);
+    /// let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap();
+    /// let one = ok.clone().with_parallelism(Parallelism::Sequential);
+    /// let g = Grid::cells(300, 300);
+    /// assert_eq!(ok.predict_grid(&g), one.predict_grid(&g));
+    /// ```
+    pub fn with_parallelism(mut self, parallelism: Parallelism) -> Self {
+        self.parallelism = parallelism;
+        self
+    }
+
+    /// Whether a prediction of `targets` targets runs on several threads.
+    fn parallel(&self, targets: usize) -> bool {
+        self.parallelism == Parallelism::Rayon
+            && rayon::current_num_threads() > 1
+            && targets.saturating_mul(self.xs.len().pow(2) / 2) >= PARALLEL_WORK
+    }
+
     /// Builds the model from samples `(xs[i], ys[i], zs[i])` and a fitted or
     /// given variogram, and factors the kriging system.
     ///
@@ -404,6 +447,7 @@ impl OrdinaryKriging {
             source,
             fit,
             solver,
+            parallelism: Parallelism::default(),
         })
     }
 
@@ -613,7 +657,7 @@ impl OrdinaryKriging {
             }
             Solver::Lblt(f) => {
                 let v = self.variogram;
-                solve_blocks(f, m, mean, variance, |t, col| {
+                solve_blocks(f, m, mean, variance, self.parallel(m), |t, col| {
                     let (tx, ty) = (xs[t], ys[t]);
                     for r in 0..col.len() {
                         let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
@@ -688,16 +732,25 @@ impl OrdinaryKriging {
                     sc.node_r[r] = it.next().unwrap_or((0, 0));
                 }
             }
-            solve_grid_rows(f, nx, ny, sc, &mut out.mean, &mut out.variance);
+            let parallel = self.parallel(len);
+            solve_grid_rows(f, nx, ny, sc, parallel, &mut out.mean, &mut out.variance);
         } else {
-            solve_blocks(f, len, &mut out.mean, &mut out.variance, |t, col| {
-                let (tx, ty) = (grid.x(t % nx), grid.y(t / nx));
-                for r in 0..col.len() {
-                    let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
-                    col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
-                }
-                col[f.constraint] = 1.0;
-            });
+            let parallel = self.parallel(len);
+            solve_blocks(
+                f,
+                len,
+                &mut out.mean,
+                &mut out.variance,
+                parallel,
+                |t, col| {
+                    let (tx, ty) = (grid.x(t % nx), grid.y(t / nx));
+                    for r in 0..col.len() {
+                        let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+                        col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                    }
+                    col[f.constraint] = 1.0;
+                },
+            );
         }
     }
 
@@ -748,38 +801,50 @@ impl OrdinaryKriging {
 }
 
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
-/// permuted right-hand side into `col`; mean and variance come out.
+/// permuted right-hand side into `col`; mean and variance come out. With
+/// `parallel`, the blocks are shared out on rayon's pool.
 fn solve_blocks(
     f: &Factor,
     m: usize,
     mean: &mut [f64],
     variance: &mut [f64],
-    mut fill: impl FnMut(usize, &mut [f64]),
+    parallel: bool,
+    fill: impl Fn(usize, &mut [f64]) + Sync,
 ) {
+    use rayon::prelude::*;
     let n1 = f.px.len();
     let block = BLOCK.min(m.max(1));
-    let ld = (block + 8).next_multiple_of(8);
-    let mut y = vec![0.0; ld * n1];
-    let mut col = vec![0.0; n1];
+    let ld = crate::simd::stride(block);
     let kernel = f.kernel();
-    let mut start = 0;
-    while start < m {
-        let cols = BLOCK.min(m - start);
-        for c in 0..cols {
-            fill(start + c, &mut col);
-            for (r, &v) in col.iter().enumerate() {
-                y[r * ld + c] = v;
+    let solve =
+        |start: usize, mean: &mut [f64], variance: &mut [f64], y: &mut [f64], col: &mut [f64]| {
+            let cols = mean.len();
+            for c in 0..cols {
+                fill(start + c, col);
+                for (r, &v) in col.iter().enumerate() {
+                    y[r * ld + c] = v;
+                }
             }
+            crate::simd::solve_reduce(&kernel, y, ld, cols, mean, variance);
+        };
+    if parallel {
+        mean.par_chunks_mut(BLOCK)
+            .zip(variance.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each_init(
+                || (vec![0.0; ld * n1], vec![0.0; n1]),
+                |(y, col), (b, (mc, vc))| solve(b * BLOCK, mc, vc, y, col),
+            );
+    } else {
+        let mut y = vec![0.0; ld * n1];
+        let mut col = vec![0.0; n1];
+        for (b, (mc, vc)) in mean[..m]
+            .chunks_mut(BLOCK)
+            .zip(variance[..m].chunks_mut(BLOCK))
+            .enumerate()
+        {
+            solve(b * BLOCK, mc, vc, &mut y, &mut col);
         }
-        crate::simd::solve_reduce(
-            &kernel,
-            &mut y,
-            ld,
-            cols,
-            &mut mean[start..start + cols],
-            &mut variance[start..start + cols],
-        );
-        start += cols;
     }
 }
 
@@ -787,34 +852,34 @@ fn solve_blocks(
 /// row-major (one row per pivot row, one column per target) so that filling
 /// them is two slice copies per sample and grid row (the table row of the
 /// offset, mirrored about the sample's column), and the mean and variance
-/// are sums over rows of contiguous, vectorisable loops.
+/// are sums over rows of contiguous, vectorisable loops. With `parallel`,
+/// the blocks of grid rows are shared out on rayon's pool.
 fn solve_grid_rows(
     f: &Factor,
     nx: usize,
     ny: usize,
     sc: &mut Scratch,
+    parallel: bool,
     mean: &mut [f64],
     variance: &mut [f64],
 ) {
+    use rayon::prelude::*;
     // A block of targets small enough to stay in L2 and below the size
     // at which the allocator maps fresh pages.
     const TARGETS: usize = 256;
     let Scratch {
         table, node_r, rhs, ..
     } = sc;
+    let (table, node_r) = (&*table, &*node_r);
     let n1 = node_r.len();
     let rows_per_block = (TARGETS / nx).clamp(1, ny);
     let cap = rows_per_block * nx;
-    // Row stride padded off a multiple of 4 KiB, so that the rows do not all
-    // fall into the same cache sets.
-    let ld = (cap + 8).next_multiple_of(8);
-    rhs.resize(ld * n1, 0.0);
-    // rhs[r * cap..][..cols] is pivot row r of the right-hand sides.
+    let ld = crate::simd::stride(cap);
     let kernel = f.kernel();
-    let mut tj0 = 0;
-    while tj0 < ny {
-        let rows = rows_per_block.min(ny - tj0);
-        let cols = rows * nx;
+    // rhs[r * ld..][..cols] is pivot row r of the right-hand sides of the
+    // block that starts at grid row tj0.
+    let solve = |tj0: usize, mean: &mut [f64], variance: &mut [f64], rhs: &mut [f64]| {
+        let cols = mean.len();
         for (r, &(i, j)) in node_r.iter().enumerate() {
             let dst = &mut rhs[r * ld..r * ld + cols];
             if r == f.constraint {
@@ -830,15 +895,26 @@ fn solve_grid_rows(
                 }
             }
         }
-        let t0 = tj0 * nx;
-        crate::simd::solve_reduce(
-            &kernel,
-            rhs,
-            ld,
-            cols,
-            &mut mean[t0..t0 + cols],
-            &mut variance[t0..t0 + cols],
-        );
-        tj0 += rows;
+        crate::simd::solve_reduce(&kernel, rhs, ld, cols, mean, variance);
+    };
+    let len = nx * ny;
+    if parallel {
+        mean[..len]
+            .par_chunks_mut(cap)
+            .zip(variance[..len].par_chunks_mut(cap))
+            .enumerate()
+            .for_each_init(
+                || vec![0.0; ld * n1],
+                |rhs, (b, (mc, vc))| solve(b * rows_per_block, mc, vc, rhs),
+            );
+    } else {
+        rhs.resize(ld * n1, 0.0);
+        for (b, (mc, vc)) in mean[..len]
+            .chunks_mut(cap)
+            .zip(variance[..len].chunks_mut(cap))
+            .enumerate()
+        {
+            solve(b * rows_per_block, mc, vc, rhs);
+        }
     }
 }

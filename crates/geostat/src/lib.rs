@@ -61,8 +61,8 @@ pub use error::{GeostatError, MAX_COORDINATE};
 pub use experimental::{DEFAULT_N_LAGS, ExperimentalVariogram};
 pub use fit::{FitOptions, FitProblem, FitReport, fit_variogram, soft_l1_cost};
 pub use kriging::{
-    EXACT_EPS, Grid, GridPrediction, OrdinaryKriging, Prediction, VariogramSource, VariogramSpec,
-    Weights,
+    EXACT_EPS, Grid, GridPrediction, OrdinaryKriging, Parallelism, Prediction, VariogramSource,
+    VariogramSpec, Weights,
 };
 pub use simulate::ConditionalSimulator;
 pub use variogram::{ModelKind, Param, Variogram};

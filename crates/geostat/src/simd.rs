@@ -27,8 +27,20 @@ struct Run<'a, 'b> {
     variance: &'b mut [f64],
 }
 
-/// Solves and reduces `cols` targets of `y` (row stride `ld`), writing
-/// `mean[..cols]` and `variance[..cols]`.
+/// The row stride for blocks of up to `cols` targets: room for the last
+/// vector block to run whole (every target then takes the same arithmetic,
+/// whatever its position in a block), and off a multiple of 4 KiB so that
+/// the rows do not all fall into the same cache sets.
+pub(crate) fn stride(cols: usize) -> usize {
+    cols.next_multiple_of(MAX_WIDTH) + 8
+}
+
+/// The widest vector block (8 vectors of 8 lanes, AVX-512).
+const MAX_WIDTH: usize = 64;
+
+/// Solves and reduces `cols` targets of `y` (row stride `ld`, at least
+/// [`stride`]`(cols)`), writing `mean[..cols]` and `variance[..cols]`. The
+/// columns of `y` past `cols` are scratch (finite values, overwritten).
 pub(crate) fn solve_reduce(
     k: &Kernel<'_>,
     y: &mut [f64],
@@ -65,13 +77,20 @@ impl WithSimd for Run<'_, '_> {
         let n1 = k.w.len();
         let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
         let width = V * lanes;
-        // Whole vectors need rows that start on a vector boundary.
-        let full = if ld % lanes == 0 {
-            cols - cols % width
-        } else {
+        // Whole vectors need rows that start on a vector boundary; the last
+        // partial block runs whole when the stride leaves room for it (its
+        // extra columns are scratch), so no target takes the scalar path.
+        let vector = ld % lanes == 0;
+        let full = if !vector {
             0
+        } else if ld >= cols.next_multiple_of(width) {
+            cols.next_multiple_of(width)
+        } else {
+            cols - cols % width
         };
         let zero = simd.splat_f64s(0.0);
+        let mut tail_mean = [0.0f64; MAX_WIDTH];
+        let mut tail_var = [0.0f64; MAX_WIDTH];
         let mut c0 = 0;
         while c0 < full {
             let mut m = [zero; V];
@@ -139,18 +158,37 @@ impl WithSimd for Run<'_, '_> {
             }
             let two = simd.splat_f64s(-2.0);
             let neg = simd.splat_f64s(-1.0);
+            let whole = c0 + width <= cols;
             {
-                let (mo, _) = S::as_mut_simd_f64s(&mut mean[c0..c0 + width]);
+                let dst = if whole {
+                    &mut mean[c0..c0 + width]
+                } else {
+                    &mut tail_mean[..width]
+                };
+                let (mo, _) = S::as_mut_simd_f64s(dst);
                 mo[..V].copy_from_slice(&m);
             }
-            let (vo, _) = S::as_mut_simd_f64s(&mut variance[c0..c0 + width]);
-            for v in 0..V {
-                vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
+            {
+                let dst = if whole {
+                    &mut variance[c0..c0 + width]
+                } else {
+                    &mut tail_var[..width]
+                };
+                let (vo, _) = S::as_mut_simd_f64s(dst);
+                for v in 0..V {
+                    vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
+                }
+            }
+            if !whole {
+                let k = cols - c0;
+                mean[c0..cols].copy_from_slice(&tail_mean[..k]);
+                variance[c0..cols].copy_from_slice(&tail_var[..k]);
             }
             c0 += width;
         }
-        // Remaining targets, one at a time.
-        for t in full..cols {
+        // Remaining targets (only without room for a whole last block), one
+        // at a time.
+        for t in full.min(cols)..cols {
             let (mut m, mut q, mut x, mut prev) = (0.0, 0.0, 0.0, 0.0);
             for r in 0..n1 {
                 let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];

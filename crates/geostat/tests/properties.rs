@@ -308,3 +308,68 @@ fn messages_name_the_cause_in_few_characters() {
         "{msg}"
     );
 }
+
+/// The kriging issue, "both cores": predictions are bit-identical whatever
+/// the thread count and whichever block a target falls in (the last
+/// partial block takes the vector path, not a scalar tail), for scattered
+/// samples and samples on grid nodes, on grids whose width is no multiple
+/// of the vector block.
+#[test]
+fn predictions_are_bit_identical_across_threads_and_blocks() {
+    use ipp_geostat::Parallelism;
+    let n = 300;
+    let xs: Vec<f64> = (0..n).map(|i| ((i * 37) % 97) as f64 + 0.5).collect();
+    let ys: Vec<f64> = (0..n).map(|i| ((i * 53) % 89) as f64 + 0.25).collect();
+    let zs: Vec<f64> = (0..n).map(|i| 20.0 + (i as f64 * 0.37).sin()).collect();
+    // The same samples moved onto grid nodes (the planners' case).
+    let mut seen = std::collections::HashSet::new();
+    let (mut nxs, mut nys, mut nzs) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        let c = (xs[i].floor(), ys[i].floor());
+        if seen.insert((c.0 as i64, c.1 as i64)) {
+            nxs.push(c.0);
+            nys.push(c.1);
+            nzs.push(zs[i]);
+        }
+    }
+    let v = Variogram::Spherical {
+        psill: 1.0,
+        range: 30.0,
+        nugget: 0.01,
+    };
+    let grid = Grid::cells(100, 90);
+    for (xs, ys, zs) in [(&xs, &ys, &zs), (&nxs, &nys, &nzs)] {
+        let ok = OrdinaryKriging::new(xs, ys, zs, v).unwrap();
+        let seq = ok.clone().with_parallelism(Parallelism::Sequential);
+        let want = seq.predict_grid(&grid);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let got = pool.install(|| ok.predict_grid(&grid));
+            assert!(
+                want.mean
+                    .iter()
+                    .zip(&got.mean)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+            assert!(
+                want.variance
+                    .iter()
+                    .zip(&got.variance)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+        }
+        // A target alone (a tail of one) and inside a batch: same bits.
+        let tx: Vec<f64> = (0..77).map(|k| k as f64 * 1.3 + 0.1).collect();
+        let ty: Vec<f64> = (0..77).map(|k| 88.0 - k as f64).collect();
+        let (mut m, mut s) = (vec![0.0; 77], vec![0.0; 77]);
+        ok.predict_points_into(&tx, &ty, &mut m, &mut s).unwrap();
+        for k in [0, 31, 32, 76] {
+            let p = ok.predict(tx[k], ty[k]).unwrap();
+            assert_eq!(p.mean.to_bits(), m[k].to_bits(), "target {k}");
+            assert_eq!(p.variance.to_bits(), s[k].to_bits(), "target {k}");
+        }
+    }
+}
