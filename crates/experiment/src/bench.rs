@@ -17,11 +17,17 @@ pub fn smooth_field(x: f64, y: f64) -> f64 {
 
 /// `n` distinct random cells of a 32 x 32 grid with the field's values.
 pub fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let mut cells: Vec<usize> = (0..1024).collect();
+    sample_on(n, 32, 32, seed)
+}
+
+/// `n` distinct random nodes of an `nx` x `ny` unit grid with the field's
+/// values (`n` at most the nodes).
+pub fn sample_on(n: usize, nx: usize, ny: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut cells: Vec<usize> = (0..nx * ny).collect();
     let mut rng = StdRng::seed_from_u64(seed);
     cells.shuffle(&mut rng);
-    let xs: Vec<f64> = cells[..n].iter().map(|c| (c % 32) as f64).collect();
-    let ys: Vec<f64> = cells[..n].iter().map(|c| (c / 32) as f64).collect();
+    let xs: Vec<f64> = cells[..n].iter().map(|c| (c % nx) as f64).collect();
+    let ys: Vec<f64> = cells[..n].iter().map(|c| (c / nx) as f64).collect();
     let zs = xs
         .iter()
         .zip(&ys)
@@ -30,51 +36,99 @@ pub fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     (xs, ys, zs)
 }
 
-/// Runs the benchmark and prints the median as a JSON last line.
-pub fn krige(
-    points: usize,
-    reps: usize,
-    seed: u64,
-    save_points: Option<&std::path::Path>,
-) -> Result<Vec<String>> {
+/// What `ipp bench krige` measures.
+#[derive(Clone, Debug)]
+pub struct KrigeBench {
+    /// Sample points.
+    pub points: usize,
+    /// Repetitions.
+    pub reps: usize,
+    /// Seed of the point set.
+    pub seed: u64,
+    /// The prediction grid (unit spacing from the origin).
+    pub grid: (usize, usize),
+    /// Threads (`None`: rayon's global pool).
+    pub threads: Option<usize>,
+    /// Move the samples off the grid nodes by (0.37, 0.61) cells (the
+    /// scattered-sample path instead of the on-node one).
+    pub scattered: bool,
+}
+
+/// The largest grid `ipp bench krige` takes (4096 x 4096 nodes).
+pub const MAX_BENCH_GRID: usize = 1 << 24;
+
+/// Runs the benchmark (fit + predict on the grid, `reps` times) and prints
+/// the median as a JSON last line.
+pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Vec<String>> {
     let mut out = Vec::new();
-    if !(2..=1024).contains(&points) {
+    let (nx, ny) = b.grid;
+    let cells = nx.checked_mul(ny).filter(|&c| c > 0 && c <= MAX_BENCH_GRID);
+    let Some(cells) = cells else {
         return Err(ExperimentError::Input(format!(
-            "--points: expected 2..=1024, got {points}"
+            "--grid {nx}x{ny}: expected at least 1 and at most {MAX_BENCH_GRID} nodes"
+        )));
+    };
+    let most = cells.min(crate::krige::MAX_POINTS);
+    let points = b.points;
+    if !(2..=most).contains(&points) {
+        return Err(ExperimentError::Input(format!(
+            "--points: expected 2..={most} (the grid's nodes, at most {} for global kriging), got {points}",
+            crate::krige::MAX_POINTS
         )));
     }
-    if reps == 0 {
+    if b.reps == 0 {
         return Err(ExperimentError::Input(
             "--reps: expected at least 1".to_string(),
         ));
     }
-    let (xs, ys, zs) = sample(points, seed);
+    if b.threads == Some(0) {
+        return Err(ExperimentError::Input(
+            "--threads: expected at least 1".to_string(),
+        ));
+    }
+    let reps = b.reps;
+    let (mut xs, mut ys, zs) = sample_on(points, nx, ny, b.seed);
+    if b.scattered {
+        xs.iter_mut().for_each(|x| *x += 0.37);
+        ys.iter_mut().for_each(|y| *y += 0.61);
+    }
     if let Some(path) = save_points {
         let json = serde_json::json!({"xs": xs, "ys": ys, "zs": zs});
         let bytes = serde_json::to_vec_pretty(&json).map_err(as_input)?;
         crate::krige::write_output(path, &bytes)?;
     }
-    let grid = Grid::cells(32, 32);
+    let grid = Grid::cells(nx, ny);
     let opts = FitOptions::new(ModelKind::Spherical);
-    let mut times = Vec::with_capacity(reps);
-    let mut checksum = 0.0;
-    for _ in 0..reps {
-        let t = Instant::now();
-        let ok = OrdinaryKriging::new(&xs, &ys, &zs, opts.clone())?;
-        let p = ok.predict_grid(&grid);
-        times.push(t.elapsed().as_secs_f64() * 1e6);
-        checksum += p.mean[517] + p.variance[517];
-    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(b.threads.unwrap_or(0))
+        .build()
+        .map_err(as_input)?;
+    let threads = pool.current_num_threads();
+    let probe = cells / 2;
+    let (times, checksum) = pool.install(|| -> Result<(Vec<f64>, f64)> {
+        let mut times = Vec::with_capacity(reps);
+        let mut checksum = 0.0;
+        for _ in 0..reps {
+            let t = Instant::now();
+            let ok = OrdinaryKriging::new(&xs, &ys, &zs, opts.clone())?;
+            let p = ok.predict_grid(&grid);
+            times.push(t.elapsed().as_secs_f64() * 1e6);
+            checksum += p.mean[probe] + p.variance[probe];
+        }
+        Ok((times, checksum))
+    })?;
+    let mut times = times;
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
+    let on = if b.scattered { "scattered" } else { "on nodes" };
     out.push(format!(
-        "fit + predict 32x32, n = {points}, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
+        "fit + predict {nx}x{ny}, n = {points} ({on}), {threads} threads, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
         times[0],
         times[times.len() - 1]
     ));
     out.push(format!(
         "{}",
-        serde_json::json!({"points": points, "median_us": median})
+        serde_json::json!({"points": points, "grid": [nx, ny], "threads": threads, "samples": on, "median_us": median})
     ));
     Ok(out)
 }

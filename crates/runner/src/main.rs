@@ -187,11 +187,20 @@ enum BenchCommand {
         #[arg(long, default_value_t = 100)]
         reps: usize,
     },
-    /// Fit + predict a 32x32 grid on N random points of a smooth field.
+    /// Fit + predict a grid (default 32x32) on N random nodes of a smooth field.
     Krige {
-        /// Number of sample points (2..=1024).
+        /// Number of sample points (2 to the grid's nodes, at most 10000).
         #[arg(long, default_value_t = 15)]
         points: usize,
+        /// The prediction grid, NX or NXxNY nodes (default 32x32).
+        #[arg(long, default_value = "32x32", value_parser = parse_grid)]
+        grid: (usize, usize),
+        /// Threads of the prediction (default: rayon's global pool).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Move the samples off the grid nodes (the scattered-sample path).
+        #[arg(long)]
+        scattered: bool,
         /// Repetitions (at least 1).
         #[arg(long, default_value_t = 200)]
         reps: usize,
@@ -203,6 +212,21 @@ enum BenchCommand {
         #[arg(long)]
         save_points: Option<PathBuf>,
     },
+}
+
+/// `--grid NX` or `NXxNY`.
+fn parse_grid(s: &str) -> Result<(usize, usize), String> {
+    let parse = |t: &str| {
+        t.parse::<usize>()
+            .map_err(|_| format!("expected NX or NXxNY (e.g. 500x500), got {s:?}"))
+    };
+    match s.split_once(['x', 'X']) {
+        Some((a, b)) => Ok((parse(a)?, parse(b)?)),
+        None => {
+            let n = parse(s)?;
+            Ok((n, n))
+        }
+    }
 }
 
 /// Prints every line.
@@ -265,11 +289,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             what:
                 BenchCommand::Krige {
                     points,
+                    grid,
+                    threads,
+                    scattered,
                     reps,
                     seed,
                     save_points,
                 },
-        } => say_all(&bench::krige(points, reps, seed, save_points.as_deref())?),
+        } => {
+            let b = bench::KrigeBench {
+                points,
+                reps,
+                seed,
+                grid,
+                threads,
+                scattered,
+            };
+            say_all(&bench::krige(&b, save_points.as_deref())?)
+        }
     }
     Ok(())
 }
