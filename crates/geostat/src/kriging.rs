@@ -164,6 +164,79 @@ impl Grid {
         })
     }
 
+    /// The grid whose nodes are the equally spaced axes `gx` and `gy`
+    /// (PyKrige's `execute("grid", gx, gy)`): each increasing, at least
+    /// one value, spacing equal to within 1e-9 of the step.
+    ///
+    /// ```
+    /// use ipp_geostat::Grid;
+    /// let g = Grid::from_axes(&[0.0, 0.5, 1.0], &[10.0, 11.0]).unwrap();
+    /// assert_eq!((g.nx(), g.ny(), g.x(2), g.y(1)), (3, 2, 1.0, 11.0));
+    /// assert!(Grid::from_axes(&[0.0, 0.5, 2.0], &[0.0]).is_err()); // uneven
+    /// ```
+    pub fn from_axes(gx: &[f64], gy: &[f64]) -> Result<Self, GeostatError> {
+        fn axis(v: &[f64]) -> Result<(f64, f64), GeostatError> {
+            let (Some(&first), Some(&last)) = (v.first(), v.last()) else {
+                return Err(GeostatError::InvalidGrid(
+                    "an axis needs at least one value",
+                ));
+            };
+            if v.len() == 1 {
+                return Ok((first, 1.0));
+            }
+            let step = (last - first) / (v.len() - 1) as f64;
+            let even = v
+                .iter()
+                .enumerate()
+                .all(|(i, &x)| (x - (first + i as f64 * step)).abs() <= 1e-9 * step.abs().max(1.0));
+            if !step.is_finite() || step <= 0.0 || !even {
+                return Err(GeostatError::InvalidGrid(
+                    "axis values must be finite, increasing and equally spaced",
+                ));
+            }
+            Ok((first, step))
+        }
+        let (x0, dx) = axis(gx)?;
+        let (y0, dy) = axis(gy)?;
+        Grid::new(x0, dx, gx.len(), y0, dy, gy.len())
+    }
+
+    /// `nx` x `ny` nodes from `(xmin, ymin)` to `(xmax, ymax)` inclusive
+    /// (numpy's `linspace` on each axis); a single node along an axis sits
+    /// at its minimum.
+    ///
+    /// ```
+    /// use ipp_geostat::Grid;
+    /// let g = Grid::from_bounds((0.0, 10.0), (5.0, 6.0), (11, 2)).unwrap();
+    /// assert_eq!((g.x(10), g.y(1), g.len()), (10.0, 6.0, 22));
+    /// ```
+    pub fn from_bounds(
+        (xmin, xmax): (f64, f64),
+        (ymin, ymax): (f64, f64),
+        (nx, ny): (usize, usize),
+    ) -> Result<Self, GeostatError> {
+        let step = |lo: f64, hi: f64, n: usize| {
+            if n > 1 {
+                (hi - lo) / (n - 1) as f64
+            } else {
+                1.0
+            }
+        };
+        if !(xmin < xmax || nx == 1) || !(ymin < ymax || ny == 1) {
+            return Err(GeostatError::InvalidGrid(
+                "bounds must satisfy min < max (or one node along the axis)",
+            ));
+        }
+        Grid::new(
+            xmin,
+            step(xmin, xmax, nx),
+            nx,
+            ymin,
+            step(ymin, ymax, ny),
+            ny,
+        )
+    }
+
     /// The unit-cell grid of the PyKrige fixtures: nodes at the
     /// integer coordinates `0..nx` by `0..ny`.
     ///
@@ -268,13 +341,19 @@ impl PartialEq for GridPrediction {
 }
 
 /// Buffers of a grid prediction, kept between calls.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Default)]
 struct Scratch {
     dist: Vec<f64>,
     dist_key: Option<(usize, usize, u64, u64)>,
     table: Vec<f64>,
     node_r: Vec<(usize, usize)>,
     rhs: Vec<f64>,
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Scratch")
+    }
 }
 
 /// Kriging weights at one target.
@@ -286,7 +365,7 @@ pub struct Weights {
     pub lagrange: f64,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 struct Factor {
     /// The factorization, for whole solves (weights).
     lblt: faer::linalg::solvers::Lblt<f64>,
@@ -303,6 +382,14 @@ struct Factor {
     w: Vec<f64>,
     /// Strict lower part of `-L`, row-major packed (row `r` at `r (r-1) / 2`).
     lpack: Vec<f64>,
+}
+
+impl std::fmt::Debug for Factor {
+    /// The size only: the factorization itself is n^2 numbers (102 MB of
+    /// text at n = 2000).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Factor {{ equations: {} }}", self.px.len())
+    }
 }
 
 impl Factor {
@@ -335,7 +422,10 @@ enum Solver {
 /// let grid = ok.predict_grid(&Grid::cells(10, 10));
 /// assert_eq!(grid.mean.len(), 100);
 /// ```
-#[derive(Clone, Debug)]
+///
+/// Its `Debug` shows the samples' count, the variogram and its source, not
+/// the factorization.
+#[derive(Clone)]
 pub struct OrdinaryKriging {
     xs: Vec<f64>,
     ys: Vec<f64>,
@@ -345,6 +435,18 @@ pub struct OrdinaryKriging {
     fit: Option<FitReport>,
     solver: Solver,
     parallelism: Parallelism,
+}
+
+impl std::fmt::Debug for OrdinaryKriging {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OrdinaryKriging")
+            .field("samples", &self.xs.len())
+            .field("variogram", &self.variogram)
+            .field("source", &self.source)
+            .field("constant", &self.is_constant())
+            .field("parallelism", &self.parallelism)
+            .finish()
+    }
 }
 
 impl OrdinaryKriging {
@@ -602,6 +704,28 @@ impl OrdinaryKriging {
             mean: m[0],
             variance: v[0],
         })
+    }
+
+    /// Mean and variance at the targets `(xs[k], ys[k])`, as two new
+    /// vectors (see [`OrdinaryKriging::predict_points_into`] to reuse
+    /// buffers).
+    ///
+    /// ```
+    /// use ipp_geostat::{OrdinaryKriging, Variogram};
+    /// let v = Variogram::Linear { slope: 1.0, nugget: 0.0 };
+    /// let ok = OrdinaryKriging::new(&[0.0, 2.0], &[0.0, 0.0], &[1.0, 3.0], v).unwrap();
+    /// let (mean, variance) = ok.predict_points(&[0.0, 1.0], &[0.0, 0.0]).unwrap();
+    /// assert!((mean[0] - 1.0).abs() < 1e-12 && (mean[1] - 2.0).abs() < 1e-12);
+    /// assert!(variance[1] > 0.0);
+    /// ```
+    pub fn predict_points(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+    ) -> Result<(Vec<f64>, Vec<f64>), GeostatError> {
+        let (mut mean, mut variance) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
+        self.predict_points_into(xs, ys, &mut mean, &mut variance)?;
+        Ok((mean, variance))
     }
 
     /// Mean and variance at the targets `(xs[k], ys[k])`, written into

@@ -15,7 +15,9 @@
 //!   [`Grid`], from a factorization of the kriging system computed once (see
 //!   [`kriging`] for the math and the all-values-equal rule);
 //! * [`ConditionalSimulator`]: Gaussian fields on a grid under a variogram,
-//!   unconditional or honouring the samples (see [`simulate`]).
+//!   unconditional or honouring the samples (see [`simulate`]);
+//! * [`FitStatistics`]: PyKrige's variogram fit statistics Q1, Q2 and cR
+//!   ([`OrdinaryKriging::statistics`], see [`statistics`]).
 //!
 //! Every fallible call returns [`GeostatError`]; nothing here panics on user
 //! input.
@@ -54,6 +56,7 @@ pub mod fit;
 pub mod kriging;
 mod simd;
 pub mod simulate;
+pub mod statistics;
 mod trf;
 pub mod variogram;
 
@@ -65,6 +68,7 @@ pub use kriging::{
     VariogramSpec, Weights,
 };
 pub use simulate::ConditionalSimulator;
+pub use statistics::FitStatistics;
 pub use variogram::{ModelKind, Param, Variogram};
 
 /// Checks sample slices: equal lengths, at least `needed` points, all finite.

@@ -188,3 +188,87 @@ fn every_pykrige_case_agrees() {
     }
     println!("{}", report.join("\n"));
 }
+
+/// PyKrige's `enable_statistics=True` (delta, sigma, epsilon, Q1, Q2, cR)
+/// on every case, with the variogram of its parity output given
+/// (fixtures: scripts/fixtures/pykrige_statistics.py).
+#[test]
+fn fit_statistics_agree_with_pykrige() {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pykrige_statistics.json");
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = all["cases"].as_object().unwrap();
+    assert_eq!(cases.len(), 17);
+    for (name, want) in cases {
+        let case = cases_by_name(name);
+        let kind: ModelKind = want["model"].as_str().unwrap().parse().unwrap();
+        let params: Vec<(String, f64)> = want["variogram"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
+            .collect();
+        let get = |k: &str| params.iter().find(|(n, _)| n == k).unwrap().1;
+        let v = match kind {
+            ModelKind::Spherical => Variogram::Spherical {
+                psill: get("psill"),
+                range: get("range"),
+                nugget: get("nugget"),
+            },
+            ModelKind::Exponential => Variogram::Exponential {
+                psill: get("psill"),
+                range: get("range"),
+                nugget: get("nugget"),
+            },
+            ModelKind::Gaussian => Variogram::Gaussian {
+                psill: get("psill"),
+                range: get("range"),
+                nugget: get("nugget"),
+            },
+            ModelKind::Linear => Variogram::Linear {
+                slope: get("slope"),
+                nugget: get("nugget"),
+            },
+            ModelKind::Power => Variogram::Power {
+                scale: get("scale"),
+                exponent: get("exponent"),
+                nugget: get("nugget"),
+            },
+            _ => panic!("{name}: model"),
+        };
+        let (xs, ys, zs) = (
+            floats(&case.input["xs"]),
+            floats(&case.input["ys"]),
+            floats(&case.input["zs"]),
+        );
+        let s = OrdinaryKriging::new(&xs, &ys, &zs, v)
+            .unwrap()
+            .statistics()
+            .unwrap();
+        for (key, got) in [
+            ("delta", &s.delta),
+            ("sigma", &s.sigma),
+            ("epsilon", &s.epsilon),
+        ] {
+            let w = floats(&want[key]);
+            assert_eq!(got.len(), w.len(), "{name}: {key}");
+            for (g, w) in got.iter().zip(&w) {
+                assert!(
+                    (g - w).abs() <= 1e-9 * w.abs().max(1.0),
+                    "{name}: {key} {g} vs {w}"
+                );
+            }
+        }
+        for (key, got) in [("q1", s.q1), ("q2", s.q2), ("cr", s.cr)] {
+            let w = want[key].as_f64().unwrap();
+            assert!(
+                (got - w).abs() <= 1e-9 * w.abs().max(1.0),
+                "{name}: {key} {got} vs {w}"
+            );
+        }
+    }
+}
+
+fn cases_by_name(name: &str) -> Case {
+    cases().into_iter().find(|c| c.name == name).unwrap()
+}
