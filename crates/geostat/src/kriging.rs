@@ -52,7 +52,7 @@ const BLOCK: usize = 256;
 
 /// Multiply-adds (targets x samples^2 / 2) above which a prediction is
 /// split over threads: about 5 ms of work on one core; below it, threads
-/// cost more than they give (the planners' 32 x 32 grids stay on one).
+/// cost more than they give (a 32 x 32 grid from 15 samples stays on one).
 const PARALLEL_WORK: usize = 1 << 24;
 
 /// How a prediction uses threads. Results are bit-identical either way

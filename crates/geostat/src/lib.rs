@@ -117,3 +117,8 @@ pub(crate) fn validate_samples(
     }
     Ok(())
 }
+
+/// The README's example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
