@@ -90,6 +90,74 @@ impl From<Variogram> for VariogramSpec {
     }
 }
 
+/// Geometric anisotropy as PyKrige defines it: the coordinates are rotated
+/// by `-angle` degrees (counter-clockwise angles) about the centre of the
+/// samples' bounding box, then the rotated y axis is stretched by
+/// `scaling`; distances are measured in that space. `scaling = 1` and
+/// `angle = 0` are isotropy.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Anisotropy {
+    /// PyKrige's `anisotropy_scaling` (> 0).
+    pub scaling: f64,
+    /// PyKrige's `anisotropy_angle`, in degrees.
+    pub angle: f64,
+}
+
+/// What an [`OrdinaryKriging`] model takes beyond its samples and
+/// variogram: PyKrige's keyword arguments that ipp-geostat supports.
+///
+/// ```
+/// use ipp_geostat::{Anisotropy, KrigingOptions, OrdinaryKriging, Variogram};
+/// let v = Variogram::Exponential { psill: 1.0, range: 8.0, nugget: 0.2 };
+/// let opts = KrigingOptions {
+///     anisotropy: Some(Anisotropy { scaling: 2.0, angle: 30.0 }),
+///     exact_values: false,
+/// };
+/// let (xs, ys, zs) = ([0.0, 4.0, 9.0, 2.0], [1.0, 6.0, 2.0, 8.0], [1.0, 2.0, 1.5, 2.5]);
+/// let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &opts)?;
+/// // Not exact: at a sample the nugget smooths the value.
+/// assert!((ok.predict(0.0, 1.0)?.mean - 1.0).abs() > 1e-6);
+/// # Ok::<(), ipp_geostat::GeostatError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct KrigingOptions {
+    /// Geometric anisotropy (none by default).
+    pub anisotropy: Option<Anisotropy>,
+    /// PyKrige's `exact_values` (default `true`): a target on a sample
+    /// takes the sample's value with variance 0. With `false`, the nugget
+    /// acts there too, so the map is smooth where the data are noisy.
+    pub exact_values: bool,
+}
+
+impl Default for KrigingOptions {
+    fn default() -> Self {
+        KrigingOptions {
+            anisotropy: None,
+            exact_values: true,
+        }
+    }
+}
+
+/// The anisotropy transform of a model's samples and targets.
+#[derive(Copy, Clone, Debug, PartialEq)]
+struct Transform {
+    cx: f64,
+    cy: f64,
+    cos: f64,
+    sin: f64,
+    scaling: f64,
+}
+
+impl Transform {
+    /// PyKrige's `_adjust_for_anisotropy` of one point.
+    fn apply(&self, x: f64, y: f64) -> (f64, f64) {
+        let (x1, y1) = (x - self.cx, y - self.cy);
+        let xr = self.cos * x1 - self.sin * y1;
+        let yr = self.sin * x1 + self.cos * y1;
+        (xr + self.cx, self.scaling * yr + self.cy)
+    }
+}
+
 /// Whether a model's variogram was fitted or given.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum VariogramSource {
@@ -435,6 +503,9 @@ pub struct OrdinaryKriging {
     fit: Option<FitReport>,
     solver: Solver,
     parallelism: Parallelism,
+    /// The anisotropy transform, if any, and the samples in its space.
+    transform: Option<(Transform, Vec<f64>, Vec<f64>)>,
+    exact: bool,
 }
 
 impl std::fmt::Debug for OrdinaryKriging {
@@ -445,6 +516,8 @@ impl std::fmt::Debug for OrdinaryKriging {
             .field("source", &self.source)
             .field("constant", &self.is_constant())
             .field("parallelism", &self.parallelism)
+            .field("anisotropy", &self.transform.is_some())
+            .field("exact_values", &self.exact)
             .finish()
     }
 }
@@ -464,6 +537,23 @@ impl OrdinaryKriging {
     pub fn with_parallelism(mut self, parallelism: Parallelism) -> Self {
         self.parallelism = parallelism;
         self
+    }
+
+    /// A target in the space of the factored samples (anisotropy applied).
+    #[inline]
+    fn target(&self, x: f64, y: f64) -> (f64, f64) {
+        match &self.transform {
+            None => (x, y),
+            Some((t, _, _)) => t.apply(x, y),
+        }
+    }
+
+    /// The samples' coordinates in that space.
+    pub(crate) fn space_samples(&self) -> (&[f64], &[f64]) {
+        match &self.transform {
+            None => (&self.xs, &self.ys),
+            Some((_, ax, ay)) => (ax, ay),
+        }
     }
 
     /// Whether a prediction of `targets` targets runs on several threads.
@@ -486,12 +576,72 @@ impl OrdinaryKriging {
         zs: &[f64],
         variogram: impl Into<VariogramSpec>,
     ) -> Result<Self, GeostatError> {
+        Self::with_options(xs, ys, zs, variogram, &KrigingOptions::default())
+    }
+
+    /// [`OrdinaryKriging::new`] with `options` (anisotropy, exact values).
+    /// With anisotropy, the variogram is fitted (or used) on distances in
+    /// the transformed space, as PyKrige does, and every target is
+    /// transformed the same way. Errors as `new`, and a scaling that is not
+    /// positive or an angle that is not finite.
+    pub fn with_options(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        variogram: impl Into<VariogramSpec>,
+        options: &KrigingOptions,
+    ) -> Result<Self, GeostatError> {
         let spec = variogram.into();
         let needed = match spec {
             VariogramSpec::Fit(_) => 2,
             VariogramSpec::Given(_) => 1,
         };
         validate_samples(xs, ys, zs, needed, "kriging")?;
+        let transform = match options.anisotropy {
+            None => None,
+            Some(a) => {
+                if !(a.scaling.is_finite() && a.scaling > 0.0) {
+                    return Err(GeostatError::InvalidParameter {
+                        model: "anisotropy",
+                        param: "scaling",
+                        value: a.scaling,
+                        expected: "a finite number above 0",
+                    });
+                }
+                if !a.angle.is_finite() {
+                    return Err(GeostatError::InvalidParameter {
+                        model: "anisotropy",
+                        param: "angle",
+                        value: a.angle,
+                        expected: "a finite number of degrees",
+                    });
+                }
+                let span = |v: &[f64]| {
+                    let (lo, hi) = v
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                            (l.min(x), h.max(x))
+                        });
+                    (hi + lo) / 2.0
+                };
+                let rad = -a.angle * std::f64::consts::PI / 180.0;
+                let t = Transform {
+                    cx: span(xs),
+                    cy: span(ys),
+                    cos: rad.cos(),
+                    sin: rad.sin(),
+                    scaling: a.scaling,
+                };
+                let (ax, ay): (Vec<f64>, Vec<f64>) =
+                    xs.iter().zip(ys).map(|(&x, &y)| t.apply(x, y)).unzip();
+                Some((t, ax, ay))
+            }
+        };
+        let (oxs, oys) = (xs, ys);
+        let (xs, ys) = match &transform {
+            Some((_, ax, ay)) => (&ax[..], &ay[..]),
+            None => (xs, ys),
+        };
         let n = xs.len();
         // Pair distances (i < j, PyKrige's pdist order), duplicates rejected.
         let mut d = Vec::with_capacity(n * (n - 1) / 2);
@@ -502,8 +652,8 @@ impl OrdinaryKriging {
                     return Err(GeostatError::DuplicatePoint {
                         first: i,
                         second: j,
-                        x: xs[i],
-                        y: ys[i],
+                        x: oxs[i],
+                        y: oys[i],
                         distance: (xs[i] - xs[j]).hypot(ys[i] - ys[j]),
                     });
                 }
@@ -542,14 +692,16 @@ impl OrdinaryKriging {
             )?))
         };
         Ok(OrdinaryKriging {
-            xs: xs.to_vec(),
-            ys: ys.to_vec(),
+            xs: oxs.to_vec(),
+            ys: oys.to_vec(),
             zs: zs.to_vec(),
             variogram,
             source,
             fit,
             solver,
             parallelism: Parallelism::default(),
+            transform,
+            exact: options.exact_values,
         })
     }
 
@@ -780,12 +932,16 @@ impl OrdinaryKriging {
                 variance.fill(0.0);
             }
             Solver::Lblt(f) => {
-                let v = self.variogram;
+                let (v, exact) = (self.variogram, self.exact);
                 solve_blocks(f, m, mean, variance, self.parallel(m), |t, col| {
-                    let (tx, ty) = (xs[t], ys[t]);
+                    let (tx, ty) = self.target(xs[t], ys[t]);
                     for r in 0..col.len() {
                         let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
-                        col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                        col[r] = if exact && d <= EXACT_EPS {
+                            0.0
+                        } else {
+                            -v.gamma(d)
+                        };
                     }
                     col[f.constraint] = 1.0;
                 });
@@ -816,16 +972,20 @@ impl OrdinaryKriging {
             }
             Solver::Lblt(f) => f,
         };
-        let v = self.variogram;
+        let (v, exact) = (self.variogram, self.exact);
         let nx = grid.nx;
-        // Samples on grid nodes: read -gamma from a table by cell offset.
-        let nodes: Option<Vec<(usize, usize)>> = f
-            .orig
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| **o != usize::MAX)
-            .map(|(r, _)| grid.node_of(f.px[r], f.py[r]))
-            .collect();
+        // Samples on grid nodes: read -gamma from a table by cell offset
+        // (in the samples' own space only: not with anisotropy).
+        let nodes: Option<Vec<(usize, usize)>> = if self.transform.is_some() {
+            None
+        } else {
+            f.orig
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| **o != usize::MAX)
+                .map(|(r, _)| grid.node_of(f.px[r], f.py[r]))
+                .collect()
+        };
         if let Some(nodes) = nodes {
             let ny = grid.ny;
             let sc = &mut out.scratch;
@@ -845,7 +1005,7 @@ impl OrdinaryKriging {
             sc.table.resize(len, 0.0);
             v.gamma_into(&sc.dist, &mut sc.table);
             for (t, &d) in sc.table.iter_mut().zip(&sc.dist) {
-                *t = if d <= EXACT_EPS { 0.0 } else { -*t };
+                *t = if exact && d <= EXACT_EPS { 0.0 } else { -*t };
             }
             // Node per pivot row; the border row gets a dummy entry.
             sc.node_r.clear();
@@ -867,10 +1027,14 @@ impl OrdinaryKriging {
                 &mut out.variance,
                 parallel,
                 |t, col| {
-                    let (tx, ty) = (grid.x(t % nx), grid.y(t / nx));
+                    let (tx, ty) = self.target(grid.x(t % nx), grid.y(t / nx));
                     for r in 0..col.len() {
                         let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
-                        col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+                        col[r] = if exact && d <= EXACT_EPS {
+                            0.0
+                        } else {
+                            -v.gamma(d)
+                        };
                     }
                     col[f.constraint] = 1.0;
                 },
@@ -905,9 +1069,11 @@ impl OrdinaryKriging {
             }),
             Solver::Lblt(f) => {
                 let mut b = Mat::<f64>::zeros(n + 1, 1);
+                let (sx, sy) = self.space_samples();
+                let (x, y) = self.target(x, y);
                 for i in 0..n {
-                    let d = ((x - self.xs[i]).powi(2) + (y - self.ys[i]).powi(2)).sqrt();
-                    b[(i, 0)] = if d <= EXACT_EPS {
+                    let d = ((x - sx[i]).powi(2) + (y - sy[i]).powi(2)).sqrt();
+                    b[(i, 0)] = if self.exact && d <= EXACT_EPS {
                         0.0
                     } else {
                         -self.variogram.gamma(d)

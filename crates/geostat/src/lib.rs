@@ -13,7 +13,8 @@
 //!   fixed parameters (see [`fit`]);
 //! * [`OrdinaryKriging`]: mean and kriging variance at points or on a
 //!   [`Grid`], from a factorization of the kriging system computed once (see
-//!   [`kriging`] for the math and the all-values-equal rule);
+//!   [`kriging`] for the math and the all-values-equal rule), with
+//!   PyKrige's geometric anisotropy and `exact_values` ([`KrigingOptions`]);
 //! * [`ConditionalSimulator`]: Gaussian fields on a grid under a variogram,
 //!   unconditional or honouring the samples (see [`simulate`]);
 //! * [`FitStatistics`]: PyKrige's variogram fit statistics Q1, Q2 and cR
@@ -64,8 +65,8 @@ pub use error::{GeostatError, MAX_COORDINATE};
 pub use experimental::{DEFAULT_N_LAGS, ExperimentalVariogram};
 pub use fit::{FitOptions, FitProblem, FitReport, fit_variogram, soft_l1_cost};
 pub use kriging::{
-    EXACT_EPS, Grid, GridPrediction, OrdinaryKriging, Parallelism, Prediction, VariogramSource,
-    VariogramSpec, Weights,
+    Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, OrdinaryKriging, Parallelism,
+    Prediction, VariogramSource, VariogramSpec, Weights,
 };
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;

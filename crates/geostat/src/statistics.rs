@@ -60,7 +60,9 @@ impl OrdinaryKriging {
     /// Errors: fewer than three samples (the statistics divide by
     /// `m - 1`), or a singular system of a subset.
     pub fn statistics(&self) -> Result<FitStatistics, GeostatError> {
-        let (xs, ys, zs) = self.samples();
+        let (_, _, zs) = self.samples();
+        // In the anisotropy's space, as PyKrige computes them.
+        let (xs, ys) = self.space_samples();
         if xs.len() < 3 {
             return Err(GeostatError::TooFewPoints {
                 what: "the fit statistics",

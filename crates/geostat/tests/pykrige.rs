@@ -202,40 +202,7 @@ fn fit_statistics_agree_with_pykrige() {
     for (name, want) in cases {
         let case = cases_by_name(name);
         let kind: ModelKind = want["model"].as_str().unwrap().parse().unwrap();
-        let params: Vec<(String, f64)> = want["variogram"]
-            .as_object()
-            .unwrap()
-            .iter()
-            .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
-            .collect();
-        let get = |k: &str| params.iter().find(|(n, _)| n == k).unwrap().1;
-        let v = match kind {
-            ModelKind::Spherical => Variogram::Spherical {
-                psill: get("psill"),
-                range: get("range"),
-                nugget: get("nugget"),
-            },
-            ModelKind::Exponential => Variogram::Exponential {
-                psill: get("psill"),
-                range: get("range"),
-                nugget: get("nugget"),
-            },
-            ModelKind::Gaussian => Variogram::Gaussian {
-                psill: get("psill"),
-                range: get("range"),
-                nugget: get("nugget"),
-            },
-            ModelKind::Linear => Variogram::Linear {
-                slope: get("slope"),
-                nugget: get("nugget"),
-            },
-            ModelKind::Power => Variogram::Power {
-                scale: get("scale"),
-                exponent: get("exponent"),
-                nugget: get("nugget"),
-            },
-            _ => panic!("{name}: model"),
-        };
+        let v = variogram_of(kind, &want["variogram"]);
         let (xs, ys, zs) = (
             floats(&case.input["xs"]),
             floats(&case.input["ys"]),
@@ -271,4 +238,70 @@ fn fit_statistics_agree_with_pykrige() {
 
 fn cases_by_name(name: &str) -> Case {
     cases().into_iter().find(|c| c.name == name).unwrap()
+}
+
+fn variogram_from_list(model: &str, p: &[f64]) -> Variogram {
+    let kind: ModelKind = model.parse().expect("model name");
+    kind.with_params(p).expect("valid parameters")
+}
+
+/// The kriging issue, items 3 and 4: geometric anisotropy (PyKrige's
+/// `anisotropy_scaling`, `anisotropy_angle`) and `exact_values = False`,
+/// matching PyKrige 1.7.3 to 1e-9 with given variograms on every model, on
+/// a grid and at the samples; fitted (spherical), the fit reaches
+/// PyKrige's cost (fixtures: scripts/fixtures/pykrige_anisotropy.py).
+#[test]
+fn anisotropy_and_inexact_values_agree_with_pykrige() {
+    use ipp_geostat::{Anisotropy, KrigingOptions};
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pykrige_options.json");
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = all["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 48);
+    let grid = Grid::cells(24, 20);
+    for (k, c) in cases.iter().enumerate() {
+        let model = c["model"].as_str().unwrap();
+        let (scaling, angle) = (c["scaling"].as_f64().unwrap(), c["angle"].as_f64().unwrap());
+        let opts = KrigingOptions {
+            anisotropy: (scaling != 1.0 || angle != 0.0).then_some(Anisotropy { scaling, angle }),
+            exact_values: c["exact_values"].as_bool().unwrap(),
+        };
+        let (xs, ys, zs) = (floats(&c["xs"]), floats(&c["ys"]), floats(&c["zs"]));
+        let want_v = variogram_from_list(model, &floats(&c["variogram"]));
+        let fitted = c["fitted"].as_bool().unwrap();
+        let ok = if fitted {
+            let kind: ModelKind = model.parse().unwrap();
+            OrdinaryKriging::with_options(&xs, &ys, &zs, FitOptions::new(kind), &opts).unwrap()
+        } else {
+            OrdinaryKriging::with_options(&xs, &ys, &zs, want_v, &opts).unwrap()
+        };
+        let tol = if fitted { 1e-6 } else { 1e-9 };
+        if fitted {
+            let ours = ok.fit_report().unwrap().cost;
+            let theirs = c["cost"].as_f64().unwrap();
+            assert!(
+                ours <= theirs * (1.0 + 1e-9) + 1e-12,
+                "case {k}: cost {ours} vs {theirs}"
+            );
+        }
+        let p = ok.predict_grid(&grid);
+        let (pm, pv) = ok.predict_points(&xs, &ys).unwrap();
+        for (what, got, want) in [
+            ("grid mean", &p.mean, floats(&c["grid_mean"])),
+            ("grid variance", &p.variance, floats(&c["grid_variance"])),
+            ("point mean", &pm, floats(&c["point_mean"])),
+            ("point variance", &pv, floats(&c["point_variance"])),
+        ] {
+            assert_eq!(got.len(), want.len());
+            let worst = got
+                .iter()
+                .zip(&want)
+                .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= tol,
+                "case {k} ({model}, {scaling}, {angle}, fitted {fitted}): {what} off by {worst}"
+            );
+        }
+    }
 }
