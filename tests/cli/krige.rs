@@ -263,3 +263,75 @@ fn krige_refuses_too_many_points() {
     assert!(err.contains("limit of 10000"), "{err}");
     assert!(!dir.join("out.json").exists());
 }
+
+/// The kriging issue, item 6: `ipp krige` takes anisotropy, exact_values
+/// and a grid from axes, and gives PyKrige's numbers for them (a case of
+/// crates/geostat/tests/fixtures/pykrige_options.json).
+#[test]
+fn krige_takes_anisotropy_exact_values_and_axes() {
+    let all: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("crates/geostat/tests/fixtures/pykrige_options.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let case = all["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| {
+            c["model"] == "exponential"
+                && c["scaling"] == 1.8
+                && c["exact_values"] == false
+                && c["fitted"] == false
+        })
+        .unwrap();
+    let p = &case["variogram"];
+    let input = serde_json::json!({
+        "xs": case["xs"], "ys": case["ys"], "zs": case["zs"],
+        "model": "exponential",
+        "variogram": {"psill": p[0], "range": p[1], "nugget": p[2]},
+        "anisotropy": {"scaling": case["scaling"], "angle": case["angle"]},
+        "exact_values": false,
+        "grid": {"x": (0..24).map(f64::from).collect::<Vec<_>>(), "y": (0..20).map(f64::from).collect::<Vec<_>>()},
+    });
+    let dir = tmpdir("krigeopts");
+    let (inp, out) = (dir.join("in.json"), dir.join("out.json"));
+    std::fs::write(&inp, input.to_string()).unwrap();
+    let r = krige(&inp, &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!(
+        (got["grid"]["nx"].as_u64(), got["grid"]["ny"].as_u64()),
+        (Some(24), Some(20))
+    );
+    for (key, want) in [("mean", "grid_mean"), ("variance", "grid_variance")] {
+        let g = got[key].as_array().unwrap();
+        let w = case[want].as_array().unwrap();
+        assert_eq!(g.len(), w.len());
+        for (a, b) in g.iter().zip(w) {
+            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{key}: {a} vs {b}"
+            );
+        }
+    }
+    for (name, extra, needle) in [
+        ("scaling", r#""anisotropy":{"scaling":-1}"#, "anisotropy"),
+        ("angle_key", r#""anisotropy":{"tilt":3}"#, "anisotropy.tilt"),
+        ("exact", r#""exact_values":"yes""#, "exact_values"),
+        (
+            "uneven",
+            r#""grid":{"x":[0,1,3],"y":[0,1]}"#,
+            "equally spaced",
+        ),
+        ("mixed", r#""grid":{"x":[0,1],"nx":3}"#, "grid.nx"),
+    ] {
+        let text = format!(r#"{{"xs":[1,2,3],"ys":[1,2,4],"zs":[1,2,3],{extra}}}"#);
+        std::fs::write(&inp, text).unwrap();
+        let r = krige(&inp, &dir.join(format!("{name}.json")));
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+    }
+}

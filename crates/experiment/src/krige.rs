@@ -4,9 +4,13 @@
 //! `"model"` (`spherical` (default), `exponential`, `gaussian`, `linear`,
 //! `power`), `"variogram"` with that model's parameters as PyKrige names
 //! them (`psill`, `range`, `nugget`; linear `slope`, `nugget`; power
-//! `scale`, `exponent`, `nugget`; fitted when absent) and `"grid"`
+//! `scale`, `exponent`, `nugget`; fitted when absent), `"grid"`: either
 //! `{"nx", "ny"}` (default 32 x 32, nodes at the integer cells `0..nx` by
-//! `0..ny`). At most [`MAX_GRID_CELLS`] nodes.
+//! `0..ny`) or the axes `{"x": [...], "y": [...]}` (equally spaced,
+//! increasing; PyKrige's `execute("grid", gx, gy)`), at most
+//! [`MAX_GRID_CELLS`] nodes; `"anisotropy"` `{"scaling", "angle"}`
+//! (PyKrige's `anisotropy_scaling`, default 1, and `anisotropy_angle` in
+//! degrees, default 0) and `"exact_values"` (default `true`).
 //!
 //! Output: `variogram`, `variogram_source` (`fitted`/`given`), `lags`,
 //! `semivariance` (the experimental variogram, 6 lags), `grid` (`nx`, `ny`,
@@ -15,8 +19,8 @@
 use std::path::Path;
 
 use ipp_geostat::{
-    DEFAULT_N_LAGS, ExperimentalVariogram, FitOptions, Grid, ModelKind, OrdinaryKriging,
-    VariogramSpec,
+    Anisotropy, DEFAULT_N_LAGS, ExperimentalVariogram, FitOptions, GeostatError, Grid,
+    KrigingOptions, ModelKind, OrdinaryKriging, VariogramSpec,
 };
 use serde_json::{Map, Value, json};
 
@@ -40,15 +44,34 @@ fn read_capped(path: &Path) -> Result<String> {
 /// JSON is then about 40 MB.
 pub const MAX_GRID_CELLS: usize = 1 << 20;
 
-const KEYS: [&str; 6] = ["xs", "ys", "zs", "model", "variogram", "grid"];
+const KEYS: [&str; 8] = [
+    "xs",
+    "ys",
+    "zs",
+    "model",
+    "variogram",
+    "grid",
+    "anisotropy",
+    "exact_values",
+];
 
 fn bad(path: &Path, msg: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::input(path, msg)
 }
 
 fn numbers(path: &Path, obj: &Map<String, Value>, key: &str) -> Result<Vec<f64>> {
+    numbers_named(path, obj, key, key)
+}
+
+/// The array `obj[lookup]` of finite numbers; errors name it `key`.
+fn numbers_named(
+    path: &Path,
+    obj: &Map<String, Value>,
+    key: &str,
+    lookup: &str,
+) -> Result<Vec<f64>> {
     let v = obj
-        .get(key)
+        .get(lookup)
         .ok_or_else(|| bad(path, format!("missing field `{key}` (an array of numbers)")))?;
     let arr = v
         .as_array()
@@ -134,7 +157,95 @@ fn variogram_spec(
     })
 }
 
-/// The `grid` field: `{"nx", "ny"}`, 32 x 32 when absent.
+/// The `grid` field: `{"nx", "ny"}` (32 x 32 when absent) or the axes
+/// `{"x", "y"}`.
+fn grid_of(input: &Path, obj: &Map<String, Value>) -> Result<Grid> {
+    if let Some(Value::Object(m)) = obj.get("grid")
+        && (m.contains_key("x") || m.contains_key("y"))
+    {
+        if let Some(k) = m.keys().find(|k| *k != "x" && *k != "y") {
+            return Err(bad(
+                input,
+                format!("field `grid.{k}`: unknown beside the axes x and y"),
+            ));
+        }
+        let gx = numbers_named(input, m, "grid.x", "x")?;
+        let gy = numbers_named(input, m, "grid.y", "y")?;
+        if gx
+            .len()
+            .checked_mul(gy.len())
+            .is_none_or(|c| c > MAX_GRID_CELLS)
+        {
+            return Err(bad(
+                input,
+                format!(
+                    "field `grid`: {} x {} nodes is above the limit of {MAX_GRID_CELLS}",
+                    gx.len(),
+                    gy.len()
+                ),
+            ));
+        }
+        return Grid::from_axes(&gx, &gy).map_err(|e| bad(input, format!("field `grid`: {e}")));
+    }
+    let (nx, ny) = grid_dims(input, obj)?;
+    if nx.checked_mul(ny).is_none_or(|c| c > MAX_GRID_CELLS) {
+        return Err(bad(
+            input,
+            format!("field `grid`: {nx} x {ny} nodes is above the limit of {MAX_GRID_CELLS}"),
+        ));
+    }
+    Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| bad(input, format!("field `grid`: {e}")))
+}
+
+/// The `anisotropy` and `exact_values` fields.
+fn options_of(input: &Path, obj: &Map<String, Value>) -> Result<KrigingOptions> {
+    let mut opts = KrigingOptions::default();
+    match obj.get("anisotropy") {
+        None => {}
+        Some(Value::Object(m)) => {
+            if let Some(k) = m.keys().find(|k| *k != "scaling" && *k != "angle") {
+                return Err(bad(
+                    input,
+                    format!("field `anisotropy.{k}`: unknown, expected scaling and angle"),
+                ));
+            }
+            let num = |k: &str, default: f64| -> Result<f64> {
+                match m.get(k) {
+                    None => Ok(default),
+                    Some(v) => v.as_f64().filter(|f| f.is_finite()).ok_or_else(|| {
+                        bad(
+                            input,
+                            format!("field `anisotropy.{k}`: expected a finite number, got {v}"),
+                        )
+                    }),
+                }
+            };
+            opts.anisotropy = Some(Anisotropy {
+                scaling: num("scaling", 1.0)?,
+                angle: num("angle", 0.0)?,
+            });
+        }
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `anisotropy`: expected {{\"scaling\", \"angle\"}}, got {v}"),
+            ));
+        }
+    }
+    match obj.get("exact_values") {
+        None => {}
+        Some(Value::Bool(b)) => opts.exact_values = *b,
+        Some(v) => {
+            return Err(bad(
+                input,
+                format!("field `exact_values`: expected true or false, got {v}"),
+            ));
+        }
+    }
+    Ok(opts)
+}
+
+/// The `grid` field's `{"nx", "ny"}`, 32 x 32 when absent.
 fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
     Ok(match obj.get("grid") {
         None => (32, 32),
@@ -142,7 +253,7 @@ fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
             if let Some(k) = m.keys().find(|k| *k != "nx" && *k != "ny") {
                 return Err(bad(
                     input,
-                    format!("field `grid.{k}`: unknown, expected nx and ny"),
+                    format!("field `grid.{k}`: unknown, expected nx and ny (or the axes x and y)"),
                 ));
             }
             (grid_size(input, g, "nx")?, grid_size(input, g, "ny")?)
@@ -210,17 +321,19 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
         }
     };
     let spec = variogram_spec(input, obj, kind)?;
-    let (nx, ny) = grid_dims(input, obj)?;
-    if nx.checked_mul(ny).is_none_or(|c| c > MAX_GRID_CELLS) {
-        return Err(bad(
-            input,
-            format!("field `grid`: {nx} x {ny} nodes is above the limit of {MAX_GRID_CELLS}"),
-        ));
-    }
-    let grid = Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny)
-        .map_err(|e| bad(input, format!("field `grid`: {e}")))?;
-    let ok = OrdinaryKriging::new(&xs, &ys, &zs, spec)
-        .map_err(|e| bad(input, format!("fields `xs`, `ys`, `zs`: {e}")))?;
+    let grid = grid_of(input, obj)?;
+    let (nx, ny) = (grid.nx(), grid.ny());
+    let opts = options_of(input, obj)?;
+    let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, spec, &opts).map_err(|e| {
+        let field = match e {
+            GeostatError::InvalidParameter {
+                model: "anisotropy",
+                ..
+            } => "anisotropy",
+            _ => "fields `xs`, `ys`, `zs`",
+        };
+        bad(input, format!("{field}: {e}"))
+    })?;
     let pred = ok.predict_grid(&grid);
 
     let ev = match ok.fit_report() {
