@@ -16,6 +16,7 @@ pub const DEFAULT_N_LAGS: usize = 6;
 
 /// A binned experimental semivariogram.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ExperimentalVariogram {
     /// Mean pair distance of each non-empty bin, increasing.
     pub lags: Vec<f64>,

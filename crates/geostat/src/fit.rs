@@ -117,6 +117,7 @@ impl FitOptions {
 
 /// The least-squares problem PyKrige sets up: start point and bounds.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FitProblem {
     /// Start point, PyKrige's order.
     pub x0: Vec<f64>,
@@ -163,6 +164,7 @@ impl FitProblem {
 
 /// A fitted variogram with the problem it solved.
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FitReport {
     /// The fitted model.
     pub variogram: Variogram,

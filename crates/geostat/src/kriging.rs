@@ -96,6 +96,8 @@ impl From<Variogram> for VariogramSpec {
 /// `scaling`; distances are measured in that space. `scaling = 1` and
 /// `angle = 0` are isotropy.
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Anisotropy {
     /// PyKrige's `anisotropy_scaling` (> 0).
     pub scaling: f64,
@@ -120,6 +122,8 @@ pub struct Anisotropy {
 /// # Ok::<(), ipp_geostat::GeostatError>(())
 /// ```
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct KrigingOptions {
     /// Geometric anisotropy (none by default).
     pub anisotropy: Option<Anisotropy>,
@@ -160,6 +164,8 @@ impl Transform {
 
 /// Whether a model's variogram was fitted or given.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum VariogramSource {
     /// Fitted to the experimental variogram.
     Fitted,
@@ -180,7 +186,15 @@ impl VariogramSource {
 /// A regular grid of prediction targets: node `(i, j)` is at
 /// `(x0 + i dx, y0 + j dy)` for `i < nx`, `j < ny`; results are row-major,
 /// index `j * nx + i`.
+///
+/// With the `serde` feature it reads and writes `{"x0", "dx", "nx", "y0",
+/// "dy", "ny"}`, checked as [`Grid::new`] checks them.
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "GridSpec", into = "GridSpec")
+)]
 pub struct Grid {
     x0: f64,
     y0: f64,
@@ -188,6 +202,41 @@ pub struct Grid {
     dy: f64,
     nx: usize,
     ny: usize,
+}
+
+/// A [`Grid`]'s fields as serde reads them, before they are checked.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridSpec {
+    x0: f64,
+    dx: f64,
+    nx: usize,
+    y0: f64,
+    dy: f64,
+    ny: usize,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<GridSpec> for Grid {
+    type Error = GeostatError;
+    fn try_from(g: GridSpec) -> Result<Self, Self::Error> {
+        Grid::new(g.x0, g.dx, g.nx, g.y0, g.dy, g.ny)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<Grid> for GridSpec {
+    fn from(g: Grid) -> Self {
+        GridSpec {
+            x0: g.x0,
+            dx: g.dx,
+            nx: g.nx,
+            y0: g.y0,
+            dy: g.dy,
+            ny: g.ny,
+        }
+    }
 }
 
 impl Grid {
@@ -374,6 +423,7 @@ impl Grid {
 
 /// Mean and kriging variance at one target.
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Prediction {
     /// Kriged mean.
     pub mean: f64,

@@ -23,6 +23,7 @@ use crate::kriging::OrdinaryKriging;
 /// The statistics of [`OrdinaryKriging::statistics`] (see the
 /// [module docs](self)).
 #[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FitStatistics {
     /// Value minus prediction of each kept sample.
     pub delta: Vec<f64>,

@@ -26,6 +26,8 @@ use crate::error::GeostatError;
 
 /// The five variogram families, without their parameters.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum ModelKind {
     /// The spherical model.
     Spherical,
@@ -140,6 +142,8 @@ impl std::str::FromStr for ModelKind {
 
 /// A variogram parameter, named as PyKrige names it.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum Param {
     /// Partial sill (spherical, exponential, gaussian): sill minus nugget.
     Psill,
@@ -177,7 +181,15 @@ impl std::fmt::Display for Param {
 
 /// A variogram model with its parameters (PyKrige's conventions; see the
 /// [module docs](self)).
+///
+/// With the `serde` feature it reads and writes PyKrige's names, tagged by
+/// the model: `{"model": "spherical", "psill": 1.5, "range": 12, "nugget": 0}`.
 #[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(tag = "model", rename_all = "lowercase", deny_unknown_fields)
+)]
 pub enum Variogram {
     /// `psill (1.5 h/r - 0.5 (h/r)^3) + nugget` for `h <= range`, else `psill + nugget`.
     Spherical {

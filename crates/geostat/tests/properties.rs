@@ -373,3 +373,59 @@ fn predictions_are_bit_identical_across_threads_and_blocks() {
         }
     }
 }
+
+/// The kriging issue, item 5: the `serde` feature reads and writes the
+/// value types with PyKrige's names, and a grid read from JSON is checked.
+#[cfg(feature = "serde")]
+#[test]
+fn value_types_round_trip_through_serde() {
+    use ipp_geostat::{Anisotropy, KrigingOptions};
+    let v: Variogram =
+        serde_json::from_str(r#"{"model": "spherical", "psill": 1.5, "range": 12, "nugget": 0}"#)
+            .unwrap();
+    assert_eq!(
+        v,
+        Variogram::Spherical {
+            psill: 1.5,
+            range: 12.0,
+            nugget: 0.0
+        }
+    );
+    let text = serde_json::to_string(&Variogram::Linear {
+        slope: 2.0,
+        nugget: 0.5,
+    })
+    .unwrap();
+    assert_eq!(text, r#"{"model":"linear","slope":2.0,"nugget":0.5}"#);
+    assert!(
+        serde_json::from_str::<Variogram>(r#"{"model": "linear", "slope": 1, "range": 2}"#)
+            .is_err()
+    );
+    let g = Grid::new(0.0, 0.5, 4, 10.0, 1.0, 3).unwrap();
+    let back: Grid = serde_json::from_str(&serde_json::to_string(&g).unwrap()).unwrap();
+    assert_eq!(back, g);
+    let bad = r#"{"x0": 0, "dx": 0, "nx": 4, "y0": 0, "dy": 1, "ny": 3}"#;
+    assert!(
+        serde_json::from_str::<Grid>(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("spacing")
+    );
+    let o: KrigingOptions =
+        serde_json::from_str(r#"{"anisotropy": {"scaling": 2, "angle": 30}}"#).unwrap();
+    assert_eq!(
+        o.anisotropy,
+        Some(Anisotropy {
+            scaling: 2.0,
+            angle: 30.0
+        })
+    );
+    assert!(o.exact_values);
+    let xs = [1.0, 5.0, 9.0, 3.0, 7.0];
+    let ys = [2.0, 8.0, 3.0, 6.0, 1.0];
+    let zs = [20.1, 21.4, 19.8, 20.9, 20.0];
+    let ok = OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap();
+    let report = ok.fit_report().unwrap();
+    let json = serde_json::to_value(report).unwrap();
+    assert!(json["variogram"]["model"] == "spherical" && json["cost"].is_number());
+}
