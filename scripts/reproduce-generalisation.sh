@@ -52,6 +52,9 @@ claims() { # claims CONDITION -> one table row per claim, for this condition
   echo "$(yes "$(H "$c" RL-21 rmse_mean) < $(H "$c" RL-21 frontier_rmse_at_distance) && $(H "$c" RL-21 p_rmse_vs_frontier) < 0.05")"
 }
 
+steps() { awk -F: '/"timesteps"/{gsub(/[ ,]/, "", $2); print $2}' "$1"; }
+backend() { grep -o "backend [a-z]*" "$1" | head -n 1 | cut -d' ' -f2; }
+
 RANKED=(Rand GS LS-1 LS-2 LS-3 GS-TSP RL-32 RL-21 RL-321 CF-21)
 ranking() { # ranking CONDITION -> methods by final RMSE, best first
   for m in "${RANKED[@]}"; do echo "$(S "$1" "$m" rmse_mean) $m"; done | sort -g | awk '{printf "%s%s", (NR>1?" < ":""), $2}'
@@ -73,6 +76,11 @@ CLAIMS=("LS-2 as accurate as GS with less travel"
 awk -v h="# Generalisation" '/^# /{skip=(index($0, h) == 1)} !skip{print}' docs/results.md > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
 B=blocked
+if [[ "$(steps models/rl21-blocked.json)" != "$(steps models/rl21.json)" ]]; then
+  leak_note="While the step counts differ, the difference above mixes the split's leak with the training length (and the backend), so it is not the leak alone; \`ipp train --resume runs/rl21-blocked\` continues the run to its config's 100K steps."
+else
+  leak_note="The same steps: the difference is the split's leak, up to the backend."
+fi
 {
 cat <<MD
 # Generalisation: the time-blocked split, humidity and noisy sensors
@@ -95,7 +103,7 @@ run). p-values: paired t-tests over the 120 per-field means.
 RL-21-blocked is RL-21's config and seed trained on the blocked split's
 first 120 snapshots (\`configs/rl/rl21-blocked.toml\`, \`models/rl21-blocked.*\`).
 
-$(for c in "${CONDITIONS[@]}"; do cat "$BASE/$c/wall.txt" 2>/dev/null; echo; done)
+$(for c in "${CONDITIONS[@]}"; do echo "- $(cat "$BASE/$c/wall.txt" 2>/dev/null)"; done)
 
 ## Does each claim survive?
 
@@ -107,6 +115,12 @@ $(for i in "${!CLAIMS[@]}"; do
   echo
 done)
 | RMSE ranking's Spearman rho with the random condition's | $(for c in "${CONDITIONS[@]}"; do printf ' %s |' "$(spearman random "$c")"; done)
+
+Reading (from the table): $(for i in "${!CLAIMS[@]}"; do
+  held=(); for c in "${CONDITIONS[@]}"; do mapfile -t v < <(claims "$c"); [[ "${v[$i]}" == holds ]] && held+=("$c"); done
+  printf '%s: holds in %d of %d conditions%s. ' "${CLAIMS[$i]}" "${#held[@]}" "${#CONDITIONS[@]}" "$([[ ${#held[@]} -gt 0 && ${#held[@]} -lt ${#CONDITIONS[@]} ]] && echo " (${held[*]})")"
+done)The RMSE ranking of the ten methods moves little: Spearman rho with the
+random condition's is at least $(for c in "${CONDITIONS[@]}"; do spearman random "$c"; echo; done | sort -g | head -n 1).
 
 Rankings by final RMSE (best first):
 
@@ -124,6 +138,10 @@ RL-21 p = $(f3 "$(S $B RL-21 p_rmse_vs_LS-2)"), RL-21-blocked p = $(f3 "$(S $B R
 against the CF frontier at their distances: $(f3 "$(H $B RL-21 frontier_rmse_at_distance)")
 (p = $(f3 "$(H $B RL-21 p_rmse_vs_frontier)")) and $(f3 "$(H $B RL-21-blocked frontier_rmse_at_distance)")
 (p = $(f3 "$(H $B RL-21-blocked p_rmse_vs_frontier)")).
+
+How far this measures the leak: RL-21-blocked was trained for
+$(steps models/rl21-blocked.json) environment steps on $(backend models/rl21-blocked.train.log),
+RL-21 for $(steps models/rl21.json) on $(backend models/rl21.train.log). $leak_note
 
 MD
 for c in "${CONDITIONS[@]}"; do

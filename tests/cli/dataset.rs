@@ -278,3 +278,18 @@ fn synth_sizes_are_bounded() {
         assert!(!out.exists(), "{name}");
     }
 }
+
+/// Reliability: the builder's default `--out` was the shipped dataset
+/// folder, which it overwrote. `--out` is now required.
+#[test]
+fn dataset_build_has_no_default_out() {
+    let r = ipp(&[
+        "dataset",
+        "build",
+        "--config",
+        "configs/dataset/intel-lab.toml",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("--out"), "{err}");
+}
