@@ -76,6 +76,10 @@ CLAIMS=("LS-2 as accurate as GS with less travel"
 awk -v h="# Generalisation" '/^# /{skip=(index($0, h) == 1)} !skip{print}' docs/results.md > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
 B=blocked
+mkdir -p docs/img/generalisation
+for c in "${CONDITIONS[@]}"; do
+  cp "$BASE/$c/fig_headroom.png" "docs/img/generalisation/fig_headroom_$c.png"
+done
 if [[ "$(steps models/rl21-blocked.json)" != "$(steps models/rl21.json)" ]]; then
   leak_note="While the step counts differ, the difference above mixes the split's leak with the training length (and the backend), so it is not the leak alone; \`ipp train --resume runs/rl21-blocked\` continues the run to its config's 100K steps."
 else
@@ -148,6 +152,8 @@ for c in "${CONDITIONS[@]}"; do
   echo "## Condition: $c"
   echo
   cat "$BASE/$c/headroom.md"
+  echo
+  echo "![frontier, $c](img/generalisation/fig_headroom_$c.png)"
   echo
 done
 } >> docs/results.md
