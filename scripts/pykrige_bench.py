@@ -6,7 +6,9 @@ spherical variogram and predict the 32x32 grid, on point sets saved by
 Optional tooling: needs `pip install pykrige==1.7.3`; nothing in the build
 or the tests needs Python.
 
-usage: scripts/pykrige_bench.py [--reps R] points_5.json points_15.json ...
+usage: scripts/pykrige_bench.py [--reps R] [--grid NX[xNY]] points_5.json ...
+(--grid: the grid `ipp bench krige --grid` predicted; default 32x32. The
+JSON line adds the process's peak resident memory so far, in MB.)
 """
 import argparse
 import json
@@ -18,9 +20,11 @@ from pykrige.ok import OrdinaryKriging
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--reps", type=int, default=200)
+ap.add_argument("--grid", default="32x32")
 ap.add_argument("files", nargs="+")
 args = ap.parse_args()
-grid = np.arange(32.0)
+nx, _, ny = args.grid.partition("x")
+gx, gy = np.arange(float(nx)), np.arange(float(ny or nx))
 for path in args.files:
     with open(path) as f:
         d = json.load(f)
@@ -29,6 +33,8 @@ for path in args.files:
     for _ in range(args.reps):
         t = time.perf_counter()
         ok = OrdinaryKriging(x, y, z, variogram_model="spherical")
-        ok.execute("grid", grid, grid)
+        ok.execute("grid", gx, gy)
         times.append((time.perf_counter() - t) * 1e6)
-    print(json.dumps({"points": len(x), "median_us": statistics.median(times)}))
+    import resource
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({"points": len(x), "grid": [len(gx), len(gy)], "median_us": statistics.median(times), "peak_mb": round(peak_mb)}))

@@ -983,17 +983,13 @@ impl OrdinaryKriging {
             }
             Solver::Lblt(f) => {
                 let (v, exact) = (self.variogram, self.exact);
+                let tr = self.transform.as_ref().map(|t| t.0);
                 solve_blocks(f, m, mean, variance, self.parallel(m), |t, col| {
-                    let (tx, ty) = self.target(xs[t], ys[t]);
-                    for r in 0..col.len() {
-                        let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
-                        col[r] = if exact && d <= EXACT_EPS {
-                            0.0
-                        } else {
-                            -v.gamma(d)
-                        };
-                    }
-                    col[f.constraint] = 1.0;
+                    let (tx, ty) = match &tr {
+                        None => (xs[t], ys[t]),
+                        Some(tr) => tr.apply(xs[t], ys[t]),
+                    };
+                    rhs_column(f, v, exact, tx, ty, col);
                 });
             }
         }
@@ -1070,6 +1066,7 @@ impl OrdinaryKriging {
             solve_grid_rows(f, nx, ny, sc, parallel, &mut out.mean, &mut out.variance);
         } else {
             let parallel = self.parallel(len);
+            let tr = self.transform.as_ref().map(|t| t.0);
             solve_blocks(
                 f,
                 len,
@@ -1077,16 +1074,12 @@ impl OrdinaryKriging {
                 &mut out.variance,
                 parallel,
                 |t, col| {
-                    let (tx, ty) = self.target(grid.x(t % nx), grid.y(t / nx));
-                    for r in 0..col.len() {
-                        let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
-                        col[r] = if exact && d <= EXACT_EPS {
-                            0.0
-                        } else {
-                            -v.gamma(d)
-                        };
-                    }
-                    col[f.constraint] = 1.0;
+                    let (gx, gy) = (grid.x(t % nx), grid.y(t / nx));
+                    let (tx, ty) = match &tr {
+                        None => (gx, gy),
+                        Some(tr) => tr.apply(gx, gy),
+                    };
+                    rhs_column(f, v, exact, tx, ty, col);
                 },
             );
         }
@@ -1140,6 +1133,26 @@ impl OrdinaryKriging {
     }
 }
 
+/// The permuted right-hand side of the target `(tx, ty)` (in the
+/// factored samples' space) into `col`: `-gamma` of each distance, 0 at a
+/// sample when `exact`, 1 in the constraint row. Two loops keep the
+/// `exact` test out of the inner loop.
+#[inline(always)]
+fn rhs_column(f: &Factor, v: Variogram, exact: bool, tx: f64, ty: f64, col: &mut [f64]) {
+    if exact {
+        for r in 0..col.len() {
+            let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+            col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+        }
+    } else {
+        for r in 0..col.len() {
+            let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+            col[r] = -v.gamma(d);
+        }
+    }
+    col[f.constraint] = 1.0;
+}
+
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
 /// permuted right-hand side into `col`; mean and variance come out. With
 /// `parallel`, the blocks are shared out on rayon's pool.
@@ -1156,36 +1169,53 @@ fn solve_blocks(
     let block = BLOCK.min(m.max(1));
     let ld = crate::simd::stride(block);
     let kernel = f.kernel();
-    let solve =
-        |start: usize, mean: &mut [f64], variance: &mut [f64], y: &mut [f64], col: &mut [f64]| {
-            let cols = mean.len();
-            for c in 0..cols {
-                fill(start + c, col);
-                for (r, &v) in col.iter().enumerate() {
-                    y[r * ld + c] = v;
-                }
-            }
-            crate::simd::solve_reduce(&kernel, y, ld, cols, mean, variance);
-        };
     if parallel {
         mean.par_chunks_mut(BLOCK)
             .zip(variance.par_chunks_mut(BLOCK))
             .enumerate()
             .for_each_init(
                 || (vec![0.0; ld * n1], vec![0.0; n1]),
-                |(y, col), (b, (mc, vc))| solve(b * BLOCK, mc, vc, y, col),
+                |(y, col), (b, (mc, vc))| {
+                    solve_block(&kernel, ld, b * BLOCK, mc, vc, y, col, &fill);
+                },
             );
     } else {
         let mut y = vec![0.0; ld * n1];
         let mut col = vec![0.0; n1];
-        for (b, (mc, vc)) in mean[..m]
-            .chunks_mut(BLOCK)
-            .zip(variance[..m].chunks_mut(BLOCK))
-            .enumerate()
-        {
-            solve(b * BLOCK, mc, vc, &mut y, &mut col);
+        let mut start = 0;
+        while start < m {
+            let cols = BLOCK.min(m - start);
+            let (mc, vc) = (
+                &mut mean[start..start + cols],
+                &mut variance[start..start + cols],
+            );
+            solve_block(&kernel, ld, start, mc, vc, &mut y, &mut col, &fill);
+            start += cols;
         }
     }
+}
+
+/// One block of [`solve_blocks`]: targets `start..start + mean.len()`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn solve_block<F: Fn(usize, &mut [f64])>(
+    kernel: &crate::simd::Kernel<'_>,
+    ld: usize,
+    start: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+    y: &mut [f64],
+    col: &mut [f64],
+    fill: &F,
+) {
+    let cols = mean.len();
+    for c in 0..cols {
+        fill(start + c, col);
+        for (r, &v) in col.iter().enumerate() {
+            y[r * ld + c] = v;
+        }
+    }
+    crate::simd::solve_reduce(kernel, y, ld, cols, mean, variance);
 }
 
 /// Grid targets, samples on grid nodes: the right-hand sides are stored
