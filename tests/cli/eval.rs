@@ -425,7 +425,10 @@ fn eval_outputs_replace_the_folder_whole() {
     let r = run(&home);
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(err.contains("not an ipp eval results folder"), "{err}");
+    assert!(
+        err.contains("no summary.csv, so ipp did not write it"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_dir(&home).unwrap().count(), 1);
 }
 

@@ -506,6 +506,43 @@ pub const MAX_SMALL_FILE: u64 = 16 << 20;
 /// `meta.json`): 4 GB.
 pub const MAX_DATA_FILE: u64 = 4 << 30;
 
+/// Checks that the folder `dir` may be replaced as a whole ([`replace_dir`])
+/// by a writer whose folders always hold the file `marker`: `dir` is
+/// missing, empty (but for a lock file and temporaries), or holds
+/// `marker`. Anything but a folder, or a folder of other files (`--out ~`),
+/// is refused, so that a swap never removes what ipp did not write.
+pub fn check_replaceable(dir: &Path, marker: &str) -> Result<(), AtomicError> {
+    let m = match std::fs::symlink_metadata(dir) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(err(dir, e)),
+    };
+    let refuse = |msg: String| {
+        err(
+            dir,
+            std::io::Error::new(std::io::ErrorKind::AlreadyExists, msg),
+        )
+    };
+    if !m.is_dir() {
+        return Err(refuse(
+            "exists and is not a folder; ipp writes a folder there".into(),
+        ));
+    }
+    let foreign = std::fs::read_dir(dir)
+        .map_err(|e| err(dir, e))?
+        .flatten()
+        .any(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n != LOCK_FILE && tmp_owner(&n).is_none() && backup_owner(&n).is_none()
+        });
+    if foreign && !dir.join(marker).is_file() {
+        return Err(refuse(format!(
+            "holds files but no {marker}, so ipp did not write it; ipp replaces this folder as a whole: give a new or empty folder"
+        )));
+    }
+    Ok(())
+}
+
 /// The name of a folder's lock file.
 pub const LOCK_FILE: &str = ".ipp.lock";
 

@@ -488,24 +488,5 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FieldsError> {
 /// anything but a folder, or a folder that holds files and no `meta.json`
 /// (`--out ~` would otherwise be swapped away).
 fn check_dataset_target(dir: &Path) -> Result<(), FieldsError> {
-    let m = match std::fs::symlink_metadata(dir) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(FieldsError::io(dir, e)),
-    };
-    if !m.is_dir() {
-        return Err(FieldsError::invalid(
-            dir,
-            "exists and is not a folder; a dataset is a folder",
-        ));
-    }
-    let mut entries = std::fs::read_dir(dir).map_err(|e| FieldsError::io(dir, e))?;
-    let empty = entries.next().is_none();
-    if !empty && !dir.join("meta.json").is_file() {
-        return Err(FieldsError::invalid(
-            dir,
-            "holds files but no dataset (no meta.json); a dataset build replaces its --out folder, so give a new or empty folder, or a dataset's",
-        ));
-    }
-    Ok(())
+    ipp_atomic::check_replaceable(dir, "meta.json").map_err(|e| FieldsError::io(e.path, e.source))
 }

@@ -771,29 +771,6 @@ fn build_method(
 /// folder, or a folder holding files and no `summary.csv` (an evaluation
 /// replaces its output folder whole, so `--out ~` would lose it).
 fn check_results_folder(out: &Path) -> Result<()> {
-    let m = match std::fs::symlink_metadata(out) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-        Err(e) => return Err(ExperimentError::io(out, e)),
-    };
-    if !m.is_dir() {
-        return Err(ExperimentError::input(
-            out,
-            "--out exists and is not a folder; ipp eval writes a results folder",
-        ));
-    }
-    let foreign = std::fs::read_dir(out)
-        .map_err(|e| ExperimentError::io(out, e))?
-        .flatten()
-        .any(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n != ipp_atomic::LOCK_FILE && ipp_atomic::tmp_owner(&n).is_none()
-        });
-    if foreign && !out.join("summary.csv").is_file() {
-        return Err(ExperimentError::input(
-            out,
-            "--out holds files but no summary.csv, so it is not an ipp eval results folder; ipp eval replaces its --out folder as a whole: give a new or empty folder",
-        ));
-    }
-    Ok(())
+    ipp_atomic::check_replaceable(out, "summary.csv")
+        .map_err(|e| ExperimentError::Input(format!("--out {e}")))
 }
