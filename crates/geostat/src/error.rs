@@ -90,7 +90,7 @@ pub enum GeostatError {
         pivot + 1,
         if *fitted { "fitted" } else { "given" },
         if *fitted {
-            "the fit left the samples (almost) indistinguishable: give a variogram with a nugget above 0, or fewer, less clustered points"
+            "the fit left the samples (almost) indistinguishable: give a variogram with a nugget above 0, set KrigingOptions::nugget_floor, or use fewer, less clustered points"
         } else {
             "a variogram that is flat (sill or slope 0) or a nugget of 0 with near-duplicate points makes it so: check its parameters or add a nugget"
         }

@@ -114,6 +114,7 @@ pub struct Anisotropy {
 /// let opts = KrigingOptions {
 ///     anisotropy: Some(Anisotropy { scaling: 2.0, angle: 30.0 }),
 ///     exact_values: false,
+///     ..KrigingOptions::default()
 /// };
 /// let (xs, ys, zs) = ([0.0, 4.0, 9.0, 2.0], [1.0, 6.0, 2.0, 8.0], [1.0, 2.0, 1.5, 2.5]);
 /// let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &opts)?;
@@ -131,6 +132,14 @@ pub struct KrigingOptions {
     /// takes the sample's value with variance 0. With `false`, the nugget
     /// acts there too, so the map is smooth where the data are noisy.
     pub exact_values: bool,
+    /// An opt-in fallback for a singular or ill-conditioned system (a
+    /// fitted gaussian model with a nugget of 1e-21, say): when the
+    /// factorization fails and the variogram's nugget is below this floor,
+    /// the nugget is raised to it (in the values' units squared) and the
+    /// system factored again. [`OrdinaryKriging::nugget_raised`] reports
+    /// it, and [`OrdinaryKriging::variogram`] is then the raised model.
+    /// `None` (the default): such a system is an error.
+    pub nugget_floor: Option<f64>,
 }
 
 impl Default for KrigingOptions {
@@ -138,6 +147,7 @@ impl Default for KrigingOptions {
         KrigingOptions {
             anisotropy: None,
             exact_values: true,
+            nugget_floor: None,
         }
     }
 }
@@ -556,6 +566,9 @@ pub struct OrdinaryKriging {
     /// The anisotropy transform, if any, and the samples in its space.
     transform: Option<(Transform, Vec<f64>, Vec<f64>)>,
     exact: bool,
+    /// The variogram's own nugget when [`KrigingOptions::nugget_floor`]
+    /// replaced it.
+    nugget_raised: Option<f64>,
 }
 
 impl std::fmt::Debug for OrdinaryKriging {
@@ -587,6 +600,12 @@ impl OrdinaryKriging {
     pub fn with_parallelism(mut self, parallelism: Parallelism) -> Self {
         self.parallelism = parallelism;
         self
+    }
+
+    /// The variogram's own nugget when [`KrigingOptions::nugget_floor`]
+    /// raised it (the system was singular with it); `None` otherwise.
+    pub fn nugget_raised(&self) -> Option<f64> {
+        self.nugget_raised
     }
 
     /// A target in the space of the factored samples (anisotropy applied).
@@ -729,17 +748,35 @@ impl OrdinaryKriging {
                 (report.variogram, VariogramSource::Fitted, Some(report))
             }
         };
+        let singular = |pivot, variogram| GeostatError::SingularSystem {
+            pivot,
+            size: n + 1,
+            variogram,
+            fitted: source == VariogramSource::Fitted,
+        };
+        let mut variogram = variogram;
+        let mut nugget_raised = None;
         let solver = if constant && source == VariogramSource::Fitted {
             Solver::Constant(zs[0])
         } else {
-            Solver::Lblt(Box::new(Self::factor(xs, ys, zs, &variogram, &d).map_err(
-                |pivot| GeostatError::SingularSystem {
-                    pivot,
-                    size: n + 1,
-                    variogram,
-                    fitted: source == VariogramSource::Fitted,
+            match Self::factor(xs, ys, zs, &variogram, &d) {
+                Ok(f) => Solver::Lblt(Box::new(f)),
+                // The opt-in fallback: the same model with its nugget raised
+                // to the floor, which regularises the system.
+                Err(pivot) => match options.nugget_floor {
+                    Some(floor) if floor > variogram.nugget() => {
+                        let (mut p, len) = variogram.params();
+                        p[len - 1] = floor;
+                        let raised = variogram.kind().with_params(&p[..len])?;
+                        let f = Self::factor(xs, ys, zs, &raised, &d)
+                            .map_err(|pivot| singular(pivot, raised))?;
+                        nugget_raised = Some(variogram.nugget());
+                        variogram = raised;
+                        Solver::Lblt(Box::new(f))
+                    }
+                    _ => return Err(singular(pivot, variogram)),
                 },
-            )?))
+            }
         };
         Ok(OrdinaryKriging {
             xs: oxs.to_vec(),
@@ -752,6 +789,7 @@ impl OrdinaryKriging {
             parallelism: Parallelism::default(),
             transform,
             exact: options.exact_values,
+            nugget_raised,
         })
     }
 

@@ -429,3 +429,49 @@ fn value_types_round_trip_through_serde() {
     let json = serde_json::to_value(report).unwrap();
     assert!(json["variogram"]["model"] == "spherical" && json["cost"].is_number());
 }
+
+/// The kriging issue, item 4: a singular system is an error naming the
+/// variogram, unless the opt-in nugget floor is set; then the nugget is
+/// raised, the model reports it, and predictions are finite.
+#[test]
+fn a_nugget_floor_rescues_a_singular_system_and_is_reported() {
+    use ipp_geostat::KrigingOptions;
+    // A smooth gaussian model with no nugget over dense samples: the
+    // system is numerically singular.
+    let xs: Vec<f64> = (0..120).map(|i| (i % 12) as f64 * 0.1).collect();
+    let ys: Vec<f64> = (0..120).map(|i| (i / 12) as f64 * 0.1).collect();
+    let zs: Vec<f64> = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x * 3.0).sin() + y)
+        .collect();
+    let v = Variogram::Gaussian {
+        psill: 1.0,
+        range: 50.0,
+        nugget: 0.0,
+    };
+    let e = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap_err();
+    assert!(matches!(e, GeostatError::SingularSystem { .. }), "{e}");
+    assert!(
+        e.to_string()
+            .contains("gaussian (psill 1, range 50, nugget 0)"),
+        "{e}"
+    );
+    let opts = KrigingOptions {
+        nugget_floor: Some(1e-3),
+        ..KrigingOptions::default()
+    };
+    let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &opts).unwrap();
+    assert_eq!(ok.nugget_raised(), Some(0.0));
+    assert_eq!(ok.variogram().nugget(), 1e-3);
+    let p = ok.predict(0.55, 0.45).unwrap();
+    assert!(p.mean.is_finite() && p.variance.is_finite());
+    // A system that factors keeps its variogram: the floor is a fallback.
+    let fine = Variogram::Spherical {
+        psill: 1.0,
+        range: 0.5,
+        nugget: 0.0,
+    };
+    let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, fine, &opts).unwrap();
+    assert_eq!((ok.nugget_raised(), ok.variogram().nugget()), (None, 0.0));
+}

@@ -265,6 +265,7 @@ fn anisotropy_and_inexact_values_agree_with_pykrige() {
         let opts = KrigingOptions {
             anisotropy: (scaling != 1.0 || angle != 0.0).then_some(Anisotropy { scaling, angle }),
             exact_values: c["exact_values"].as_bool().unwrap(),
+            ..KrigingOptions::default()
         };
         let (xs, ys, zs) = (floats(&c["xs"]), floats(&c["ys"]), floats(&c["zs"]));
         let want_v = variogram_from_list(model, &floats(&c["variogram"]));
