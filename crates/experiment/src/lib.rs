@@ -90,20 +90,15 @@ impl Attribute {
     }
 }
 
-/// The dataset at `dir` with `attribute` as its field, its metadata, and
-/// the train and test instances of `split` (`None`: the dataset's default
-/// split). Errors are input errors naming `config`.
+/// The dataset at `dir` with `attribute` as its field, and the train and
+/// test instances of `split` (`None`: the dataset's default split). Errors
+/// are input errors naming `config`.
 pub(crate) fn load_dataset(
     dir: &std::path::Path,
     attribute: Attribute,
     split: Option<ipp_fields::split::SplitKind>,
     config: &std::path::Path,
-) -> Result<(
-    ipp_fields::Dataset,
-    ipp_fields::dataset::Meta,
-    Vec<usize>,
-    Vec<usize>,
-)> {
+) -> Result<(ipp_fields::Dataset, Vec<usize>, Vec<usize>)> {
     let (ds, meta) = ipp_fields::Dataset::load(dir).map_err(error::as_input)?;
     let ds = if attribute == Attribute::Temperature {
         ds
@@ -112,17 +107,15 @@ pub(crate) fn load_dataset(
             .map_err(|e| ExperimentError::input(config, e))?
     };
     let (train, test) = match split {
-        None => (meta.train.clone(), meta.test.clone()),
-        Some(ipp_fields::split::SplitKind::Random) => (
-            meta.random_split.train.clone(),
-            meta.random_split.test.clone(),
-        ),
-        Some(ipp_fields::split::SplitKind::Blocked) => (
-            meta.blocked_split.train.clone(),
-            meta.blocked_split.test.clone(),
-        ),
+        None => (meta.train, meta.test),
+        Some(ipp_fields::split::SplitKind::Random) => {
+            (meta.random_split.train, meta.random_split.test)
+        }
+        Some(ipp_fields::split::SplitKind::Blocked) => {
+            (meta.blocked_split.train, meta.blocked_split.test)
+        }
     };
-    Ok((ds, meta, train, test))
+    Ok((ds, train, test))
 }
 
 /// The default seed cells of a config: [`ipp_planners::EpisodeConfig`]'s.

@@ -581,6 +581,7 @@ impl std::fmt::Debug for OrdinaryKriging {
             .field("parallelism", &self.parallelism)
             .field("anisotropy", &self.transform.is_some())
             .field("exact_values", &self.exact)
+            .field("nugget_raised", &self.nugget_raised)
             .finish()
     }
 }
@@ -994,26 +995,8 @@ impl OrdinaryKriging {
                 });
             }
         }
-        for (field, vals) in [("x", xs), ("y", ys)] {
-            if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(GeostatError::NonFinite {
-                    field,
-                    index,
-                    value,
-                });
-            }
-            if let Some((index, &value)) = vals
-                .iter()
-                .enumerate()
-                .find(|(_, v)| v.abs() > crate::MAX_COORDINATE)
-            {
-                return Err(GeostatError::CoordinateRange {
-                    field,
-                    index,
-                    value,
-                });
-            }
-        }
+        crate::check_coordinates("x", xs)?;
+        crate::check_coordinates("y", ys)?;
         match &self.solver {
             Solver::Constant(c) => {
                 mean.fill(*c);
@@ -1021,12 +1004,8 @@ impl OrdinaryKriging {
             }
             Solver::Lblt(f) => {
                 let (v, exact) = (self.variogram, self.exact);
-                let tr = self.transform.as_ref().map(|t| t.0);
                 solve_blocks(f, m, mean, variance, self.parallel(m), |t, col| {
-                    let (tx, ty) = match &tr {
-                        None => (xs[t], ys[t]),
-                        Some(tr) => tr.apply(xs[t], ys[t]),
-                    };
+                    let (tx, ty) = self.target(xs[t], ys[t]);
                     rhs_column(f, v, exact, tx, ty, col);
                 });
             }
@@ -1104,7 +1083,6 @@ impl OrdinaryKriging {
             solve_grid_rows(f, nx, ny, sc, parallel, &mut out.mean, &mut out.variance);
         } else {
             let parallel = self.parallel(len);
-            let tr = self.transform.as_ref().map(|t| t.0);
             solve_blocks(
                 f,
                 len,
@@ -1112,11 +1090,7 @@ impl OrdinaryKriging {
                 &mut out.variance,
                 parallel,
                 |t, col| {
-                    let (gx, gy) = (grid.x(t % nx), grid.y(t / nx));
-                    let (tx, ty) = match &tr {
-                        None => (gx, gy),
-                        Some(tr) => tr.apply(gx, gy),
-                    };
+                    let (tx, ty) = self.target(grid.x(t % nx), grid.y(t / nx));
                     rhs_column(f, v, exact, tx, ty, col);
                 },
             );
@@ -1126,22 +1100,8 @@ impl OrdinaryKriging {
     /// The kriging weights at a target (the first `n` entries of
     /// `A^-1 b`), computed by a full solve with the factorization.
     pub fn weights(&self, x: f64, y: f64) -> Result<Weights, GeostatError> {
-        for (field, value) in [("x", x), ("y", y)] {
-            if !value.is_finite() {
-                return Err(GeostatError::NonFinite {
-                    field,
-                    index: 0,
-                    value,
-                });
-            }
-            if value.abs() > crate::MAX_COORDINATE {
-                return Err(GeostatError::CoordinateRange {
-                    field,
-                    index: 0,
-                    value,
-                });
-            }
-        }
+        crate::check_coordinates("x", &[x])?;
+        crate::check_coordinates("y", &[y])?;
         let n = self.xs.len();
         match &self.solver {
             Solver::Constant(_) => Ok(Weights {

@@ -72,7 +72,31 @@ pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;
 pub use variogram::{ModelKind, Param, Variogram};
 
-/// Checks sample slices: equal lengths, at least `needed` points, all finite.
+/// Checks coordinates (samples' `xs`/`ys` or targets' `x`/`y`): finite and
+/// at most [`MAX_COORDINATE`] in magnitude; the error names `field` and
+/// the index.
+pub(crate) fn check_coordinates(field: &'static str, vals: &[f64]) -> Result<(), GeostatError> {
+    for (index, &value) in vals.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(GeostatError::NonFinite {
+                field,
+                index,
+                value,
+            });
+        }
+        if value.abs() > MAX_COORDINATE {
+            return Err(GeostatError::CoordinateRange {
+                field,
+                index,
+                value,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks sample slices: equal lengths, at least `needed` points, all
+/// finite, coordinates in range.
 pub(crate) fn validate_samples(
     xs: &[f64],
     ys: &[f64],
@@ -94,27 +118,14 @@ pub(crate) fn validate_samples(
             got: xs.len(),
         });
     }
-    for (field, vals) in [("xs", xs), ("ys", ys), ("zs", zs)] {
-        if let Some((index, &value)) = vals.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(GeostatError::NonFinite {
-                field,
-                index,
-                value,
-            });
-        }
-    }
-    for (field, vals) in [("xs", xs), ("ys", ys)] {
-        if let Some((index, &value)) = vals
-            .iter()
-            .enumerate()
-            .find(|(_, v)| v.abs() > error::MAX_COORDINATE)
-        {
-            return Err(GeostatError::CoordinateRange {
-                field,
-                index,
-                value,
-            });
-        }
+    check_coordinates("xs", xs)?;
+    check_coordinates("ys", ys)?;
+    if let Some((index, &value)) = zs.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(GeostatError::NonFinite {
+            field: "zs",
+            index,
+            value,
+        });
     }
     Ok(())
 }

@@ -150,7 +150,7 @@ impl EvalPlan {
         }
         let names: Vec<String> = entries.iter().map(|e| e.name.clone()).collect();
         let origins: Vec<usize> = entries.iter().map(|e| e.origin).collect();
-        let (dataset, _, train, test) =
+        let (dataset, train, test) =
             crate::load_dataset(&cfg.dataset, cfg.attribute, cfg.split, path)?;
         let mut ids: Vec<usize> = match cfg.fields {
             FieldSet::Test => test,

@@ -143,7 +143,7 @@ fn read_plan(path: &Path) -> Result<TrainPlan> {
 /// split, less a validation subset drawn with the DQN seed.
 fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
     let cfg = &plan.config;
-    let (ds, _, mut train_ids, _) = crate::load_dataset(
+    let (ds, mut train_ids, _) = crate::load_dataset(
         &cfg.dataset,
         crate::Attribute::Temperature,
         cfg.split,
