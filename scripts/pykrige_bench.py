@@ -6,9 +6,11 @@ spherical variogram and predict the 32x32 grid, on point sets saved by
 Optional tooling: needs `pip install pykrige==1.7.3`; nothing in the build
 or the tests needs Python.
 
-usage: scripts/pykrige_bench.py [--reps R] [--grid NX[xNY]] points_5.json ...
-(--grid: the grid `ipp bench krige --grid` predicted; default 32x32. The
-JSON line adds the process's peak resident memory so far, in MB.)
+usage: scripts/pykrige_bench.py [--reps R] [--grid NX[xNY]] [--neighbors K] points_5.json ...
+(--grid: the grid `ipp bench krige --grid` predicted; default 32x32.
+--neighbors K: `n_closest_points=K` with the "loop" backend, PyKrige's
+moving window, as `ipp bench krige --neighbors K`. The JSON line adds the
+process's peak resident memory so far, in MB.)
 """
 import argparse
 import json
@@ -21,6 +23,7 @@ from pykrige.ok import OrdinaryKriging
 ap = argparse.ArgumentParser()
 ap.add_argument("--reps", type=int, default=200)
 ap.add_argument("--grid", default="32x32")
+ap.add_argument("--neighbors", type=int, default=None)
 ap.add_argument("files", nargs="+")
 args = ap.parse_args()
 nx, _, ny = args.grid.partition("x")
@@ -33,8 +36,11 @@ for path in args.files:
     for _ in range(args.reps):
         t = time.perf_counter()
         ok = OrdinaryKriging(x, y, z, variogram_model="spherical")
-        ok.execute("grid", gx, gy)
+        if args.neighbors is None:
+            ok.execute("grid", gx, gy)
+        else:
+            ok.execute("grid", gx, gy, backend="loop", n_closest_points=args.neighbors)
         times.append((time.perf_counter() - t) * 1e6)
     import resource
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"points": len(x), "grid": [len(gx), len(gy)], "median_us": statistics.median(times), "peak_mb": round(peak_mb)}))
+    print(json.dumps({"points": len(x), "neighbors": args.neighbors, "grid": [len(gx), len(gy)], "median_us": statistics.median(times), "peak_mb": round(peak_mb)}))

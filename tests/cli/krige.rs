@@ -207,6 +207,26 @@ fn bench_prints_json_last_line() {
     assert!(last["median_us"].as_f64().unwrap() > 0.0);
     let r = ipp(&["bench", "krige", "--points", "1", "--reps", "3"]);
     assert_eq!(r.status.code(), Some(2));
+    let r = ipp(&[
+        "bench",
+        "krige",
+        "--points",
+        "200",
+        "--neighbors",
+        "8",
+        "--grid",
+        "40x30",
+        "--reps",
+        "2",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout);
+    let last: serde_json::Value =
+        serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
+    assert_eq!(last["neighbors"], 8);
+    let r = ipp(&["bench", "krige", "--points", "20000"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--neighbors"));
     // Reliability: no panic on zero runs.
     let r = ipp(&["bench", "reward-ablation", "--runs", "0"]);
     assert_eq!(r.status.code(), Some(2));
@@ -245,23 +265,95 @@ fn krige_refuses_too_many_points() {
     let n = 10_001;
     let xs: Vec<String> = (0..n).map(|i| (i % 200).to_string()).collect();
     let ys: Vec<String> = (0..n).map(|i| (i / 200).to_string()).collect();
-    let zs = vec!["1.5"; n];
+    let zs: Vec<String> = (0..n)
+        .map(|i| (1.5 + (i as f64 * 0.1).sin()).to_string())
+        .collect();
     let input = dir.join("big.json");
-    std::fs::write(
-        &input,
-        format!(
-            "{{\"xs\": [{}], \"ys\": [{}], \"zs\": [{}]}}",
-            xs.join(","),
-            ys.join(","),
-            zs.join(",")
-        ),
-    )
-    .unwrap();
+    let write = |extra: &str| {
+        std::fs::write(
+            &input,
+            format!(
+                "{{\"xs\": [{}], \"ys\": [{}], \"zs\": [{}]{extra}}}",
+                xs.join(","),
+                ys.join(","),
+                zs.join(",")
+            ),
+        )
+        .unwrap()
+    };
+    write("");
     let r = krige(&input, &dir.join("out.json"));
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("limit of 10000"), "{err}");
+    assert!(
+        err.contains("\"neighbors\""),
+        "points at local kriging: {err}"
+    );
     assert!(!dir.join("out.json").exists());
+    // Local kriging takes them (given a variogram, as a user past the cap
+    // would; a fit visits all 50 million pairs).
+    write(
+        r#", "neighbors": 12, "variogram": {"psill": 1, "range": 30, "nugget": 0.01}, "grid": {"nx": 40, "ny": 30}"#,
+    );
+    let r = krige(&input, &dir.join("out.json"));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let got: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("out.json")).unwrap()).unwrap();
+    assert_eq!(got["neighbors"], 12);
+    assert_eq!(got["mean"].as_array().unwrap().len(), 1200);
+}
+
+/// The kriging issue, items 2 and 6: `ipp krige` with `"neighbors"` gives
+/// PyKrige's `n_closest_points` numbers (a case of
+/// crates/geostat/tests/fixtures/pykrige_local.json); a bad k is refused.
+#[test]
+fn krige_takes_neighbors() {
+    let all: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("crates/geostat/tests/fixtures/pykrige_local.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    let case = all["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["model"] == "gaussian" && c["k"] == 12 && c["n"] == 150)
+        .unwrap();
+    let p = &case["variogram"];
+    let input = serde_json::json!({
+        "xs": case["xs"], "ys": case["ys"], "zs": case["zs"],
+        "model": "gaussian",
+        "variogram": {"psill": p[0], "range": p[1], "nugget": p[2]},
+        "neighbors": 12,
+        "grid": {"nx": 30, "ny": 25},
+    });
+    let dir = tmpdir("krigelocal");
+    let (inp, out) = (dir.join("in.json"), dir.join("out.json"));
+    std::fs::write(&inp, input.to_string()).unwrap();
+    let r = krige(&inp, &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    for (key, want) in [("mean", "grid_mean"), ("variance", "grid_variance")] {
+        let g = got[key].as_array().unwrap();
+        let w = case[want].as_array().unwrap();
+        assert_eq!(g.len(), w.len());
+        for (a, b) in g.iter().zip(w) {
+            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{key}: {a} vs {b}"
+            );
+        }
+    }
+    for bad in ["0", "-3", "2.5", "\"20\""] {
+        let text = format!(r#"{{"xs":[1,2,3],"ys":[1,2,4],"zs":[1,2,3],"neighbors":{bad}}}"#);
+        std::fs::write(&inp, text).unwrap();
+        let r = krige(&inp, &out);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("field `neighbors`"), "{bad}: {err}");
+    }
 }
 
 /// The kriging issue, item 6: `ipp krige` takes anisotropy, exact_values

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use ipp_geostat::{FitOptions, Grid, ModelKind, OrdinaryKriging};
+use ipp_geostat::{FitOptions, Grid, KrigingOptions, ModelKind, OrdinaryKriging};
 use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
 
 use crate::error::{ExperimentError, Result, as_input};
@@ -41,6 +41,8 @@ pub fn sample_on(n: usize, nx: usize, ny: usize, seed: u64) -> (Vec<f64>, Vec<f6
 pub struct KrigeBench {
     /// Sample points.
     pub points: usize,
+    /// Local kriging from this many nearest samples (`None`: global).
+    pub neighbors: Option<usize>,
     /// Repetitions.
     pub reps: usize,
     /// Seed of the point set.
@@ -68,13 +70,26 @@ pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Ve
             "--grid {nx}x{ny}: expected at least 1 and at most {MAX_BENCH_GRID} nodes"
         )));
     };
-    let most = cells.min(crate::krige::MAX_POINTS);
+    let (cap, kind) = match b.neighbors {
+        None => (crate::krige::MAX_POINTS, "global kriging"),
+        Some(_) => (crate::krige::MAX_LOCAL_POINTS, "local kriging"),
+    };
+    let most = cells.min(cap);
     let points = b.points;
     if !(2..=most).contains(&points) {
+        let hint = if b.neighbors.is_none() && points > cap {
+            " (more with --neighbors K)"
+        } else {
+            ""
+        };
         return Err(ExperimentError::Input(format!(
-            "--points: expected 2..={most} (the grid's nodes, at most {} for global kriging), got {points}",
-            crate::krige::MAX_POINTS
+            "--points: expected 2..={most} (the grid's nodes, at most {cap} for {kind}), got {points}{hint}"
         )));
+    }
+    if b.neighbors == Some(0) {
+        return Err(ExperimentError::Input(
+            "--neighbors: expected at least 1".to_string(),
+        ));
     }
     if b.reps == 0 {
         return Err(ExperimentError::Input(
@@ -99,6 +114,10 @@ pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Ve
     }
     let grid = Grid::cells(nx, ny);
     let opts = FitOptions::new(ModelKind::Spherical);
+    let kopts = KrigingOptions {
+        neighbors: b.neighbors,
+        ..KrigingOptions::default()
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(b.threads.unwrap_or(0))
         .build()
@@ -110,7 +129,7 @@ pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Ve
         let mut checksum = 0.0;
         for _ in 0..reps {
             let t = Instant::now();
-            let ok = OrdinaryKriging::new(&xs, &ys, &zs, opts.clone())?;
+            let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, opts.clone(), &kopts)?;
             let p = ok.predict_grid(&grid);
             times.push(t.elapsed().as_secs_f64() * 1e6);
             checksum += p.mean[probe] + p.variance[probe];
@@ -121,14 +140,18 @@ pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Ve
     times.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
     let on = if b.scattered { "scattered" } else { "on nodes" };
+    let how = match b.neighbors {
+        None => "global".to_string(),
+        Some(k) => format!("k = {k}"),
+    };
     out.push(format!(
-        "fit + predict {nx}x{ny}, n = {points} ({on}), {threads} threads, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
+        "fit + predict {nx}x{ny}, n = {points} ({on}, {how}), {threads} threads, {reps} reps: min {:.1} us, median {median:.1} us, max {:.1} us (checksum {checksum:.6})",
         times[0],
         times[times.len() - 1]
     ));
     out.push(format!(
         "{}",
-        serde_json::json!({"points": points, "grid": [nx, ny], "threads": threads, "samples": on, "median_us": median})
+        serde_json::json!({"points": points, "neighbors": b.neighbors, "grid": [nx, ny], "threads": threads, "samples": on, "median_us": median})
     ));
     Ok(out)
 }

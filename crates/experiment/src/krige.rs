@@ -10,9 +10,16 @@
 //! increasing; PyKrige's `execute("grid", gx, gy)`), at most
 //! [`MAX_GRID_CELLS`] nodes; `"anisotropy"` `{"scaling", "angle"}`
 //! (PyKrige's `anisotropy_scaling`, default 1, and `anisotropy_angle` in
-//! degrees, default 0) and `"exact_values"` (default `true`).
+//! degrees, default 0), `"exact_values"` (default `true`) and
+//! `"neighbors"`: local kriging from the `k` nearest samples of each node
+//! (PyKrige's `n_closest_points`; default: global kriging).
 //!
-//! Output: `variogram`, `variogram_source` (`fitted`/`given`), `lags`,
+//! Global kriging takes at most [`MAX_POINTS`] samples (its dense system
+//! grows as n^2); above it the input is refused, pointing at
+//! `"neighbors"`, which takes up to [`MAX_LOCAL_POINTS`].
+//!
+//! Output: `variogram`, `variogram_source` (`fitted`/`given`),
+//! `neighbors` (`k`, or null for global kriging), `lags`,
 //! `semivariance` (the experimental variogram, 6 lags), `grid` (`nx`, `ny`,
 //! `x`, `y`, `order`), `mean` and `variance` (row-major, index `y*nx + x`).
 
@@ -30,6 +37,11 @@ use crate::error::{ExperimentError, Result};
 /// `(n + 1)^2` values: 800 MB at this limit).
 pub const MAX_POINTS: usize = 10_000;
 
+/// The most samples `ipp krige` krigs locally (`"neighbors"`): the
+/// variogram's fit and the experimental variogram still visit all
+/// `n (n - 1) / 2` pairs (1.25 billion here, seconds).
+pub const MAX_LOCAL_POINTS: usize = 50_000;
+
 /// The largest input file `ipp krige` reads (256 MB: far more than
 /// [`MAX_POINTS`] samples need; a device such as `/dev/urandom` is cut
 /// off here instead of read forever).
@@ -44,7 +56,7 @@ fn read_capped(path: &Path) -> Result<String> {
 /// JSON is then about 40 MB.
 pub const MAX_GRID_CELLS: usize = 1 << 20;
 
-const KEYS: [&str; 8] = [
+const KEYS: [&str; 9] = [
     "xs",
     "ys",
     "zs",
@@ -53,6 +65,7 @@ const KEYS: [&str; 8] = [
     "grid",
     "anisotropy",
     "exact_values",
+    "neighbors",
 ];
 
 fn bad(path: &Path, msg: impl std::fmt::Display) -> ExperimentError {
@@ -287,15 +300,41 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     let xs = numbers(input, obj, "xs")?;
     let ys = numbers(input, obj, "ys")?;
     let zs = numbers(input, obj, "zs")?;
-    if xs.len() > MAX_POINTS {
-        return Err(bad(
-            input,
-            format!(
-                "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB)",
-                xs.len(),
-                (xs.len() + 1) * (xs.len() + 1) * 8 / 1_000_000
-            ),
-        ));
+    let neighbors = match obj.get("neighbors") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(
+            v.as_u64()
+                .filter(|&k| k >= 1)
+                .and_then(|k| usize::try_from(k).ok())
+                .ok_or_else(|| {
+                    bad(
+                        input,
+                        format!("field `neighbors`: expected a positive integer (the k nearest samples per node), got {v}"),
+                    )
+                })?,
+        ),
+    };
+    match neighbors {
+        None if xs.len() > MAX_POINTS => {
+            return Err(bad(
+                input,
+                format!(
+                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB); set \"neighbors\" (e.g. 20) for local kriging, which takes up to {MAX_LOCAL_POINTS}",
+                    xs.len(),
+                    (xs.len() + 1) * (xs.len() + 1) * 8 / 1_000_000
+                ),
+            ));
+        }
+        Some(_) if xs.len() > MAX_LOCAL_POINTS => {
+            return Err(bad(
+                input,
+                format!(
+                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_LOCAL_POINTS} for local kriging (the variogram visits all pairs)",
+                    xs.len()
+                ),
+            ));
+        }
+        _ => {}
     }
     if xs.len() != ys.len() || xs.len() != zs.len() {
         return Err(bad(
@@ -323,7 +362,8 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     let spec = variogram_spec(input, obj, kind)?;
     let grid = grid_of(input, obj)?;
     let (nx, ny) = (grid.nx(), grid.ny());
-    let opts = options_of(input, obj)?;
+    let mut opts = options_of(input, obj)?;
+    opts.neighbors = neighbors;
     let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, spec, &opts).map_err(|e| {
         let field = match e {
             GeostatError::InvalidParameter {
@@ -350,6 +390,7 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
         "variogram_model": kind.name(),
         "variogram": variogram,
         "variogram_source": ok.variogram_source().name(),
+        "neighbors": ok.neighbors(),
         "n_obs": xs.len(),
         "lags": lags,
         "semivariance": sv,

@@ -117,6 +117,16 @@ pub enum GeostatError {
         /// What was expected.
         expected: &'static str,
     },
+    /// A [`KrigingOptions`](crate::KrigingOptions) field outside its range.
+    #[error("kriging option {option} = {value}, expected {expected}")]
+    InvalidOption {
+        /// The field's name (`"neighbors"`).
+        option: &'static str,
+        /// The offending value, as written.
+        value: String,
+        /// What was expected.
+        expected: &'static str,
+    },
     /// A wrong number of parameters for a model.
     #[error("{model} variogram takes {expected} parameters, got {got}")]
     ParamCount {

@@ -40,7 +40,13 @@ impl ExperimentalVariogram {
     /// ```
     pub fn new(xs: &[f64], ys: &[f64], zs: &[f64], n_lags: usize) -> Result<Self, GeostatError> {
         validate_samples(xs, ys, zs, 2, "an experimental variogram")?;
+        if n_lags == 0 {
+            return Err(GeostatError::InvalidLags(n_lags));
+        }
         let n = xs.len();
+        if n * (n - 1) / 2 > STREAM_PAIRS {
+            return Ok(Self::streamed(xs, ys, zs, n_lags));
+        }
         let mut d = Vec::with_capacity(n * (n - 1) / 2);
         let mut g = Vec::with_capacity(n * (n - 1) / 2);
         for i in 0..n {
@@ -50,6 +56,52 @@ impl ExperimentalVariogram {
             }
         }
         Self::from_pairs(&d, &g, n_lags)
+    }
+
+    /// [`ExperimentalVariogram::new`] above [`STREAM_PAIRS`] pairs: two
+    /// passes over the pairs (extremes, then bins), in memory of the bins
+    /// only; compensated (Neumaier) sums instead of numpy's pairwise ones.
+    fn streamed(xs: &[f64], ys: &[f64], zs: &[f64], n_lags: usize) -> Self {
+        let n = xs.len();
+        let d2 = |i: usize, j: usize| (xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2);
+        // The square root is monotone and correctly rounded: the extremes
+        // of the distances are the roots of the extremes of their squares.
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..n {
+            for j in i + 1..n {
+                let s = d2(i, j);
+                lo = lo.min(s);
+                hi = hi.max(s);
+            }
+        }
+        let bins = Bins::new(lo.sqrt(), hi.sqrt(), n_lags);
+        let mut count = vec![0usize; n_lags];
+        let mut sum_d = vec![Neumaier::default(); n_lags];
+        let mut sum_g = vec![Neumaier::default(); n_lags];
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = d2(i, j).sqrt();
+                let b = bins.of(d);
+                if b < n_lags {
+                    count[b] += 1;
+                    sum_d[b].add(d);
+                    sum_g[b].add(0.5 * (zs[i] - zs[j]).powi(2));
+                }
+            }
+        }
+        let mut ev = ExperimentalVariogram {
+            lags: Vec::new(),
+            semivariance: Vec::new(),
+            counts: Vec::new(),
+        };
+        for k in 0..n_lags {
+            if count[k] > 0 {
+                ev.lags.push(sum_d[k].total() / count[k] as f64);
+                ev.semivariance.push(sum_g[k].total() / count[k] as f64);
+                ev.counts.push(count[k]);
+            }
+        }
+        ev
     }
 
     /// Bins given pair distances `d` and semivariances `g` (same length,
@@ -67,31 +119,11 @@ impl ExperimentalVariogram {
         }
         let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
         let dmax = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let dd = (dmax - dmin) / n_lags as f64;
-        // Edges exactly as PyKrige computes them: dmin + k * dd, the last
-        // one dmax + 0.001.
-        let mut edges = Vec::with_capacity(n_lags + 1);
-        edges.extend((0..n_lags).map(|k| dmin + k as f64 * dd));
-        edges.push(dmax + 0.001);
-        let inv = if dd > 0.0 { 1.0 / dd } else { 0.0 };
-        // Bin of each pair (n_lags = outside every bin): the arithmetic
-        // guess, corrected against the exact edges so that pairs on an edge
-        // land where PyKrige puts them.
+        let bins = Bins::new(dmin, dmax, n_lags);
         let mut bin = Vec::with_capacity(d.len());
         let mut count = vec![0usize; n_lags + 1];
         for &di in d {
-            let mut k = (((di - dmin) * inv) as usize).min(n_lags - 1);
-            while k > 0 && di < edges[k] {
-                k -= 1;
-            }
-            while k + 1 < n_lags && di >= edges[k + 1] {
-                k += 1;
-            }
-            let b = if di >= edges[k] && di < edges[k + 1] {
-                k
-            } else {
-                n_lags
-            };
+            let b = bins.of(di);
             count[b] += 1;
             bin.push(b);
         }
@@ -131,6 +163,84 @@ impl ExperimentalVariogram {
     }
 }
 
+/// Number of pairs above which [`ExperimentalVariogram::new`] bins the
+/// pairs as it visits them instead of storing them (2^23 pairs, about 4100
+/// samples: the stored way needs 40 bytes a pair, 336 MB here). Bin means
+/// then differ from PyKrige's in the last bits only (compensated sums
+/// instead of numpy's pairwise ones).
+pub const STREAM_PAIRS: usize = 1 << 23;
+
+/// PyKrige's lag bins: `n_lags` equal widths from `dmin`, the last edge
+/// `dmax + 0.001`, half-open.
+struct Bins {
+    edges: Vec<f64>,
+    dmin: f64,
+    inv: f64,
+    n_lags: usize,
+}
+
+impl Bins {
+    fn new(dmin: f64, dmax: f64, n_lags: usize) -> Self {
+        let dd = (dmax - dmin) / n_lags as f64;
+        // Edges exactly as PyKrige computes them: dmin + k * dd, the last
+        // one dmax + 0.001.
+        let mut edges = Vec::with_capacity(n_lags + 1);
+        edges.extend((0..n_lags).map(|k| dmin + k as f64 * dd));
+        edges.push(dmax + 0.001);
+        let inv = if dd > 0.0 { 1.0 / dd } else { 0.0 };
+        Bins {
+            edges,
+            dmin,
+            inv,
+            n_lags,
+        }
+    }
+
+    /// The bin of distance `di` (`n_lags`: outside every bin): the
+    /// arithmetic guess, corrected against the exact edges so that pairs on
+    /// an edge land where PyKrige puts them.
+    #[inline]
+    fn of(&self, di: f64) -> usize {
+        let (edges, n_lags) = (&self.edges, self.n_lags);
+        let mut k = (((di - self.dmin) * self.inv) as usize).min(n_lags - 1);
+        while k > 0 && di < edges[k] {
+            k -= 1;
+        }
+        while k + 1 < n_lags && di >= edges[k + 1] {
+            k += 1;
+        }
+        if di >= edges[k] && di < edges[k + 1] {
+            k
+        } else {
+            n_lags
+        }
+    }
+}
+
+/// Neumaier's compensated sum.
+#[derive(Copy, Clone, Default)]
+struct Neumaier {
+    sum: f64,
+    c: f64,
+}
+
+impl Neumaier {
+    #[inline]
+    fn add(&mut self, x: f64) {
+        let t = self.sum + x;
+        if self.sum.abs() >= x.abs() {
+            self.c += (self.sum - t) + x;
+        } else {
+            self.c += (x - t) + self.sum;
+        }
+        self.sum = t;
+    }
+
+    fn total(self) -> f64 {
+        self.sum + self.c
+    }
+}
+
 /// numpy's pairwise summation (what `np.mean` adds with), so that bin means
 /// agree with PyKrige's to the last bit.
 pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
@@ -161,5 +271,36 @@ pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
         let mut n2 = n / 2;
         n2 -= n2 % 8;
         pairwise_sum(&a[..n2]) + pairwise_sum(&a[n2..])
+    }
+}
+
+#[cfg(test)]
+mod stream_tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// Above [`STREAM_PAIRS`] the bins are filled as the pairs are
+    /// visited: the same bins and counts, means equal to rounding.
+    #[test]
+    fn streamed_bins_match_the_stored_ones() {
+        let n = 400;
+        let xs: Vec<f64> = (0..n).map(|i| ((i * 37) % 101) as f64 * 0.3).collect();
+        let ys: Vec<f64> = (0..n)
+            .map(|i| ((i * 61) % 89) as f64 * 0.7 + i as f64 * 1e-3)
+            .collect();
+        let zs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.13).sin() * 3.0).collect();
+        for lags in [1, 6, 17] {
+            let stored = ExperimentalVariogram::new(&xs, &ys, &zs, lags).unwrap();
+            let streamed = ExperimentalVariogram::streamed(&xs, &ys, &zs, lags);
+            assert_eq!(stored.counts, streamed.counts);
+            for (a, b) in stored
+                .lags
+                .iter()
+                .zip(&streamed.lags)
+                .chain(stored.semivariance.iter().zip(&streamed.semivariance))
+            {
+                assert!((a - b).abs() <= 1e-13 * a.abs(), "{a} vs {b}");
+            }
+        }
     }
 }

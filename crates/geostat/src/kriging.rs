@@ -140,6 +140,16 @@ pub struct KrigingOptions {
     /// it, and [`OrdinaryKriging::variogram`] is then the raised model.
     /// `None` (the default): such a system is an error.
     pub nugget_floor: Option<f64>,
+    /// Local (moving-window) kriging, PyKrige's `n_closest_points`: each
+    /// target is kriged from its `k` nearest samples only (ties in distance
+    /// go to the lower sample index), one small system per neighbourhood,
+    /// no `n x n` system at all (see [`local`](crate::local)). The way past
+    /// a few thousand samples. `k` at least 1; `k >= n` is global kriging.
+    /// A variogram is still fitted to all pairs, as PyKrige fits it. With
+    /// it, [`nugget_floor`](Self::nugget_floor) is not used: a target whose
+    /// neighbourhood system is singular gets NaN mean and variance. `None`
+    /// (the default): global kriging.
+    pub neighbors: Option<usize>,
 }
 
 impl Default for KrigingOptions {
@@ -148,6 +158,7 @@ impl Default for KrigingOptions {
             anisotropy: None,
             exact_values: true,
             nugget_floor: None,
+            neighbors: None,
         }
     }
 }
@@ -535,6 +546,7 @@ impl Factor {
 enum Solver {
     Constant(f64),
     Lblt(Box<Factor>),
+    Local(Box<crate::local::Local>),
 }
 
 /// An Ordinary Kriging model: samples, a variogram and the factored system.
@@ -582,6 +594,7 @@ impl std::fmt::Debug for OrdinaryKriging {
             .field("anisotropy", &self.transform.is_some())
             .field("exact_values", &self.exact)
             .field("nugget_raised", &self.nugget_raised)
+            .field("neighbors", &self.neighbors())
             .finish()
     }
 }
@@ -609,6 +622,16 @@ impl OrdinaryKriging {
         self.nugget_raised
     }
 
+    /// The neighbours per target of a local model
+    /// ([`KrigingOptions::neighbors`] below the number of samples); `None`
+    /// for global kriging.
+    pub fn neighbors(&self) -> Option<usize> {
+        match &self.solver {
+            Solver::Local(l) => Some(l.k()),
+            _ => None,
+        }
+    }
+
     /// A target in the space of the factored samples (anisotropy applied).
     #[inline]
     fn target(&self, x: f64, y: f64) -> (f64, f64) {
@@ -628,9 +651,13 @@ impl OrdinaryKriging {
 
     /// Whether a prediction of `targets` targets runs on several threads.
     fn parallel(&self, targets: usize) -> bool {
+        let per_target = match &self.solver {
+            Solver::Local(l) => l.work_per_target(),
+            _ => self.xs.len().pow(2) / 2,
+        };
         self.parallelism == Parallelism::Rayon
             && rayon::current_num_threads() > 1
-            && targets.saturating_mul(self.xs.len().pow(2) / 2) >= PARALLEL_WORK
+            && targets.saturating_mul(per_target) >= PARALLEL_WORK
     }
 
     /// Builds the model from samples `(xs[i], ys[i], zs[i])` and a fitted or
@@ -713,23 +740,45 @@ impl OrdinaryKriging {
             None => (xs, ys),
         };
         let n = xs.len();
-        // Pair distances (i < j, PyKrige's pdist order), duplicates rejected.
-        let mut d = Vec::with_capacity(n * (n - 1) / 2);
-        for i in 0..n {
-            for j in i + 1..n {
-                let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
-                if dij <= EXACT_EPS {
-                    return Err(GeostatError::DuplicatePoint {
-                        first: i,
-                        second: j,
-                        x: oxs[i],
-                        y: oys[i],
-                        distance: (xs[i] - xs[j]).hypot(ys[i] - ys[j]),
-                    });
-                }
-                d.push(dij);
+        let local_k = match options.neighbors {
+            Some(0) => {
+                return Err(GeostatError::InvalidOption {
+                    option: "neighbors",
+                    value: "0".into(),
+                    expected: "at least 1 (or none, for global kriging)",
+                });
             }
-        }
+            Some(k) if k < n => Some(k),
+            _ => None,
+        };
+        let duplicate = |(i, j): (usize, usize)| GeostatError::DuplicatePoint {
+            first: i,
+            second: j,
+            x: oxs[i],
+            y: oys[i],
+            distance: (xs[i] - xs[j]).hypot(ys[i] - ys[j]),
+        };
+        // Global: pair distances (i < j, PyKrige's pdist order), duplicates
+        // rejected. Local: the samples' tree finds duplicates instead.
+        let (d, local) = match local_k {
+            Some(k) => (
+                Vec::new(),
+                Some(crate::local::Local::new(xs, ys, zs, k).map_err(duplicate)?),
+            ),
+            None => {
+                let mut d = Vec::with_capacity(n * (n - 1) / 2);
+                for i in 0..n {
+                    for j in i + 1..n {
+                        let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+                        if dij <= EXACT_EPS {
+                            return Err(duplicate((i, j)));
+                        }
+                        d.push(dij);
+                    }
+                }
+                (d, None)
+            }
+        };
         let constant = zs.iter().all(|&z| z == zs[0]);
         let (variogram, source, fit) = match spec {
             VariogramSpec::Given(v) => {
@@ -738,13 +787,19 @@ impl OrdinaryKriging {
             }
             VariogramSpec::Fit(opts) => {
                 opts.validate()?;
-                let mut g = Vec::with_capacity(d.len());
-                for i in 0..n {
-                    for j in i + 1..n {
-                        g.push(0.5 * (zs[i] - zs[j]).powi(2));
+                let ev = if local.is_some() {
+                    // All pairs, in the memory of the bins above
+                    // STREAM_PAIRS pairs.
+                    ExperimentalVariogram::new(xs, ys, zs, opts.lags())?
+                } else {
+                    let mut g = Vec::with_capacity(d.len());
+                    for i in 0..n {
+                        for j in i + 1..n {
+                            g.push(0.5 * (zs[i] - zs[j]).powi(2));
+                        }
                     }
-                }
-                let ev = ExperimentalVariogram::from_pairs(&d, &g, opts.lags())?;
+                    ExperimentalVariogram::from_pairs(&d, &g, opts.lags())?
+                };
                 let report = fit_variogram(&ev, &opts)?;
                 (report.variogram, VariogramSource::Fitted, Some(report))
             }
@@ -759,6 +814,8 @@ impl OrdinaryKriging {
         let mut nugget_raised = None;
         let solver = if constant && source == VariogramSource::Fitted {
             Solver::Constant(zs[0])
+        } else if let Some(l) = local {
+            Solver::Local(Box::new(l))
         } else {
             match Self::factor(xs, ys, zs, &variogram, &d) {
                 Ok(f) => Solver::Lblt(Box::new(f)),
@@ -1002,6 +1059,9 @@ impl OrdinaryKriging {
                 mean.fill(*c);
                 variance.fill(0.0);
             }
+            Solver::Local(l) => {
+                self.predict_local(l, mean, variance, |t| self.target(xs[t], ys[t]));
+            }
             Solver::Lblt(f) => {
                 let (v, exact) = (self.variogram, self.exact);
                 solve_blocks(f, m, mean, variance, self.parallel(m), |t, col| {
@@ -1031,6 +1091,13 @@ impl OrdinaryKriging {
             Solver::Constant(c) => {
                 out.mean.fill(*c);
                 out.variance.fill(0.0);
+                return;
+            }
+            Solver::Local(l) => {
+                let nx = grid.nx;
+                self.predict_local(l, &mut out.mean, &mut out.variance, |t| {
+                    self.target(grid.x(t % nx), grid.y(t / nx))
+                });
                 return;
             }
             Solver::Lblt(f) => f,
@@ -1108,6 +1175,18 @@ impl OrdinaryKriging {
                 weights: vec![1.0 / n as f64; n],
                 lagrange: 0.0,
             }),
+            Solver::Local(l) => {
+                let (x, y) = self.target(x, y);
+                let (weights, lagrange) =
+                    l.weights(&self.variogram, self.exact, x, y)
+                        .ok_or_else(|| GeostatError::SingularSystem {
+                            pivot: 0,
+                            size: l.k() + 1,
+                            variogram: self.variogram,
+                            fitted: self.source == VariogramSource::Fitted,
+                        })?;
+                Ok(Weights { weights, lagrange })
+            }
             Solver::Lblt(f) => {
                 let mut b = Mat::<f64>::zeros(n + 1, 1);
                 let (sx, sy) = self.space_samples();
@@ -1127,6 +1206,47 @@ impl OrdinaryKriging {
                     lagrange: b[(n, 0)],
                 })
             }
+        }
+    }
+}
+
+impl OrdinaryKriging {
+    /// Local kriging of targets `0..mean.len()`, `target(t)` giving each
+    /// one's coordinates in the samples' space; blocks of
+    /// [`LOCAL_BLOCK`](crate::local::LOCAL_BLOCK) targets on rayon's pool
+    /// when large. Each target's numbers do not depend on the block or
+    /// thread that solves it (a reused factorization is the one factoring
+    /// again would give).
+    fn predict_local(
+        &self,
+        l: &crate::local::Local,
+        mean: &mut [f64],
+        variance: &mut [f64],
+        target: impl Fn(usize) -> (f64, f64) + Sync,
+    ) {
+        use crate::local::{LOCAL_BLOCK, LocalScratch};
+        use rayon::prelude::*;
+        let (v, exact) = (self.variogram, self.exact);
+        // Compiled for the CPU's vector units (pulp's runtime dispatch),
+        // for the small LU's row updates and the solves' dot products.
+        let run = |start: usize, mc: &mut [f64], vc: &mut [f64], s: &mut LocalScratch| {
+            pulp::Arch::new().dispatch(|| {
+                for (c, (m, var)) in mc.iter_mut().zip(vc.iter_mut()).enumerate() {
+                    let (tx, ty) = target(start + c);
+                    (*m, *var) = l.predict(&v, exact, tx, ty, s);
+                }
+            })
+        };
+        if self.parallel(mean.len()) {
+            mean.par_chunks_mut(LOCAL_BLOCK)
+                .zip(variance.par_chunks_mut(LOCAL_BLOCK))
+                .enumerate()
+                .for_each_init(
+                    || LocalScratch::new(l.k()),
+                    |s, (b, (mc, vc))| run(b * LOCAL_BLOCK, mc, vc, s),
+                );
+        } else {
+            run(0, mean, variance, &mut LocalScratch::new(l.k()));
         }
     }
 }

@@ -55,6 +55,7 @@ pub mod error;
 pub mod experimental;
 pub mod fit;
 pub mod kriging;
+pub mod local;
 mod simd;
 pub mod simulate;
 pub mod statistics;

@@ -475,3 +475,113 @@ fn a_nugget_floor_rescues_a_singular_system_and_is_reported() {
     let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, fine, &opts).unwrap();
     assert_eq!((ok.nugget_raised(), ok.variogram().nugget()), (None, 0.0));
 }
+
+fn local_options(k: usize) -> ipp_geostat::KrigingOptions {
+    ipp_geostat::KrigingOptions {
+        neighbors: Some(k),
+        ..ipp_geostat::KrigingOptions::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Local kriging (the kriging issue, item 2): exact at the samples,
+    /// variance not negative, the weights sum to 1 and vanish outside the
+    /// k nearest, grid = points; and k at or above n is global kriging, to
+    /// the bit.
+    #[test]
+    fn local_kriging_is_exact_and_k_at_least_n_is_global(
+        (xs, ys, zs) in samples(40), v in models(), k in 1usize..12,
+    ) {
+        let n = xs.len();
+        let local = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &local_options(k)).unwrap();
+        prop_assert_eq!(local.neighbors(), (k < n).then_some(k));
+        for i in 0..n {
+            let p = local.predict(xs[i], ys[i]).unwrap();
+            prop_assert!((p.mean - zs[i]).abs() <= 1e-9 * zs[i].abs(), "sample {i}");
+            prop_assert!(p.variance.abs() <= 1e-9, "sample {i}");
+        }
+        let grid = Grid::cells(12, 10);
+        let g = local.predict_grid(&grid);
+        prop_assert!(g.variance.iter().all(|&s| s >= -1e-9));
+        grid_matches_points(&local, &grid, &g, 100.0)?;
+        let w = local.weights(5.5, 4.25).unwrap();
+        prop_assert!((w.weights.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        prop_assert!(w.weights.iter().filter(|&&x| x != 0.0).count() <= k);
+        let global = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
+        let big = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &local_options(n + k)).unwrap();
+        prop_assert_eq!(big.predict_grid(&grid), global.predict_grid(&grid));
+    }
+}
+
+/// Local predictions are bit-identical whatever the thread count, block
+/// and the targets solved before (a reused factorization or variogram
+/// value is the one computing it again gives).
+#[test]
+fn local_predictions_are_bit_identical_across_threads_and_order() {
+    use ipp_geostat::Parallelism;
+    let n = 2000;
+    let xs: Vec<f64> = (0..n)
+        .map(|i| ((i * 37) % 997) as f64 * 0.1 + 0.05)
+        .collect();
+    let ys: Vec<f64> = (0..n)
+        .map(|i| ((i * 53) % 991) as f64 * 0.09 + 0.02)
+        .collect();
+    let zs: Vec<f64> = (0..n).map(|i| 20.0 + (i as f64 * 0.37).sin()).collect();
+    let v = Variogram::Exponential {
+        psill: 1.0,
+        range: 20.0,
+        nugget: 0.01,
+    };
+    let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &local_options(16)).unwrap();
+    let grid = Grid::cells(100, 90);
+    let want = ok
+        .clone()
+        .with_parallelism(Parallelism::Sequential)
+        .predict_grid(&grid);
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let got = pool.install(|| ok.predict_grid(&grid));
+        assert!(same(&want.mean, &got.mean) && same(&want.variance, &got.variance));
+    }
+    // Each node alone, in reverse order: the same bits.
+    for t in (0..grid.len()).rev().step_by(97) {
+        let p = ok.predict(grid.x(t % 100), grid.y(t / 100)).unwrap();
+        assert_eq!(p.mean.to_bits(), want.mean[t].to_bits(), "node {t}");
+        assert_eq!(p.variance.to_bits(), want.variance[t].to_bits(), "node {t}");
+    }
+}
+
+/// Local kriging's own errors: k = 0, duplicates found by the tree (the
+/// pair the global check names).
+#[test]
+fn local_kriging_rejects_bad_input() {
+    let v = Variogram::Linear {
+        slope: 1.0,
+        nugget: 0.0,
+    };
+    let (xs, ys, zs) = (
+        [0.0, 1.0, 2.0, 1.0],
+        [0.0, 1.0, 0.0, 1.0],
+        [1.0, 2.0, 3.0, 4.0],
+    );
+    let e = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &local_options(0)).unwrap_err();
+    assert!(e.to_string().contains("neighbors = 0"), "{e}");
+    let e = OrdinaryKriging::with_options(&xs, &ys, &zs, v, &local_options(2)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GeostatError::DuplicatePoint {
+                first: 1,
+                second: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+}

@@ -306,3 +306,69 @@ fn anisotropy_and_inexact_values_agree_with_pykrige() {
         }
     }
 }
+
+/// The kriging issue, item 2: local kriging (`KrigingOptions::neighbors`)
+/// matches PyKrige 1.7.3's `n_closest_points` (backend "loop") to 1e-9 on
+/// PyKrige's variogram, for every model, k = 4, 12, 20 of 40 and 150
+/// samples, with anisotropy and with inexact values, on a grid and at the
+/// samples; fitted (spherical), our own fit krigs within 1e-6 (fixtures:
+/// scripts/fixtures/pykrige_local.py).
+#[test]
+fn local_kriging_agrees_with_pykrige_n_closest_points() {
+    use ipp_geostat::{Anisotropy, KrigingOptions};
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pykrige_local.json");
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = all["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 48);
+    let grid = Grid::cells(30, 25);
+    for (i, c) in cases.iter().enumerate() {
+        let model = c["model"].as_str().unwrap();
+        let k = c["k"].as_u64().unwrap() as usize;
+        let anisotropy = c["anisotropy"].as_object().map(|a| Anisotropy {
+            scaling: a["scaling"].as_f64().unwrap(),
+            angle: a["angle"].as_f64().unwrap(),
+        });
+        let opts = KrigingOptions {
+            anisotropy,
+            exact_values: c["exact_values"].as_bool().unwrap(),
+            neighbors: Some(k),
+            ..KrigingOptions::default()
+        };
+        let (xs, ys, zs) = (floats(&c["xs"]), floats(&c["ys"]), floats(&c["zs"]));
+        let theirs = variogram_from_list(model, &floats(&c["variogram"]));
+        let fitted = c["fitted"].as_bool().unwrap();
+        let mut models = vec![(
+            1e-9,
+            OrdinaryKriging::with_options(&xs, &ys, &zs, theirs, &opts).unwrap(),
+        )];
+        if fitted {
+            let kind: ModelKind = model.parse().unwrap();
+            models.push((
+                1e-6,
+                OrdinaryKriging::with_options(&xs, &ys, &zs, FitOptions::new(kind), &opts).unwrap(),
+            ));
+        }
+        for (tol, ok) in models {
+            assert_eq!(ok.neighbors(), Some(k));
+            let p = ok.predict_grid(&grid);
+            let (pm, pv) = ok.predict_points(&xs, &ys).unwrap();
+            for (what, got, want) in [
+                ("grid mean", &p.mean, floats(&c["grid_mean"])),
+                ("grid variance", &p.variance, floats(&c["grid_variance"])),
+                ("point mean", &pm, floats(&c["point_mean"])),
+                ("point variance", &pv, floats(&c["point_variance"])),
+            ] {
+                assert_eq!(got.len(), want.len());
+                let worst = got
+                    .iter()
+                    .zip(&want)
+                    .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst <= tol,
+                    "case {i} ({model}, k {k}, fitted {fitted}): {what} off by {worst}"
+                );
+            }
+        }
+    }
+}

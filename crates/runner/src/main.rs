@@ -189,9 +189,14 @@ enum BenchCommand {
     },
     /// Fit + predict a grid (default 32x32) on N random nodes of a smooth field.
     Krige {
-        /// Number of sample points (2 to the grid's nodes, at most 10000).
+        /// Number of sample points (2 to the grid's nodes, at most 10000;
+        /// 50000 with --neighbors).
         #[arg(long, default_value_t = 15)]
         points: usize,
+        /// Local kriging from the K nearest samples of each target
+        /// (PyKrige's n_closest_points; default: global kriging).
+        #[arg(long, value_name = "K")]
+        neighbors: Option<usize>,
         /// The prediction grid, NX or NXxNY nodes (default 32x32).
         #[arg(long, default_value = "32x32", value_parser = parse_grid)]
         grid: (usize, usize),
@@ -289,6 +294,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             what:
                 BenchCommand::Krige {
                     points,
+                    neighbors,
                     grid,
                     threads,
                     scattered,
@@ -299,6 +305,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let b = bench::KrigeBench {
                 points,
+                neighbors,
                 reps,
                 seed,
                 grid,
