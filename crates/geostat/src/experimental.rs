@@ -58,35 +58,78 @@ impl ExperimentalVariogram {
         Self::from_pairs(&d, &g, n_lags)
     }
 
-    /// [`ExperimentalVariogram::new`] above [`STREAM_PAIRS`] pairs: two
-    /// passes over the pairs (extremes, then bins), in memory of the bins
-    /// only; compensated (Neumaier) sums instead of numpy's pairwise ones.
-    fn streamed(xs: &[f64], ys: &[f64], zs: &[f64], n_lags: usize) -> Self {
+    /// [`ExperimentalVariogram::new`] above [`STREAM_PAIRS`] pairs (and
+    /// local kriging's fit): two passes over the pairs (extremes, then
+    /// bins), in memory of the bins only; compensated (Neumaier) sums
+    /// instead of numpy's pairwise ones. Rows of pairs go to rayon's pool
+    /// in chunks fixed by `n` alone and are combined in order, so the
+    /// result does not depend on the threads.
+    pub(crate) fn streamed(xs: &[f64], ys: &[f64], zs: &[f64], n_lags: usize) -> Self {
+        use rayon::prelude::*;
         let n = xs.len();
         let d2 = |i: usize, j: usize| (xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2);
-        // The square root is monotone and correctly rounded: the extremes
-        // of the distances are the roots of the extremes of their squares.
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        // Row ranges of about equal pair counts (row i has n - 1 - i).
+        let chunks = 64.min(n);
+        let target = (n * (n - 1) / 2).div_ceil(chunks).max(1);
+        let mut starts = vec![0];
+        let mut acc = 0;
         for i in 0..n {
-            for j in i + 1..n {
-                let s = d2(i, j);
-                lo = lo.min(s);
-                hi = hi.max(s);
+            acc += n - 1 - i;
+            if acc >= target && i + 1 < n {
+                starts.push(i + 1);
+                acc = 0;
             }
         }
+        starts.push(n);
+        let ranges: Vec<(usize, usize)> = starts.windows(2).map(|w| (w[0], w[1])).collect();
+        // The square root is monotone and correctly rounded: the extremes
+        // of the distances are the roots of the extremes of their squares.
+        let (lo, hi) = ranges
+            .par_iter()
+            .map(|&(r0, r1)| {
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for i in r0..r1 {
+                    for j in i + 1..n {
+                        let s = d2(i, j);
+                        lo = lo.min(s);
+                        hi = hi.max(s);
+                    }
+                }
+                (lo, hi)
+            })
+            .reduce(
+                || (f64::INFINITY, f64::NEG_INFINITY),
+                |a, b| (a.0.min(b.0), a.1.max(b.1)),
+            );
         let bins = Bins::new(lo.sqrt(), hi.sqrt(), n_lags);
+        let parts: Vec<(Vec<usize>, Vec<Neumaier>, Vec<Neumaier>)> = ranges
+            .par_iter()
+            .map(|&(r0, r1)| {
+                let mut count = vec![0usize; n_lags];
+                let mut sum_d = vec![Neumaier::default(); n_lags];
+                let mut sum_g = vec![Neumaier::default(); n_lags];
+                for i in r0..r1 {
+                    for j in i + 1..n {
+                        let d = d2(i, j).sqrt();
+                        let b = bins.of(d);
+                        if b < n_lags {
+                            count[b] += 1;
+                            sum_d[b].add(d);
+                            sum_g[b].add(0.5 * (zs[i] - zs[j]).powi(2));
+                        }
+                    }
+                }
+                (count, sum_d, sum_g)
+            })
+            .collect();
         let mut count = vec![0usize; n_lags];
         let mut sum_d = vec![Neumaier::default(); n_lags];
         let mut sum_g = vec![Neumaier::default(); n_lags];
-        for i in 0..n {
-            for j in i + 1..n {
-                let d = d2(i, j).sqrt();
-                let b = bins.of(d);
-                if b < n_lags {
-                    count[b] += 1;
-                    sum_d[b].add(d);
-                    sum_g[b].add(0.5 * (zs[i] - zs[j]).powi(2));
-                }
+        for (c, sd, sg) in &parts {
+            for k in 0..n_lags {
+                count[k] += c[k];
+                sum_d[k].merge(sd[k]);
+                sum_g[k].merge(sg[k]);
             }
         }
         let mut ev = ExperimentalVariogram {
@@ -236,6 +279,12 @@ impl Neumaier {
         self.sum = t;
     }
 
+    /// Adds another compensated sum.
+    fn merge(&mut self, other: Neumaier) {
+        self.add(other.sum);
+        self.c += other.c;
+    }
+
     fn total(self) -> f64 {
         self.sum + self.c
     }
@@ -292,6 +341,14 @@ mod stream_tests {
         for lags in [1, 6, 17] {
             let stored = ExperimentalVariogram::new(&xs, &ys, &zs, lags).unwrap();
             let streamed = ExperimentalVariogram::streamed(&xs, &ys, &zs, lags);
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let again = pool.install(|| ExperimentalVariogram::streamed(&xs, &ys, &zs, lags));
+                assert_eq!(again, streamed, "{threads} threads");
+            }
             assert_eq!(stored.counts, streamed.counts);
             for (a, b) in stored
                 .lags

@@ -788,9 +788,9 @@ impl OrdinaryKriging {
             VariogramSpec::Fit(opts) => {
                 opts.validate()?;
                 let ev = if local.is_some() {
-                    // All pairs, in the memory of the bins above
-                    // STREAM_PAIRS pairs.
-                    ExperimentalVariogram::new(xs, ys, zs, opts.lags())?
+                    // All pairs, binned as they are visited: memory of the
+                    // bins only (local kriging is for many samples).
+                    ExperimentalVariogram::streamed(xs, ys, zs, opts.lags())
                 } else {
                     let mut g = Vec::with_capacity(d.len());
                     for i in 0..n {
@@ -1060,7 +1060,7 @@ impl OrdinaryKriging {
                 variance.fill(0.0);
             }
             Solver::Local(l) => {
-                self.predict_local(l, mean, variance, |t| self.target(xs[t], ys[t]));
+                self.predict_local(l, 1, mean, variance, |t| self.target(xs[t], ys[t]));
             }
             Solver::Lblt(f) => {
                 let (v, exact) = (self.variogram, self.exact);
@@ -1095,7 +1095,7 @@ impl OrdinaryKriging {
             }
             Solver::Local(l) => {
                 let nx = grid.nx;
-                self.predict_local(l, &mut out.mean, &mut out.variance, |t| {
+                self.predict_local(l, nx, &mut out.mean, &mut out.variance, |t| {
                     self.target(grid.x(t % nx), grid.y(t / nx))
                 });
                 return;
@@ -1212,14 +1212,15 @@ impl OrdinaryKriging {
 
 impl OrdinaryKriging {
     /// Local kriging of targets `0..mean.len()`, `target(t)` giving each
-    /// one's coordinates in the samples' space; blocks of
-    /// [`LOCAL_BLOCK`](crate::local::LOCAL_BLOCK) targets on rayon's pool
-    /// when large. Each target's numbers do not depend on the block or
-    /// thread that solves it (a reused factorization is the one factoring
-    /// again would give).
+    /// one's coordinates in the samples' space; `row` is the grid's width
+    /// (targets row-major), 1 for scattered targets. Blocks of targets
+    /// (whole grid rows) go to rayon's pool when large. Each target's
+    /// numbers do not depend on the block or thread that solves it (a
+    /// reused factorization is the one factoring again would give).
     fn predict_local(
         &self,
         l: &crate::local::Local,
+        row: usize,
         mean: &mut [f64],
         variance: &mut [f64],
         target: impl Fn(usize) -> (f64, f64) + Sync,
@@ -1232,21 +1233,27 @@ impl OrdinaryKriging {
         let run = |start: usize, mc: &mut [f64], vc: &mut [f64], s: &mut LocalScratch| {
             pulp::Arch::new().dispatch(|| {
                 for (c, (m, var)) in mc.iter_mut().zip(vc.iter_mut()).enumerate() {
-                    let (tx, ty) = target(start + c);
-                    (*m, *var) = l.predict(&v, exact, tx, ty, s);
+                    let t = start + c;
+                    let col = (row > 1).then_some(t % row);
+                    (*m, *var) = l.predict(&v, exact, target(t), col, s);
                 }
             })
         };
+        let block = if row > 1 {
+            LOCAL_BLOCK.div_ceil(row) * row
+        } else {
+            LOCAL_BLOCK
+        };
         if self.parallel(mean.len()) {
-            mean.par_chunks_mut(LOCAL_BLOCK)
-                .zip(variance.par_chunks_mut(LOCAL_BLOCK))
+            mean.par_chunks_mut(block)
+                .zip(variance.par_chunks_mut(block))
                 .enumerate()
                 .for_each_init(
-                    || LocalScratch::new(l.k()),
-                    |s, (b, (mc, vc))| run(b * LOCAL_BLOCK, mc, vc, s),
+                    || LocalScratch::new(l.k(), row),
+                    |s, (b, (mc, vc))| run(b * block, mc, vc, s),
                 );
         } else {
-            run(0, mean, variance, &mut LocalScratch::new(l.k()));
+            run(0, mean, variance, &mut LocalScratch::new(l.k(), row));
         }
     }
 }

@@ -3,19 +3,34 @@
 //!
 //! The samples go into an R*-tree (`rstar`) once. For a target, the `k`
 //! nearest samples (in the anisotropy's space; ties in distance broken by
-//! the lower sample index) form a `(k + 1) x (k + 1)` kriging system built
-//! from their pair distances, as PyKrige builds it, factored by LU with
-//! partial pivoting (LAPACK's `getrf` rule, as PyKrige's `scipy.linalg.solve`)
-//! and solved for the target's right-hand side. A target whose
-//! neighbourhood is the one of the target before it (neighbouring grid
-//! nodes often share theirs) reuses that factorization, and a new
-//! neighbourhood reuses the variogram values of the pairs it shares with
-//! the last one: the same numbers as computing them again, so a target's
-//! result does not depend on the targets solved before it.
+//! the lower sample index) form the `(k + 1) x (k + 1)` kriging system of
+//! their pair distances, as PyKrige builds it. For a model with a sill
+//! (spherical, exponential, gaussian) it is solved in the equivalent
+//! covariance form, `C = sill - Gamma` factored by Cholesky, one triangular
+//! solve per target (below); for linear and power
+//! models, or where that Cholesky fails, by LU with partial pivoting of the
+//! kriging system itself (LAPACK's `getrf` rule, as PyKrige's
+//! `scipy.linalg.solve`). Both agree with PyKrige to 1e-9 on the fixtures.
 //!
-//! The small LU is written here rather than taken from faer: at k = 20,
-//! faer's general LU (one matrix product per column, with its dispatch)
-//! spent more time than the rest of the prediction together.
+//! The covariance form: with `K = -Gamma`, the kriging equations
+//! `K w + mu 1 = b`, `1^T w = 1` are, adding `c 1 (1^T w) = c 1` to the
+//! first, `C w + mu 1 = beta` with `C = K + c 1 1^T` (`c` the sill) and
+//! `beta = b + c 1`. With `C = L L^T`, `y = L^-1 beta`, `u = L^-1 1`,
+//! `zeta = L^-1 z` (the last two once per neighbourhood):
+//! `mu = (u.y - 1) / u.u`, mean `= zeta.y - mu zeta.u`, variance
+//! `= -(w.b + mu) = c - y.y + mu (u.y) - mu`.
+//!
+//! Reuse: a target whose neighbourhood is the one of the target before it,
+//! or (on a grid) of the node above it, reuses that factorization, and a
+//! new neighbourhood reuses the variogram values of the pairs it shares
+//! with the last one. Reused numbers are the ones computing them again
+//! gives, so a target's result does not depend on the targets, block or
+//! thread before it. The neighbour search near the previous target is a
+//! radius query bounded by the previous `k`-th distance plus the step.
+//!
+//! The small factorizations are written here rather than taken from faer:
+//! at k = 20, faer's general LU (one matrix product per column, with its
+//! dispatch) cost more than the rest of the prediction together.
 //!
 //! Memory is the tree and one small system per thread: no `n x n` matrix is
 //! ever formed, so local kriging scales to samples that global kriging
@@ -29,8 +44,9 @@ use crate::variogram::Variogram;
 
 type Node = GeomWithData<[f64; 2], usize>;
 
-/// Targets per block of a parallel local prediction.
-pub(crate) const LOCAL_BLOCK: usize = 512;
+/// Targets per block of a parallel local prediction (rounded up to whole
+/// rows on a grid, so that a node finds the one above it in its block).
+pub(crate) const LOCAL_BLOCK: usize = 2048;
 
 /// The samples of a local model, indexed.
 #[derive(Clone)]
@@ -106,6 +122,27 @@ impl Local {
     }
 }
 
+/// A factored neighbourhood system.
+struct Slot {
+    /// Its neighbourhood, ascending (empty: unused).
+    idx: Vec<usize>,
+    singular: bool,
+    /// `Some(sill)`: `lu` holds the Cholesky factor `L` (`k x k`,
+    /// row-major) of the covariance `C = sill - Gamma` (see
+    /// [`Local::predict`]); `None`: the LU factors of the `(k + 1)^2`
+    /// kriging system, row-major, with its pivots `piv`.
+    chol: Option<f64>,
+    lu: Vec<f64>,
+    piv: Vec<usize>,
+    /// With `chol`: `u = L^-1 1`, `zeta = L^-1 z`, `u . u` and `zeta . u`.
+    u: Vec<f64>,
+    zeta: Vec<f64>,
+    /// With `chol`: the reciprocals of `L`'s diagonal.
+    dinv: Vec<f64>,
+    uu: f64,
+    zu: f64,
+}
+
 /// One thread's buffers for local solves, allocated once per call or block.
 pub(crate) struct LocalScratch {
     cand: Vec<(f64, usize)>,
@@ -113,39 +150,95 @@ pub(crate) struct LocalScratch {
     last: Option<(f64, f64, f64)>,
     /// The current neighbourhood, ascending sample indices.
     idx: Vec<usize>,
-    /// The neighbourhood whose system `gam` and `lu` hold (empty: none).
-    factored: Vec<usize>,
-    /// `-gamma` between the samples of `factored`, `k x k` row-major.
+    /// The neighbourhood whose `-gamma` values `gam` holds.
+    gam_set: Vec<usize>,
     gam: Vec<f64>,
-    /// The next `gam`, and where each new neighbour sat in `factored`.
+    /// The next `gam`, and where each new neighbour sat in `gam_set`.
     gam_next: Vec<f64>,
     pos: Vec<usize>,
-    singular: bool,
-    /// LU factors of the `(k + 1)^2` system, row-major, and its pivots.
-    lu: Vec<f64>,
-    piv: Vec<usize>,
+    /// Factored systems: a ring, `cur` the one in use; on a grid, `above[i]`
+    /// the slot used at column `i` of the row before (a ring one row wide
+    /// keeps it alive until it is read).
+    slots: Vec<Slot>,
+    cur: usize,
+    next: usize,
+    above: Vec<usize>,
     /// The right-hand side, and the solution.
     b: Vec<f64>,
     x: Vec<f64>,
 }
 
 impl LocalScratch {
-    pub(crate) fn new(k: usize) -> Self {
+    /// Buffers for `k` neighbours, targets on grid rows of `row` nodes (1
+    /// for scattered targets).
+    pub(crate) fn new(k: usize, row: usize) -> Self {
         let n1 = k + 1;
+        let slot = || Slot {
+            idx: Vec::with_capacity(k),
+            singular: false,
+            chol: None,
+            lu: vec![0.0; n1 * n1],
+            piv: vec![0; n1],
+            u: vec![0.0; k],
+            zeta: vec![0.0; k],
+            dinv: vec![0.0; k],
+            uu: 0.0,
+            zu: 0.0,
+        };
+        let count = if row > 1 { row + 2 } else { 1 };
         LocalScratch {
             cand: Vec::with_capacity(4 * k),
             last: None,
             idx: Vec::with_capacity(k),
-            factored: Vec::with_capacity(k),
+            gam_set: Vec::with_capacity(k),
             gam: vec![0.0; k * k],
             gam_next: vec![0.0; k * k],
             pos: vec![0; k],
-            singular: false,
-            lu: vec![0.0; n1 * n1],
-            piv: vec![0; n1],
+            slots: (0..count).map(|_| slot()).collect(),
+            cur: 0,
+            next: 0,
+            above: vec![usize::MAX; if row > 1 { row } else { 0 }],
             b: vec![0.0; n1],
             x: vec![0.0; n1],
         }
+    }
+}
+
+/// Cholesky `A = L L^T` of the `n x n` symmetric row-major `a` (lower
+/// triangle read), `L` written over it and the reciprocals of its diagonal
+/// into `dinv` (multiplications instead of divisions in the solves);
+/// `false` when a pivot is at most `tol` (not positive definite at working
+/// precision).
+#[inline(always)]
+fn cholesky_in_place(a: &mut [f64], n: usize, dinv: &mut [f64], tol: f64) -> bool {
+    for j in 0..n {
+        let (head, tail) = a.split_at_mut(j * n);
+        let row_j = &mut tail[..n];
+        for i in 0..j {
+            let row_i = &head[i * n..i * n + i];
+            let s: f64 = row_i.iter().zip(&row_j[..i]).map(|(x, y)| x * y).sum();
+            row_j[i] = (row_j[i] - s) * dinv[i];
+        }
+        let d = row_j[j] - row_j[..j].iter().map(|x| x * x).sum::<f64>();
+        if d.is_nan() || d <= tol {
+            return false;
+        }
+        row_j[j] = d.sqrt();
+        dinv[j] = 1.0 / row_j[j];
+    }
+    true
+}
+
+/// `x = L^-1 x` for [`cholesky_in_place`]'s `L` and `dinv`.
+#[inline(always)]
+fn forward_in_place(l: &[f64], dinv: &[f64], n: usize, x: &mut [f64]) {
+    for r in 0..n {
+        let s: f64 = l[r * n..r * n + r]
+            .iter()
+            .zip(&x[..r])
+            .map(|(a, b)| a * b)
+            .sum();
+        x[r] = (x[r] - s) * dinv[r];
     }
 }
 
@@ -255,9 +348,9 @@ impl Local {
         s.idx.sort_unstable();
     }
 
-    /// Builds and factors the system of the neighbourhood `s.idx`,
-    /// taking `-gamma` of the pairs it shares with `s.factored` from
-    /// `s.gam`.
+    /// Builds and factors the system of the neighbourhood `s.idx` into the
+    /// next slot (made current), taking `-gamma` of the pairs it shares
+    /// with `s.gam_set` from `s.gam`.
     #[inline(always)]
     fn factor(&self, v: &Variogram, s: &mut LocalScratch) {
         let k = self.k;
@@ -266,66 +359,123 @@ impl Local {
         // ascending), or usize::MAX.
         let mut o = 0;
         for a in 0..k {
-            while o < s.factored.len() && s.factored[o] < s.idx[a] {
+            while o < s.gam_set.len() && s.gam_set[o] < s.idx[a] {
                 o += 1;
             }
-            s.pos[a] = if o < s.factored.len() && s.factored[o] == s.idx[a] {
+            s.pos[a] = if o < s.gam_set.len() && s.gam_set[o] == s.idx[a] {
                 o
             } else {
                 usize::MAX
             };
         }
-        // The largest entry, for the singularity threshold (the border's
-        // ones at least).
+        // The lower triangle of -Gamma (both orders ascending, so a pair
+        // of the last neighbourhood stays below the diagonal), and its
+        // largest entry for the singularity threshold (the border's ones
+        // at least).
         let mut scale = 1.0f64;
         for a in 0..k {
             let (ia, pa) = (s.idx[a], s.pos[a]);
-            s.gam_next[a * k + a] = 0.0;
-            for b in a + 1..k {
-                let (ib, pb) = (s.idx[b], s.pos[b]);
-                let g = if pa != usize::MAX && pb != usize::MAX {
-                    s.gam[pa * k + pb]
-                } else {
-                    let d = ((self.xs[ia] - self.xs[ib]).powi(2)
-                        + (self.ys[ia] - self.ys[ib]).powi(2))
-                    .sqrt();
-                    -v.gamma(d)
-                };
-                scale = scale.max(g.abs());
-                s.gam_next[a * k + b] = g;
-                s.gam_next[b * k + a] = g;
+            let (xa, ya) = (self.xs[ia], self.ys[ia]);
+            let row = &mut s.gam_next[a * k..a * k + a];
+            if pa == usize::MAX {
+                for (b, g) in row.iter_mut().enumerate() {
+                    let ib = s.idx[b];
+                    let d = ((xa - self.xs[ib]).powi(2) + (ya - self.ys[ib]).powi(2)).sqrt();
+                    *g = -v.gamma(d);
+                }
+            } else {
+                for (b, g) in row.iter_mut().enumerate() {
+                    let pb = s.pos[b];
+                    *g = if pb != usize::MAX {
+                        s.gam[pa * k + pb]
+                    } else {
+                        let ib = s.idx[b];
+                        let d = ((xa - self.xs[ib]).powi(2) + (ya - self.ys[ib]).powi(2)).sqrt();
+                        -v.gamma(d)
+                    };
+                }
             }
+            scale = row.iter().fold(scale, |m, g| m.max(g.abs()));
         }
         std::mem::swap(&mut s.gam, &mut s.gam_next);
-        for a in 0..k {
-            s.lu[a * n1..a * n1 + k].copy_from_slice(&s.gam[a * k..a * k + k]);
-            s.lu[a * n1 + k] = 1.0;
+        s.gam_set.clear();
+        s.gam_set.extend_from_slice(&s.idx);
+        s.cur = s.next;
+        s.next = (s.next + 1) % s.slots.len();
+        let slot = &mut s.slots[s.cur];
+        slot.idx.clear();
+        slot.idx.extend_from_slice(&s.idx);
+        // A model with a sill: the covariance form, positive definite for
+        // these models at distinct points, by Cholesky (half the LU's work,
+        // and one triangular solve per target); the LU of the kriging
+        // system where it fails.
+        if let Some(c) = v.sill().filter(|&c| c > 0.0) {
+            for a in 0..k {
+                for b in 0..a {
+                    slot.lu[a * k + b] = c + s.gam[a * k + b];
+                }
+                slot.lu[a * k + a] = c;
+            }
+            let tol = k as f64 * f64::EPSILON * c;
+            if cholesky_in_place(&mut slot.lu[..k * k], k, &mut slot.dinv, tol) {
+                let l = &slot.lu[..k * k];
+                slot.u.fill(1.0);
+                forward_in_place(l, &slot.dinv, k, &mut slot.u);
+                for a in 0..k {
+                    slot.zeta[a] = self.zs[s.idx[a]];
+                }
+                forward_in_place(l, &slot.dinv, k, &mut slot.zeta);
+                slot.uu = slot.u.iter().map(|x| x * x).sum();
+                slot.zu = slot.zeta.iter().zip(&slot.u).map(|(a, b)| a * b).sum();
+                slot.chol = Some(c);
+                slot.singular = !(slot.uu.is_finite() && slot.uu > 0.0);
+                return;
+            }
         }
-        s.lu[k * n1..k * n1 + k].fill(1.0);
-        s.lu[k * n1 + k] = 0.0;
+        slot.chol = None;
+        for a in 0..k {
+            for b in 0..a {
+                let g = s.gam[a * k + b];
+                slot.lu[a * n1 + b] = g;
+                slot.lu[b * n1 + a] = g;
+            }
+            slot.lu[a * n1 + a] = 0.0;
+            slot.lu[a * n1 + k] = 1.0;
+        }
+        slot.lu[k * n1..k * n1 + k].fill(1.0);
+        slot.lu[k * n1 + k] = 0.0;
         // The global system's test: a pivot at rounding level is singular.
         let tol = n1 as f64 * f64::EPSILON * scale;
-        s.singular = !lu_in_place(&mut s.lu, n1, &mut s.piv, tol);
-        s.factored.clear();
-        s.factored.extend_from_slice(&s.idx);
+        slot.singular = !lu_in_place(&mut slot.lu, n1, &mut slot.piv, tol);
     }
 
-    /// Mean and variance at `(tx, ty)` (in the anisotropy's space); NaN
-    /// for both when the neighbourhood's system is singular.
+    /// Mean and variance at `(tx, ty)` (in the anisotropy's space), at
+    /// column `col` of a grid row when on a grid (its neighbourhood may be
+    /// the one of the node above); NaN for both when the neighbourhood's
+    /// system is singular.
     #[inline(always)]
     pub(crate) fn predict(
         &self,
         v: &Variogram,
         exact: bool,
-        tx: f64,
-        ty: f64,
+        (tx, ty): (f64, f64),
+        col: Option<usize>,
         s: &mut LocalScratch,
     ) -> (f64, f64) {
         self.neighbours(tx, ty, s);
-        if s.factored != s.idx {
-            self.factor(v, s);
+        if s.slots[s.cur].idx != s.idx {
+            let up = col.map_or(usize::MAX, |c| s.above[c]);
+            if up != usize::MAX && s.slots[up].idx == s.idx {
+                s.cur = up;
+            } else {
+                self.factor(v, s);
+            }
         }
-        if s.singular {
+        if let Some(c) = col {
+            s.above[c] = s.cur;
+        }
+        let slot = &s.slots[s.cur];
+        if slot.singular {
             return (f64::NAN, f64::NAN);
         }
         let k = self.k;
@@ -339,8 +489,26 @@ impl Local {
             };
         }
         s.b[k] = 1.0;
+        if let Some(c) = slot.chol {
+            let y = &mut s.x[..k];
+            for (ya, ba) in y.iter_mut().zip(&s.b) {
+                *ya = ba + c;
+            }
+            forward_in_place(&slot.lu[..k * k], &slot.dinv, k, y);
+            let uy: f64 = slot.u.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
+            let yy: f64 = y.iter().map(|a| a * a).sum();
+            let zy: f64 = slot.zeta.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
+            let mu = (uy - 1.0) / slot.uu;
+            s.x[k] = mu;
+            let mean = zy - mu * slot.zu;
+            let var = c - yy + mu * uy - mu;
+            if !(mean.is_finite() && var.is_finite()) {
+                return (f64::NAN, f64::NAN);
+            }
+            return (mean, var);
+        }
         s.x.copy_from_slice(&s.b);
-        lu_solve(&s.lu, k + 1, &s.piv, &mut s.x);
+        lu_solve(&slot.lu, k + 1, &slot.piv, &mut s.x);
         let (mut mean, mut var) = (0.0, 0.0);
         for a in 0..k {
             mean += s.x[a] * self.zs[s.idx[a]];
@@ -362,10 +530,24 @@ impl Local {
         tx: f64,
         ty: f64,
     ) -> Option<(Vec<f64>, f64)> {
-        let mut s = LocalScratch::new(self.k);
-        self.predict(v, exact, tx, ty, &mut s);
-        if s.singular {
+        let mut s = LocalScratch::new(self.k, 1);
+        self.predict(v, exact, (tx, ty), None, &mut s);
+        let slot = &s.slots[s.cur];
+        if slot.singular {
             return None;
+        }
+        let k = self.k;
+        if slot.chol.is_some() {
+            // w = L^-T (y - mu u), by back substitution.
+            let mu = s.x[k];
+            let l = &slot.lu[..k * k];
+            for a in 0..k {
+                s.x[a] -= mu * slot.u[a];
+            }
+            for r in (0..k).rev() {
+                let t: f64 = (r + 1..k).map(|i| l[i * k + r] * s.x[i]).sum();
+                s.x[r] = (s.x[r] - t) * slot.dinv[r];
+            }
         }
         let mut w = vec![0.0; self.xs.len()];
         for a in 0..self.k {
@@ -408,10 +590,10 @@ mod tests {
         ] {
             let global = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap();
             let local = Local::new(&xs, &ys, &zs, n).unwrap();
-            let mut s = LocalScratch::new(n);
+            let mut s = LocalScratch::new(n, 1);
             for t in 0..200 {
                 let (tx, ty) = ((t % 20) as f64 * 0.9, (t / 20) as f64 * 1.4);
-                let (m, var) = local.predict(&v, true, tx, ty, &mut s);
+                let (m, var) = local.predict(&v, true, (tx, ty), None, &mut s);
                 let p = global.predict(tx, ty).unwrap();
                 assert!(
                     (m - p.mean).abs() <= 1e-9,
