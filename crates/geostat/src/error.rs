@@ -127,6 +127,10 @@ pub enum GeostatError {
         /// What was expected.
         expected: &'static str,
     },
+    /// Drift terms of a universal kriging model that do not fit its
+    /// samples or targets, or are linearly dependent.
+    #[error("drift: {0}")]
+    Drift(String),
     /// A wrong number of parameters for a model.
     #[error("{model} variogram takes {expected} parameters, got {got}")]
     ParamCount {

@@ -469,6 +469,19 @@ pub struct GridPrediction {
     scratch: Scratch,
 }
 
+impl GridPrediction {
+    /// A prediction from its parts (for the crate's other models).
+    pub(crate) fn from_parts(nx: usize, ny: usize, mean: Vec<f64>, variance: Vec<f64>) -> Self {
+        GridPrediction {
+            nx,
+            ny,
+            mean,
+            variance,
+            scratch: Scratch::default(),
+        }
+    }
+}
+
 impl PartialEq for GridPrediction {
     /// Compares the predictions, not the scratch space.
     fn eq(&self, other: &Self) -> bool {

@@ -18,7 +18,10 @@
 //! * [`ConditionalSimulator`]: Gaussian fields on a grid under a variogram,
 //!   unconditional or honouring the samples (see [`simulate`]);
 //! * [`FitStatistics`]: PyKrige's variogram fit statistics Q1, Q2 and cR
-//!   ([`OrdinaryKriging::statistics`], see [`statistics`]).
+//!   ([`OrdinaryKriging::statistics`], see [`statistics`]);
+//! * [`UniversalKriging`]: kriging with external drift terms (covariates,
+//!   a prior mean map) and the regional linear drift, PyKrige's
+//!   `UniversalKriging` (see [`universal`]).
 //!
 //! Every fallible call returns [`GeostatError`]; nothing here panics on user
 //! input.
@@ -60,6 +63,7 @@ mod simd;
 pub mod simulate;
 pub mod statistics;
 mod trf;
+pub mod universal;
 pub mod variogram;
 
 pub use error::{GeostatError, MAX_COORDINATE};
@@ -71,6 +75,7 @@ pub use kriging::{
 };
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;
+pub use universal::{UniversalKriging, UniversalOptions};
 pub use variogram::{ModelKind, Param, Variogram};
 
 /// Checks coordinates (samples' `xs`/`ys` or targets' `x`/`y`): finite and

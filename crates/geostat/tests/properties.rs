@@ -585,3 +585,90 @@ fn local_kriging_rejects_bad_input() {
         "{e:?}"
     );
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    /// Universal kriging without drift terms is ordinary kriging; with a
+    /// drift it is exact at the samples and its variance is not negative
+    /// and not below the ordinary model's (the drift's coefficients are
+    /// estimated too).
+    #[test]
+    fn universal_kriging_extends_ordinary_kriging((xs, ys, zs) in samples(30), v in models()) {
+        use ipp_geostat::{UniversalKriging, UniversalOptions};
+        let grid = Grid::cells(8, 8);
+        let ok = OrdinaryKriging::new(&xs, &ys, &zs, v).unwrap().predict_grid(&grid);
+        let uk = UniversalKriging::new(&xs, &ys, &zs, &[], v, &UniversalOptions::default()).unwrap();
+        let p = uk.predict_grid(&grid, &[]).unwrap();
+        for t in 0..grid.len() {
+            prop_assert!((p.mean[t] - ok.mean[t]).abs() <= 1e-9 * ok.mean[t].abs().max(1.0));
+            prop_assert!((p.variance[t] - ok.variance[t]).abs() <= 1e-8 * ok.variance[t].abs().max(1.0));
+        }
+        let cov: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| (x * 0.2).sin() + 0.05 * y).collect();
+        if let Ok(uk) = UniversalKriging::new(&xs, &ys, &zs, &[&cov], v, &UniversalOptions::default()) {
+            let (m, s) = uk.predict_points(&xs, &ys, &[&cov]).unwrap();
+            for i in 0..xs.len() {
+                prop_assert!((m[i] - zs[i]).abs() <= 1e-8 * zs[i].abs(), "sample {i}");
+                prop_assert!(s[i].abs() <= 1e-8);
+            }
+            let gcov: Vec<f64> = (0..64).map(|t| ((t % 8) as f64 * 0.2).sin() + 0.05 * (t / 8) as f64).collect();
+            let q = uk.predict_grid(&grid, &[&gcov]).unwrap();
+            for t in 0..grid.len() {
+                prop_assert!(q.variance[t] >= ok.variance[t] - 1e-8 * ok.variance[t].abs().max(1.0), "node {t}");
+            }
+        }
+    }
+}
+
+/// Universal kriging's input errors name the drift: wrong counts and
+/// lengths, dependent terms, too few samples.
+#[test]
+fn universal_kriging_rejects_bad_drift() {
+    use ipp_geostat::{UniversalKriging, UniversalOptions};
+    let v = Variogram::Linear {
+        slope: 1.0,
+        nugget: 0.1,
+    };
+    let o = UniversalOptions::default();
+    let (xs, ys, zs) = (
+        [0.0, 1.0, 2.0, 3.0],
+        [0.0, 2.0, 1.0, 3.0],
+        [1.0, 2.0, 3.0, 4.0],
+    );
+    let d = [0.5, 0.1, 0.9, 0.3];
+    let msg = |r: Result<UniversalKriging, GeostatError>| r.unwrap_err().to_string();
+    assert!(msg(UniversalKriging::new(&xs, &ys, &zs, &[&d[..3]], v, &o)).contains("has 3 values"));
+    assert!(
+        msg(UniversalKriging::new(&xs, &ys, &zs, &[&[2.0; 4]], v, &o))
+            .contains("linearly dependent")
+    );
+    let e = msg(UniversalKriging::new(
+        &xs,
+        &ys,
+        &zs,
+        &[&d, &[1.0, f64::NAN, 0.0, 1.0]],
+        v,
+        &o,
+    ));
+    assert!(e.contains("term 1[1]"), "{e}");
+    let e = msg(UniversalKriging::new(
+        &xs[..2],
+        &ys[..2],
+        &zs[..2],
+        &[&d[..2], &[3.0, 1.0]],
+        v,
+        &o,
+    ));
+    assert!(e.contains("at least 3"), "{e}");
+    let uk = UniversalKriging::new(&xs, &ys, &zs, &[&d], v, &o).unwrap();
+    let e = uk
+        .predict_points(&[0.5], &[0.5], &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("0 drift terms given, the model has 1"), "{e}");
+    let e = uk
+        .predict_grid(&Grid::cells(3, 3), &[&[0.0; 8]])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("expected 9"), "{e}");
+}

@@ -372,3 +372,71 @@ fn local_kriging_agrees_with_pykrige_n_closest_points() {
         }
     }
 }
+
+/// Universal kriging (the prior issue, item 1): PyKrige 1.7.3's
+/// `UniversalKriging` with specified drift terms (1 or 2) and the regional
+/// linear drift, every model given, matched to 1e-9 on a grid and at the
+/// samples, with exact and inexact values; fitted to the values as
+/// PyKrige fits (spherical, linear), our fit krigs within 1e-6 (fixtures:
+/// scripts/fixtures/pykrige_universal.py).
+#[test]
+fn universal_kriging_agrees_with_pykrige() {
+    use ipp_geostat::{UniversalKriging, UniversalOptions};
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/pykrige_universal.json");
+    let all: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = all["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 54);
+    let grid = Grid::cells(20, 16);
+    let arrays =
+        |v: &Value| -> Vec<Vec<f64>> { v.as_array().unwrap().iter().map(floats).collect() };
+    for (i, c) in cases.iter().enumerate() {
+        let model = c["model"].as_str().unwrap();
+        let opts = UniversalOptions {
+            regional_linear: c["regional_linear"].as_bool().unwrap(),
+            exact_values: c["exact_values"].as_bool().unwrap(),
+            fit_to_values: true,
+        };
+        let (xs, ys, zs) = (floats(&c["xs"]), floats(&c["ys"]), floats(&c["zs"]));
+        let ds = arrays(&c["drift_samples"]);
+        let dg = arrays(&c["drift_grid"]);
+        let ds: Vec<&[f64]> = ds.iter().map(Vec::as_slice).collect();
+        let dg: Vec<&[f64]> = dg.iter().map(Vec::as_slice).collect();
+        let theirs = variogram_from_list(model, &floats(&c["variogram"]));
+        let fitted = c["fitted"].as_bool().unwrap();
+        let mut models = vec![(
+            1e-9,
+            UniversalKriging::new(&xs, &ys, &zs, &ds, theirs, &opts).unwrap(),
+        )];
+        if fitted {
+            let kind: ModelKind = model.parse().unwrap();
+            models.push((
+                1e-6,
+                UniversalKriging::new(&xs, &ys, &zs, &ds, FitOptions::new(kind), &opts).unwrap(),
+            ));
+        }
+        for (tol, uk) in models {
+            let p = uk.predict_grid(&grid, &dg).unwrap();
+            let (pm, pv) = uk.predict_points(&xs, &ys, &ds).unwrap();
+            for (what, got, want) in [
+                ("grid mean", &p.mean, floats(&c["grid_mean"])),
+                ("grid variance", &p.variance, floats(&c["grid_variance"])),
+                ("point mean", &pm, floats(&c["point_mean"])),
+                ("point variance", &pv, floats(&c["point_variance"])),
+            ] {
+                assert_eq!(got.len(), want.len());
+                let worst = got
+                    .iter()
+                    .zip(&want)
+                    .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst <= tol,
+                    "case {i} ({model}, {} terms, linear {}, fitted {fitted}): {what} off by {worst}",
+                    c["terms"],
+                    c["regional_linear"]
+                );
+            }
+        }
+    }
+}

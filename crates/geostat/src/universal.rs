@@ -1,0 +1,417 @@
+//! Universal kriging with external drift: the mean is not a constant but a
+//! linear combination of known functions ("drift terms") whose
+//! coefficients are unknown, as PyKrige's `UniversalKriging` with
+//! `drift_terms=["specified"]` (values of each term given at the samples
+//! and at the targets: a covariate map, a prior mean map, its principal
+//! components) and `"regional_linear"` (the coordinates `x` and `y`
+//! themselves).
+//!
+//! With `n` samples, `m` drift columns `F` (`n x m`, the specified terms
+//! then `x`, `y`) and the constant, the system is PyKrige's
+//!
+//! ```text
+//! A = [ -Gamma  F  1 ]     b = [ -gamma(|p_i - t|) ]
+//!     [  F^T    0  0 ]         [  f(t)             ]
+//!     [  1^T    0  0 ]         [  1                ]
+//! ```
+//!
+//! (`b_i = 0` within 1e-10 of a sample with exact values), weights
+//! `x = A^-1 b`, mean `sum_i x_i z_i` and variance `-(x . b)`: the variance
+//! includes the estimation variance of the drift's coefficients. `A` is
+//! factored once by faer's Bunch-Kaufman `LBL^T`, never inverted; targets are
+//! solved in blocks (on rayon's pool when large; blocks fixed by the target
+//! count alone, so results do not depend on the threads).
+//!
+//! A fitted variogram is fitted to the residuals of the ordinary
+//! least-squares fit of the values on the drift (the variogram of what the
+//! drift leaves), by default; PyKrige fits it to the values themselves,
+//! which [`UniversalOptions::fit_to_values`] reproduces.
+//!
+//! ```
+//! use ipp_geostat::{UniversalKriging, UniversalOptions, Variogram};
+//! // A field that is mostly a known covariate c(x, y) = x + 2y, plus noise.
+//! let xs = [0.0, 4.0, 9.0, 2.0, 7.0, 5.0];
+//! let ys = [1.0, 6.0, 2.0, 8.0, 4.0, 0.0];
+//! let c: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x + 2.0 * y).collect();
+//! let zs: Vec<f64> = c.iter().enumerate().map(|(i, c)| 3.0 + 0.5 * c + 0.1 * (i as f64).sin()).collect();
+//! let v = Variogram::Exponential { psill: 0.05, range: 4.0, nugget: 0.0 };
+//! let uk = UniversalKriging::new(&xs, &ys, &zs, &[&c], v, &UniversalOptions::default())?;
+//! // Far from every sample, the prediction follows the drift.
+//! let (m, s) = uk.predict_points(&[30.0], &[30.0], &[&[30.0 + 60.0]])?;
+//! assert!((m[0] - (3.0 + 0.5 * 90.0)).abs() < 0.5 && s[0] > 0.0);
+//! # Ok::<(), ipp_geostat::GeostatError>(())
+//! ```
+
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+
+use crate::error::GeostatError;
+use crate::experimental::ExperimentalVariogram;
+use crate::fit::{FitReport, fit_variogram};
+use crate::kriging::{EXACT_EPS, Grid, GridPrediction, VariogramSource, VariogramSpec};
+use crate::validate_samples;
+use crate::variogram::Variogram;
+
+/// Targets per solve block.
+const BLOCK: usize = 256;
+
+/// Options of a [`UniversalKriging`] model.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct UniversalOptions {
+    /// PyKrige's `"regional_linear"` drift: `x` and `y` as two more drift
+    /// terms (after the specified ones). Default `false`.
+    pub regional_linear: bool,
+    /// PyKrige's `exact_values` (default `true`).
+    pub exact_values: bool,
+    /// Fit the variogram to the values, as PyKrige does, instead of to the
+    /// residuals of the drift's least-squares fit (the default, `false`).
+    pub fit_to_values: bool,
+}
+
+impl Default for UniversalOptions {
+    fn default() -> Self {
+        UniversalOptions {
+            regional_linear: false,
+            exact_values: true,
+            fit_to_values: false,
+        }
+    }
+}
+
+/// A universal kriging model with external drift (see the
+/// [module docs](self)).
+#[derive(Clone)]
+pub struct UniversalKriging {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    /// Specified drift terms.
+    terms: usize,
+    options: UniversalOptions,
+    variogram: Variogram,
+    source: VariogramSource,
+    fit: Option<FitReport>,
+    lblt: faer::linalg::solvers::Lblt<f64>,
+}
+
+impl std::fmt::Debug for UniversalKriging {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UniversalKriging")
+            .field("samples", &self.xs.len())
+            .field("specified_terms", &self.terms)
+            .field("options", &self.options)
+            .field("variogram", &self.variogram)
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+/// Checks drift values: `expected` terms, each `len` finite numbers.
+fn check_drift(
+    drift: &[&[f64]],
+    expected: usize,
+    len: usize,
+    what: &'static str,
+) -> Result<(), GeostatError> {
+    if drift.len() != expected {
+        return Err(GeostatError::Drift(format!(
+            "{what}: {} drift terms given, the model has {expected}",
+            drift.len()
+        )));
+    }
+    for (t, d) in drift.iter().enumerate() {
+        if d.len() != len {
+            return Err(GeostatError::Drift(format!(
+                "{what}: drift term {t} has {} values, expected {len}",
+                d.len()
+            )));
+        }
+        if let Some((i, v)) = d.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(GeostatError::Drift(format!(
+                "{what}: drift term {t}[{i}] is {v}, expected a finite number"
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl UniversalKriging {
+    /// Builds the model from samples `(xs[i], ys[i], zs[i])`, the values of
+    /// each specified drift term at the samples (`drift[t][i]`; none for
+    /// only the regional linear drift), a fitted or given variogram and
+    /// `options`, and factors the system.
+    ///
+    /// Errors: as [`OrdinaryKriging::new`](crate::OrdinaryKriging::new);
+    /// drift values of the wrong count, length or not finite; fewer samples
+    /// than drift terms + 1; drift terms linearly dependent at the samples
+    /// (with each other or with the constant); a singular system.
+    pub fn new(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        drift: &[&[f64]],
+        variogram: impl Into<VariogramSpec>,
+        options: &UniversalOptions,
+    ) -> Result<Self, GeostatError> {
+        let n = xs.len();
+        let m = drift.len() + if options.regional_linear { 2 } else { 0 };
+        let spec = variogram.into();
+        let needed = (m + 1).max(match spec {
+            VariogramSpec::Fit(_) => 2,
+            VariogramSpec::Given(_) => 1,
+        });
+        validate_samples(xs, ys, zs, needed, "universal kriging (drift terms + 1)")?;
+        check_drift(drift, drift.len(), n, "samples")?;
+        // The drift columns: the specified terms, then x and y.
+        let column = |c: usize, i: usize| -> f64 {
+            match c.checked_sub(drift.len()) {
+                None => drift[c][i],
+                Some(0) => xs[i],
+                Some(_) => ys[i],
+            }
+        };
+        // [F 1] must have full column rank: Cholesky of its Gram matrix,
+        // columns scaled to unit norm, with a relative threshold.
+        let q = m + 1;
+        let fcol = |c: usize, i: usize| if c < m { column(c, i) } else { 1.0 };
+        let norms: Vec<f64> = (0..q)
+            .map(|c| (0..n).map(|i| fcol(c, i).powi(2)).sum::<f64>().sqrt())
+            .collect();
+        let gram = Mat::<f64>::from_fn(q, q, |a, b| {
+            let s: f64 = (0..n).map(|i| fcol(a, i) * fcol(b, i)).sum();
+            s / (norms[a] * norms[b]).max(f64::MIN_POSITIVE)
+        });
+        let rank_ok = norms.iter().all(|&v| v > 0.0 && v.is_finite())
+            && gram.llt(Side::Lower).is_ok_and(|l| {
+                let l = l.L();
+                (0..q).all(|i| l[(i, i)] > 1e-7)
+            });
+        if !rank_ok {
+            return Err(GeostatError::Drift(format!(
+                "the {m} drift terms and the constant are linearly dependent at the {n} samples (a term constant, or a combination of the others): drop a term"
+            )));
+        }
+        let mut d = Vec::with_capacity(n * (n - 1) / 2);
+        for i in 0..n {
+            for j in i + 1..n {
+                let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+                if dij <= EXACT_EPS {
+                    return Err(GeostatError::DuplicatePoint {
+                        first: i,
+                        second: j,
+                        x: xs[i],
+                        y: ys[i],
+                        distance: dij,
+                    });
+                }
+                d.push(dij);
+            }
+        }
+        let (variogram, source, fit) = match spec {
+            VariogramSpec::Given(v) => {
+                v.validate()?;
+                (v, VariogramSource::Given, None)
+            }
+            VariogramSpec::Fit(opts) => {
+                opts.validate()?;
+                let values = if options.fit_to_values {
+                    zs.to_vec()
+                } else {
+                    // Residuals of the least-squares fit on [F 1] (the
+                    // Gram matrix above, unscaled).
+                    let g = Mat::<f64>::from_fn(q, q, |a, b| {
+                        (0..n).map(|i| fcol(a, i) * fcol(b, i)).sum::<f64>()
+                    });
+                    let rhs = Mat::<f64>::from_fn(q, 1, |a, _| {
+                        (0..n).map(|i| fcol(a, i) * zs[i]).sum::<f64>()
+                    });
+                    let beta = g.partial_piv_lu().solve(rhs);
+                    (0..n)
+                        .map(|i| zs[i] - (0..q).map(|c| beta[(c, 0)] * fcol(c, i)).sum::<f64>())
+                        .collect()
+                };
+                let mut g = Vec::with_capacity(d.len());
+                for i in 0..n {
+                    for j in i + 1..n {
+                        g.push(0.5 * (values[i] - values[j]).powi(2));
+                    }
+                }
+                let ev = ExperimentalVariogram::from_pairs(&d, &g, opts.lags())?;
+                let report = fit_variogram(&ev, &opts)?;
+                (report.variogram, VariogramSource::Fitted, Some(report))
+            }
+        };
+        let size = n + m + 1;
+        let mut gd = vec![0.0; d.len()];
+        variogram.gamma_into(&d, &mut gd);
+        // Lower triangle only: the factorization reads no more.
+        let mut a = Mat::<f64>::zeros(size, size);
+        let mut k = 0;
+        for i in 0..n {
+            for j in i + 1..n {
+                a[(j, i)] = -gd[k];
+                k += 1;
+            }
+            for c in 0..m {
+                a[(n + c, i)] = column(c, i);
+            }
+            a[(n + m, i)] = 1.0;
+        }
+        let scale = a.norm_max();
+        let lblt = a.lblt(Side::Lower);
+        // The same pivot test as the ordinary model's.
+        let tol = size as f64 * f64::EPSILON * scale;
+        let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
+        let mut i = 0;
+        while i < size {
+            let s = if i + 1 < size { sub[i] } else { 0.0 };
+            let bad = if s == 0.0 {
+                let v = diag[i];
+                i += 1;
+                v.is_nan() || v.abs() <= tol
+            } else {
+                let det = diag[i] * diag[i + 1] - s * s;
+                i += 2;
+                det.is_nan() || det.abs() <= tol * tol
+            };
+            if bad {
+                return Err(GeostatError::SingularSystem {
+                    pivot: i - 1,
+                    size,
+                    variogram,
+                    fitted: source == VariogramSource::Fitted,
+                });
+            }
+        }
+        Ok(UniversalKriging {
+            xs: xs.to_vec(),
+            ys: ys.to_vec(),
+            zs: zs.to_vec(),
+            terms: drift.len(),
+            options: options.clone(),
+            variogram,
+            source,
+            fit,
+            lblt,
+        })
+    }
+
+    /// The variogram in use.
+    pub fn variogram(&self) -> &Variogram {
+        &self.variogram
+    }
+
+    /// Whether the variogram was fitted or given.
+    pub fn variogram_source(&self) -> VariogramSource {
+        self.source
+    }
+
+    /// The fit, when the variogram was fitted.
+    pub fn fit_report(&self) -> Option<&FitReport> {
+        self.fit.as_ref()
+    }
+
+    /// Number of specified drift terms (the values each prediction needs).
+    pub fn drift_terms(&self) -> usize {
+        self.terms
+    }
+
+    /// Mean and variance at the targets `(xs[k], ys[k])`, with the value of
+    /// each specified drift term there (`drift[t][k]`).
+    pub fn predict_points(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        drift: &[&[f64]],
+    ) -> Result<(Vec<f64>, Vec<f64>), GeostatError> {
+        let len = xs.len();
+        if ys.len() != len {
+            return Err(GeostatError::LengthMismatch {
+                xs: len,
+                ys: ys.len(),
+                zs: len,
+            });
+        }
+        crate::check_coordinates("x", xs)?;
+        crate::check_coordinates("y", ys)?;
+        check_drift(drift, self.terms, len, "targets")?;
+        Ok(self.solve(len, |t| (xs[t], ys[t]), drift))
+    }
+
+    /// Mean and variance on every node of `grid`, with the value of each
+    /// specified drift term at each node (`drift[t]`, row-major as the
+    /// grid, index `j * nx + i`).
+    pub fn predict_grid(
+        &self,
+        grid: &Grid,
+        drift: &[&[f64]],
+    ) -> Result<GridPrediction, GeostatError> {
+        let len = grid.len();
+        check_drift(drift, self.terms, len, "grid nodes")?;
+        let nx = grid.nx();
+        let (mean, variance) = self.solve(len, |t| (grid.x(t % nx), grid.y(t / nx)), drift);
+        Ok(GridPrediction::from_parts(nx, grid.ny(), mean, variance))
+    }
+
+    /// Solves `len` targets in blocks.
+    fn solve(
+        &self,
+        len: usize,
+        at: impl Fn(usize) -> (f64, f64) + Sync,
+        drift: &[&[f64]],
+    ) -> (Vec<f64>, Vec<f64>) {
+        use rayon::prelude::*;
+        let n = self.xs.len();
+        let m = self.terms + if self.options.regional_linear { 2 } else { 0 };
+        let size = n + m + 1;
+        let (mut mean, mut variance) = (vec![0.0; len], vec![0.0; len]);
+        let block = |start: usize, mc: &mut [f64], vc: &mut [f64]| {
+            let cols = mc.len();
+            let b = Mat::<f64>::from_fn(size, cols, |r, c| {
+                let t = start + c;
+                let (x, y) = at(t);
+                if r < n {
+                    let d = ((x - self.xs[r]).powi(2) + (y - self.ys[r]).powi(2)).sqrt();
+                    if self.options.exact_values && d <= EXACT_EPS {
+                        0.0
+                    } else {
+                        -self.variogram.gamma(d)
+                    }
+                } else if r < n + self.terms {
+                    drift[r - n][t]
+                } else if r == n + self.terms && m > self.terms {
+                    x
+                } else if r == n + self.terms + 1 && m > self.terms {
+                    y
+                } else {
+                    1.0
+                }
+            });
+            let mut x = b.clone();
+            self.lblt.solve_in_place(x.as_mut());
+            for c in 0..cols {
+                mc[c] = (0..n).map(|r| x[(r, c)] * self.zs[r]).sum();
+                vc[c] = -(0..size).map(|r| x[(r, c)] * b[(r, c)]).sum::<f64>();
+            }
+        };
+        let parallel =
+            rayon::current_num_threads() > 1 && len.saturating_mul(size * size) >= 1 << 24;
+        if parallel {
+            mean.par_chunks_mut(BLOCK)
+                .zip(variance.par_chunks_mut(BLOCK))
+                .enumerate()
+                .for_each(|(k, (mc, vc))| block(k * BLOCK, mc, vc));
+        } else {
+            for (k, (mc, vc)) in mean
+                .chunks_mut(BLOCK)
+                .zip(variance.chunks_mut(BLOCK))
+                .enumerate()
+            {
+                block(k * BLOCK, mc, vc);
+            }
+        }
+        (mean, variance)
+    }
+}
