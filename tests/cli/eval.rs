@@ -566,3 +566,88 @@ fn eval_on_the_blocked_split_humidity_and_noisy_sensors() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("sensor_noise = -1"));
 }
+
+/// The prior issue, items 2-3: `prior = { components = P }` krigs with
+/// the split's training fields' mean map and components (recorded in
+/// prior.json: the training ids, never a test field), changes the maps,
+/// is refused where it would evaluate on its own training fields or asks
+/// for more components than the fields span; `ipp compare` pairs the two
+/// evaluations.
+#[test]
+fn eval_with_a_prior_and_compare() {
+    let dir = tmpdir("evalprior");
+    let run = |name: &str, head: &str| {
+        let cfg = small_eval_config(&dir, name, &format!("split = \"blocked\"\n{head}{METHODS}"));
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (r, out)
+    };
+    let (r, plain) = run("plain", "");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (r, prior) = run("prior", "prior = { components = 2 }\n");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    assert_ne!(read(&plain, "summary.csv"), read(&prior, "summary.csv"));
+    assert!(!plain.join("prior.json").exists());
+    let note: serde_json::Value = serde_json::from_str(&read(&prior, "prior.json")).unwrap();
+    assert_eq!(note["components"], 2);
+    let ids: Vec<u64> = note["training_ids"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 120);
+    assert!(
+        ids.iter().all(|&i| i < 120),
+        "the blocked split trains on the first 120"
+    );
+    // Compare: LS-1 with and without the prior, paired over 6 x 2 episodes.
+    let side = |d: &Path| format!("{}:LS-1", d.display());
+    let r = ipp(&["compare", &side(&prior), &side(&plain)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout);
+    let last: serde_json::Value =
+        serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
+    assert_eq!(last["pairs"], 12);
+    assert!(last["rmse_a"].as_f64().unwrap() > 0.0);
+    let r = ipp(&[
+        "compare",
+        &format!("{}:Nope", prior.display()),
+        &side(&plain),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("no episodes of method \"Nope\""));
+    // Refused: evaluating on the fields it learns from; too many components.
+    let cfg = small_eval_config(
+        &dir,
+        "ontrain",
+        &format!("prior = {{ components = 1 }}\n{METHODS}"),
+    );
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("fields = \"test\"", "fields = \"train\"");
+    std::fs::write(&cfg, text).unwrap();
+    let r = ipp(&[
+        "eval",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dir.join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("test fields only"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let (r, _) = run("many", "prior = { components = 500 }\n");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("components"));
+}

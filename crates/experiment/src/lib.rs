@@ -18,6 +18,7 @@
 //! fix, naming the file and the field).
 
 pub mod bench;
+pub mod compare;
 pub mod dataset;
 mod error;
 pub mod eval;

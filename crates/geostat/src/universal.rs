@@ -25,7 +25,11 @@
 //! A fitted variogram is fitted to the residuals of the ordinary
 //! least-squares fit of the values on the drift (the variogram of what the
 //! drift leaves), by default; PyKrige fits it to the values themselves,
-//! which [`UniversalOptions::fit_to_values`] reproduces.
+//! which [`UniversalOptions::fit_to_values`] reproduces. When the drift
+//! explains the values exactly (residuals within 1e-10 of the values'
+//! scale) there is nothing left to krige: the map is the fitted drift with
+//! variance 0 ([`UniversalKriging::is_exact_drift`]), as ordinary kriging
+//! maps equal values to a constant.
 //!
 //! ```
 //! use ipp_geostat::{UniversalKriging, UniversalOptions, Variogram};
@@ -93,7 +97,15 @@ pub struct UniversalKriging {
     variogram: Variogram,
     source: VariogramSource,
     fit: Option<FitReport>,
-    lblt: faer::linalg::solvers::Lblt<f64>,
+    solver: UkSolver,
+}
+
+#[derive(Clone)]
+enum UkSolver {
+    /// The factored system.
+    Lblt(Box<faer::linalg::solvers::Lblt<f64>>),
+    /// The drift's coefficients (drift columns, then the constant).
+    Drift(Vec<f64>),
 }
 
 impl std::fmt::Debug for UniversalKriging {
@@ -209,6 +221,9 @@ impl UniversalKriging {
                 d.push(dij);
             }
         }
+        // The drift's least-squares coefficients when they explain the
+        // values exactly (see `exact`).
+        let mut exact_beta = None;
         let (variogram, source, fit) = match spec {
             VariogramSpec::Given(v) => {
                 v.validate()?;
@@ -228,9 +243,19 @@ impl UniversalKriging {
                         (0..n).map(|i| fcol(a, i) * zs[i]).sum::<f64>()
                     });
                     let beta = g.partial_piv_lu().solve(rhs);
-                    (0..n)
+                    let r: Vec<f64> = (0..n)
                         .map(|i| zs[i] - (0..q).map(|c| beta[(c, 0)] * fcol(c, i)).sum::<f64>())
-                        .collect()
+                        .collect();
+                    // The drift explains the values (to rounding): no
+                    // residual field to krige, as all values equal in
+                    // ordinary kriging; the map is the drift, variance 0.
+                    let big = zs.iter().fold(1.0f64, |m, z| m.max(z.abs()));
+                    if r.iter().all(|v| v.abs() <= 1e-10 * big) {
+                        exact_beta = Some((0..q).map(|c| beta[(c, 0)]).collect::<Vec<f64>>());
+                        vec![0.0; n]
+                    } else {
+                        r
+                    }
                 };
                 let mut g = Vec::with_capacity(d.len());
                 for i in 0..n {
@@ -243,6 +268,19 @@ impl UniversalKriging {
                 (report.variogram, VariogramSource::Fitted, Some(report))
             }
         };
+        if let Some(beta) = exact_beta {
+            return Ok(UniversalKriging {
+                xs: xs.to_vec(),
+                ys: ys.to_vec(),
+                zs: zs.to_vec(),
+                terms: drift.len(),
+                options: options.clone(),
+                variogram,
+                source,
+                fit,
+                solver: UkSolver::Drift(beta),
+            });
+        }
         let size = n + m + 1;
         let mut gd = vec![0.0; d.len()];
         variogram.gamma_into(&d, &mut gd);
@@ -294,8 +332,15 @@ impl UniversalKriging {
             variogram,
             source,
             fit,
-            lblt,
+            solver: UkSolver::Lblt(Box::new(lblt)),
         })
+    }
+
+    /// True when the fitted drift explained the values exactly: the map is
+    /// the drift and its variance 0 (the drift's counterpart of ordinary
+    /// kriging's all-values-equal rule).
+    pub fn is_exact_drift(&self) -> bool {
+        matches!(self.solver, UkSolver::Drift(_))
     }
 
     /// The variogram in use.
@@ -369,6 +414,27 @@ impl UniversalKriging {
         let (mut mean, mut variance) = (vec![0.0; len], vec![0.0; len]);
         let block = |start: usize, mc: &mut [f64], vc: &mut [f64]| {
             let cols = mc.len();
+            let lblt = match &self.solver {
+                UkSolver::Lblt(l) => l,
+                UkSolver::Drift(beta) => {
+                    for c in 0..cols {
+                        let t = start + c;
+                        let (x, y) = at(t);
+                        let mut v = beta[m];
+                        for (k, b) in beta[..m].iter().enumerate() {
+                            let f = match k.checked_sub(self.terms) {
+                                None => drift[k][t],
+                                Some(0) => x,
+                                Some(_) => y,
+                            };
+                            v += b * f;
+                        }
+                        mc[c] = v;
+                        vc[c] = 0.0;
+                    }
+                    return;
+                }
+            };
             let b = Mat::<f64>::from_fn(size, cols, |r, c| {
                 let t = start + c;
                 let (x, y) = at(t);
@@ -390,7 +456,7 @@ impl UniversalKriging {
                 }
             });
             let mut x = b.clone();
-            self.lblt.solve_in_place(x.as_mut());
+            lblt.solve_in_place(x.as_mut());
             for c in 0..cols {
                 mc[c] = (0..n).map(|r| x[(r, c)] * self.zs[r]).sum();
                 vc[c] = -(0..size).map(|r| x[(r, c)] * b[(r, c)]).sum::<f64>();

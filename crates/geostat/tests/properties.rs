@@ -672,3 +672,24 @@ fn universal_kriging_rejects_bad_drift() {
         .to_string();
     assert!(e.contains("expected 9"), "{e}");
 }
+
+/// Values the drift explains exactly: the map is the fitted drift, with
+/// variance 0 (the drift's all-values-equal rule), not a singular system.
+#[test]
+fn universal_kriging_of_values_the_drift_explains() {
+    use ipp_geostat::{UniversalKriging, UniversalOptions};
+    let xs = [0.0, 3.0, 7.0, 2.0, 9.0, 5.0];
+    let ys = [1.0, 4.0, 2.0, 8.0, 6.0, 0.0];
+    let d: Vec<f64> = xs
+        .iter()
+        .zip(&ys)
+        .map(|(x, y)| (x * 0.3_f64).sin() + y)
+        .collect();
+    let zs: Vec<f64> = d.iter().map(|v| 2.0 + 3.0 * v).collect();
+    let o = UniversalOptions::default();
+    let uk = UniversalKriging::new(&xs, &ys, &zs, &[&d], FitOptions::default(), &o).unwrap();
+    assert!(uk.is_exact_drift());
+    let (m, s) = uk.predict_points(&[4.0], &[4.0], &[&[7.5]]).unwrap();
+    assert!((m[0] - (2.0 + 3.0 * 7.5)).abs() < 1e-9, "{}", m[0]);
+    assert_eq!(s[0], 0.0);
+}

@@ -1,6 +1,11 @@
 //! The sampling episode.
 
-use ipp_geostat::{FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging, Variogram};
+use ipp_geostat::{
+    FitOptions, Grid, GridPrediction, ModelKind, OrdinaryKriging, UniversalKriging,
+    UniversalOptions, Variogram,
+};
+
+use crate::prior::SharedPrior;
 
 /// A cell `(x, y)` of the grid.
 pub type Cell = (usize, usize);
@@ -66,6 +71,12 @@ pub struct EpisodeConfig {
     /// caller ([`EpisodeConfig::for_episode`]); unused without noise.
     #[cfg_attr(feature = "serde", serde(skip))]
     pub noise_seed: u64,
+    /// A prior learned from past fields (see [`Prior`](crate::Prior)):
+    /// kriging with its maps as external drift. `None` (the default, the
+    /// paper's setting): ordinary kriging. Set by the caller that owns the
+    /// training fields, never read from a config file.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub prior: Option<SharedPrior>,
 }
 
 #[cfg(feature = "serde")]
@@ -115,6 +126,7 @@ impl Default for EpisodeConfig {
             seeds: vec![(1, 1), (2, 2), (3, 3)],
             sensor_noise: 0.0,
             noise_seed: 0,
+            prior: None,
         }
     }
 }
@@ -173,6 +185,10 @@ pub struct Episode<'a> {
     /// The episode's sensor noise per cell (none without noise), shared by
     /// its clones.
     noise: Option<std::sync::Arc<[f64]>>,
+    /// The prior whose maps are the kriging's drift, shared by clones.
+    prior: Option<SharedPrior>,
+    /// Drift maps used by the last refit (0: ordinary kriging).
+    drift_maps: usize,
 }
 
 /// The samples of an episode so far, in order.
@@ -221,6 +237,14 @@ impl<'a> Episode<'a> {
                 "sensor_noise = {sd}, expected a standard deviation >= 0"
             )));
         }
+        if let Some(p) = &config.prior
+            && (p.mean.len() != nx * ny || p.components.iter().any(|c| c.len() != nx * ny))
+        {
+            return Err(PlanError::Config(format!(
+                "the prior's maps have {} cells, the grid {nx} x {ny}",
+                p.mean.len()
+            )));
+        }
         let noise = (sd > 0.0).then(|| {
             use rand::{RngExt as _, SeedableRng as _};
             let mut rng = rand::rngs::StdRng::seed_from_u64(config.noise_seed);
@@ -244,6 +268,8 @@ impl<'a> Episode<'a> {
             robot: config.seeds[0],
             records: Vec::with_capacity(config.budget),
             noise,
+            prior: config.prior.clone(),
+            drift_maps: 0,
         };
         for &s in &config.seeds {
             ep.sample(s, VisitOrigin::Seed)?;
@@ -289,7 +315,7 @@ impl<'a> Episode<'a> {
             self.pred.mean.resize(self.nx * self.ny, self.zs[0]);
             self.pred.variance.clear();
             self.pred.variance.resize(self.nx * self.ny, 0.0);
-        } else {
+        } else if !self.krige_with_prior() {
             let ok = OrdinaryKriging::new(
                 &self.xs,
                 &self.ys,
@@ -302,6 +328,7 @@ impl<'a> Episode<'a> {
             })?;
             ok.predict_grid_into(&self.grid, &mut self.pred);
             self.variogram = Some(*ok.variogram());
+            self.drift_maps = 0;
         }
         let rmse = (self
             .pred
@@ -320,6 +347,57 @@ impl<'a> Episode<'a> {
             origin,
         });
         Ok(())
+    }
+
+    /// With a prior: universal kriging with its first `n - 2` maps as
+    /// drift (`n` samples), fewer when a fit fails; `false` when no prior
+    /// or no drift map fits (ordinary kriging then).
+    fn krige_with_prior(&mut self) -> bool {
+        let Some(prior) = self.prior.clone() else {
+            return false;
+        };
+        let n = self.zs.len();
+        let cells: Vec<usize> = self
+            .xs
+            .iter()
+            .zip(&self.ys)
+            .map(|(&x, &y)| y as usize * self.nx + x as usize)
+            .collect();
+        let most = prior.len().min(n.saturating_sub(2));
+        for maps in (1..=most).rev() {
+            let grids: Vec<&[f64]> = prior.maps(maps).collect();
+            let at: Vec<Vec<f64>> = grids
+                .iter()
+                .map(|g| cells.iter().map(|&c| g[c]).collect())
+                .collect();
+            let at: Vec<&[f64]> = at.iter().map(Vec::as_slice).collect();
+            let fit = UniversalKriging::new(
+                &self.xs,
+                &self.ys,
+                &self.zs,
+                &at,
+                FitOptions::new(ModelKind::Spherical),
+                &UniversalOptions::default(),
+            );
+            if let Ok(uk) = fit
+                && let Ok(p) = uk.predict_grid(&self.grid, &grids)
+                && p.mean.iter().chain(&p.variance).all(|v| v.is_finite())
+            {
+                self.pred.mean.clear();
+                self.pred.mean.extend_from_slice(&p.mean);
+                self.pred.variance.clear();
+                self.pred.variance.extend_from_slice(&p.variance);
+                self.variogram = Some(*uk.variogram());
+                self.drift_maps = maps;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Drift maps of the prior the last refit used (0: ordinary kriging).
+    pub fn drift_maps(&self) -> usize {
+        self.drift_maps
     }
 
     /// True when the budget is spent.
@@ -429,6 +507,8 @@ impl<'a> Episode<'a> {
             robot: self.robot,
             records: self.records.clone(),
             noise: self.noise.clone(),
+            prior: self.prior.clone(),
+            drift_maps: self.drift_maps,
         })
     }
 

@@ -29,6 +29,7 @@
 
 mod episode;
 mod planners;
+pub mod prior;
 
 #[cfg(feature = "serde")]
 pub use episode::deserialize_cells;
@@ -39,6 +40,7 @@ pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
     argmax_scores, noisy_argmax, noisy_kv,
 };
+pub use prior::{Prior, SharedPrior};
 
 /// A seed for the random stream of (method, field, run), independent of
 /// which other methods run: FNV-1a over the method's name, mixed with the

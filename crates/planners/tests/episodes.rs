@@ -186,3 +186,97 @@ fn sensor_noise_is_seeded_per_episode_and_rmse_stays_against_the_truth() {
     };
     assert!(Episode::new(&truth, 32, 32, &bad).is_err());
 }
+
+/// The prior issue, items 2 and 3: a prior's mean map and principal
+/// components come from the fields given; an episode krigs with them as
+/// drift (the first n - 2 maps), so a field that is a combination of the
+/// maps is mapped far better than by ordinary kriging; without a prior
+/// nothing changes; 1 or 2 samples, or maps of the wrong size, are handled.
+#[test]
+fn a_prior_learned_from_past_fields_drives_the_kriging() {
+    let cells = 1024;
+    let bump = |cx: f64, cy: f64| -> Vec<f64> {
+        (0..cells)
+            .map(|k| {
+                let (x, y) = ((k % 32) as f64, (k / 32) as f64);
+                (-((x - cx).powi(2) + (y - cy).powi(2)) / 60.0).exp()
+            })
+            .collect()
+    };
+    let (b1, b2) = (bump(8.0, 20.0), bump(25.0, 6.0));
+    // Past fields: 20 + a b1 + c b2 for several (a, c).
+    let past: Vec<Vec<f64>> = (0..12)
+        .map(|i| {
+            let (a, c) = ((i as f64 * 0.7).sin() * 2.0, (i as f64 * 1.3).cos() * 1.5);
+            b1.iter()
+                .zip(&b2)
+                .map(|(u, v)| 20.0 + a * u + c * v)
+                .collect()
+        })
+        .collect();
+    let refs: Vec<&[f64]> = past.iter().map(Vec::as_slice).collect();
+    let prior = Prior::from_fields(&refs, 2).unwrap();
+    assert_eq!(prior.components.len(), 2);
+    assert!(prior.explained[0] >= prior.explained[1]);
+    for c in &prior.components {
+        let norm: f64 = c.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-9);
+    }
+    assert!(
+        Prior::from_fields(&refs, 12).is_err(),
+        "more components than fields - 1"
+    );
+    assert!(Prior::from_fields(&[], 0).is_err());
+    // A new field of the same family, far outside the past coefficients,
+    // plus a part the past never showed.
+    let truth: Vec<f64> = b1
+        .iter()
+        .zip(&b2)
+        .enumerate()
+        .map(|(k, (u, v))| 20.0 - 3.0 * u + 2.5 * v + 0.05 * ((k % 32) as f64 / 4.0).sin())
+        .collect();
+    let with = EpisodeConfig {
+        prior: Some(std::sync::Arc::new(prior.clone())),
+        ..EpisodeConfig::default()
+    };
+    let mut rng = StdRng::seed_from_u64(3);
+    let plain = run_episode(
+        &truth,
+        32,
+        32,
+        &EpisodeConfig::default(),
+        &mut GlobalSearch,
+        &mut rng,
+    )
+    .unwrap();
+    let mut rng = StdRng::seed_from_u64(3);
+    let learned = run_episode(&truth, 32, 32, &with, &mut GlobalSearch, &mut rng).unwrap();
+    let (p, l) = (plain.last().unwrap().rmse, learned.last().unwrap().rmse);
+    assert!(l < 0.3 * p, "prior {l} vs ordinary {p}");
+    // Exactly of the family: the drift explains the samples, the map is
+    // the drift (exact to rounding).
+    let exact: Vec<f64> = b1
+        .iter()
+        .zip(&b2)
+        .map(|(u, v)| 20.0 - 3.0 * u + 2.5 * v)
+        .collect();
+    let mut rng = StdRng::seed_from_u64(3);
+    let e = run_episode(&exact, 32, 32, &with, &mut GlobalSearch, &mut rng).unwrap();
+    assert!(e.last().unwrap().rmse < 1e-6, "{}", e.last().unwrap().rmse);
+    // The seeds: 1 and 2 samples krige as before; 3 use the mean map.
+    let ep = Episode::new(&truth, 32, 32, &with).unwrap();
+    assert_eq!(ep.drift_maps(), 1);
+    let mut ep = ep;
+    ep.sample((30, 30), VisitOrigin::Planned).unwrap();
+    assert!((1..=2).contains(&ep.drift_maps()));
+    ep.sample((15, 2), VisitOrigin::Planned).unwrap();
+    // At most n - 2 = 3 maps; fewer where a fit fails (documented).
+    assert!((1..=3).contains(&ep.drift_maps()), "{}", ep.drift_maps());
+    // Maps of another grid are refused.
+    let small = Prior::from_fields(&[&[1.0, 2.0][..], &[2.0, 1.0][..]], 0).unwrap();
+    let bad = EpisodeConfig {
+        prior: Some(std::sync::Arc::new(small)),
+        ..EpisodeConfig::default()
+    };
+    assert!(Episode::new(&truth, 32, 32, &bad).is_err());
+}

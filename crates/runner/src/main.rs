@@ -14,6 +14,8 @@
 //! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`, with
 //!   `--until N`, `--check` and `--plot DIR`: DQN training of a
 //!   planner-selection policy (`ipp_experiment::train`);
+//! * `ipp compare DIR_A:METHOD DIR_B:METHOD`: a paired comparison of two
+//!   evaluations' methods over the same episodes;
 //! * `ipp bench krige|episode|reward-ablation|dqn`: timings and ablations
 //!   (`ipp_experiment::bench`).
 //!
@@ -100,6 +102,15 @@ enum Command {
         /// progress included) and exit.
         #[arg(long, conflicts_with_all = ["config", "resume", "until", "out"])]
         plot: Option<PathBuf>,
+    },
+    /// One method of one evaluation against one of another, paired over
+    /// the same (field, run) episodes: final RMSE and distance, paired
+    /// t-tests.
+    Compare {
+        /// DIR:METHOD (an `ipp eval` results folder and a method in it).
+        a: ipp_experiment::compare::Side,
+        /// DIR:METHOD.
+        b: ipp_experiment::compare::Side,
     },
     /// Benchmarks.
     Bench {
@@ -255,6 +266,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             DatasetCommand::Synth { config, out } => say!("{}", dataset::synth(&config, &out)?),
         },
         Command::Eval { config, out } => eval::run(&config, out.as_deref())?,
+        Command::Compare { a, b } => say_all(&ipp_experiment::compare::run(&a, &b)?),
         Command::Train {
             config,
             resume,

@@ -29,6 +29,12 @@ pub struct EvalConfig {
     /// (field, run) is the same for every method.
     #[serde(default)]
     pub sensor_noise: f64,
+    /// A prior learned from the split's training fields (never its test
+    /// fields): `{ components = P }` krigs every episode with the training
+    /// fields' mean map and first `P` principal components as external
+    /// drift (see `ipp_planners::prior`). Absent (the default): ordinary
+    /// kriging, as in the paper.
+    pub prior: Option<PriorConfig>,
     /// Use only the first `limit` of those fields (all when absent).
     pub limit: Option<usize>,
     /// Runs (seeds) per field.
@@ -61,6 +67,14 @@ pub struct EvalConfig {
     pub headroom: Option<HeadroomConfig>,
     /// The methods.
     pub method: Vec<MethodConfig>,
+}
+
+/// `prior`: how many principal components beside the mean map.
+#[derive(Copy, Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorConfig {
+    /// Principal components (0: the mean map alone as drift).
+    pub components: usize,
 }
 
 fn default_refs() -> Vec<String> {

@@ -56,6 +56,8 @@ pub struct EvalPlan {
     dataset: Dataset,
     ids: Vec<usize>,
     episode: EpisodeConfig,
+    /// `prior.json`: what the prior was learned from (with a prior).
+    prior_note: Option<serde_json::Value>,
     /// In config order; `None` for CF methods until phase 2.
     methods: Vec<Option<Method>>,
     roles: Vec<Role>,
@@ -131,11 +133,12 @@ impl EvalPlan {
                 cfg.sensor_noise
             )));
         }
-        let episode = EpisodeConfig {
+        let mut episode = EpisodeConfig {
             budget: cfg.budget,
             seeds: cfg.seeds.clone(),
             sensor_noise: cfg.sensor_noise,
             noise_seed: 0,
+            prior: None,
         };
         // Budget and seeds before the methods that depend on them (the
         // grid is checked again once the dataset is read).
@@ -152,6 +155,41 @@ impl EvalPlan {
         let origins: Vec<usize> = entries.iter().map(|e| e.origin).collect();
         let (dataset, train, test) =
             crate::load_dataset(&cfg.dataset, cfg.attribute, cfg.split, path)?;
+        let mut prior_note = None;
+        if let Some(p) = cfg.prior {
+            if cfg.fields != FieldSet::Test {
+                return Err(bad(
+                    "prior: it is learned from the training fields, so it evaluates on the test fields only (fields = \"test\")".into(),
+                ));
+            }
+            // The training fields of the split only: the test fields'
+            // maps never enter the drift.
+            let fields: Vec<&[f64]> = train.iter().filter_map(|&k| dataset.field(k)).collect();
+            let prior = ipp_planners::Prior::from_fields(&fields, p.components)
+                .map_err(|e| bad(format!("prior: {e}")))?;
+            if prior.components.len() < p.components {
+                return Err(bad(format!(
+                    "prior: components = {}, but the {} training fields span only {}",
+                    p.components,
+                    fields.len(),
+                    prior.components.len()
+                )));
+            }
+            let bytes: Vec<u8> = prior
+                .maps(prior.len())
+                .flat_map(|m| m.iter().flat_map(|v| v.to_le_bytes()))
+                .collect();
+            prior_note = Some(serde_json::json!({
+                "what": "external drift of every episode's kriging: the mean map and the first principal components of the split's training fields",
+                "components": p.components,
+                "split": cfg.split.map(|k| format!("{k:?}").to_lowercase()).unwrap_or_else(|| "default".into()),
+                "training_fields": fields.len(),
+                "training_ids": train,
+                "explained_variance": prior.explained,
+                "maps_sha256": ipp_fields::dataset::sha256_hex(&bytes),
+            }));
+            episode.prior = Some(std::sync::Arc::new(prior));
+        }
         let mut ids: Vec<usize> = match cfg.fields {
             FieldSet::Test => test,
             FieldSet::Train => train,
@@ -172,6 +210,7 @@ impl EvalPlan {
             dataset,
             ids,
             episode,
+            prior_note,
             methods,
             roles,
             references,
@@ -464,6 +503,12 @@ impl Evaluation<'_> {
     fn write_into(&self, out: &Path) -> Result<()> {
         let report = self.report();
         report.write_tables(out)?;
+        if let Some(note) = &self.plan.prior_note {
+            let bytes = serde_json::to_vec_pretty(note)
+                .map_err(|e| ExperimentError::Input(e.to_string()))?;
+            ipp_atomic::write(&out.join("prior.json"), &bytes)
+                .map_err(|e| ExperimentError::Input(e.to_string()))?;
+        }
         ipp_eval::plots::curves(&report, &out.join("fig3_curves.png"))?;
         ipp_eval::plots::finals(&report, &out.join("fig3_final.png"))?;
         ipp_eval::plots::tradeoff(&report, &out.join("fig4a_tradeoff.png"))?;

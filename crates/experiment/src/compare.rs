@@ -1,0 +1,175 @@
+//! `ipp compare`: one method of one evaluation against one method of
+//! another, paired over the same (field, run) episodes: the comparison of
+//! two settings that no single config holds (kriging with and without a
+//! prior, say).
+
+use std::collections::BTreeMap;
+
+use crate::error::{ExperimentError, Result};
+
+/// A method of an evaluation folder, `DIR:METHOD`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Side {
+    /// The results folder (`ipp eval --out`).
+    pub dir: std::path::PathBuf,
+    /// The method's name in it.
+    pub method: String,
+}
+
+impl std::str::FromStr for Side {
+    type Err = String;
+    /// `DIR:METHOD` (the last `:` splits).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (d, m) = s
+            .rsplit_once(':')
+            .filter(|(d, m)| !d.is_empty() && !m.is_empty())
+            .ok_or_else(|| {
+                format!("expected DIR:METHOD (e.g. results/prior/blocked-p3:LS-2), got {s:?}")
+            })?;
+        Ok(Side {
+            dir: d.into(),
+            method: m.into(),
+        })
+    }
+}
+
+/// The paired comparison.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// Episodes paired.
+    pub pairs: usize,
+    /// Mean final RMSE of each side.
+    pub rmse: [f64; 2],
+    /// Mean final distance of each side.
+    pub distance: [f64; 2],
+    /// Paired two-sided p-values of the final RMSE and distance.
+    pub p_rmse: f64,
+    /// See `p_rmse`.
+    pub p_distance: f64,
+}
+
+/// (last step, its RMSE, its distance) per (field, run).
+type Finals = BTreeMap<(usize, usize), (usize, f64, f64)>;
+
+/// Final (rmse, distance) per (field, run) of `method` in `dir/steps.csv`.
+fn finals(side: &Side) -> Result<Finals> {
+    let path = side.dir.join("steps.csv");
+    let text = ipp_atomic::read_text(&path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| ExperimentError::input(&path, format!("cannot read: {e}")))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            ExperimentError::input(
+                &path,
+                format!("no column `{name}` (not an ipp eval steps.csv)"),
+            )
+        })
+    };
+    let (cm, cf, cr, cs, ce, cd) = (
+        col("method")?,
+        col("field")?,
+        col("run")?,
+        col("step")?,
+        col("rmse")?,
+        col("distance")?,
+    );
+    let mut out = Finals::new();
+    for (i, line) in lines.enumerate() {
+        // Method names may hold commas only in quotes; ipp writes none.
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() || f[cm] != side.method {
+            continue;
+        }
+        let bad = |what: &str| {
+            ExperimentError::input(&path, format!("line {}: `{what}` is not a number", i + 2))
+        };
+        let field: usize = f[cf].parse().map_err(|_| bad("field"))?;
+        let run: usize = f[cr].parse().map_err(|_| bad("run"))?;
+        let step: usize = f[cs].parse().map_err(|_| bad("step"))?;
+        let rmse: f64 = f[ce].parse().map_err(|_| bad("rmse"))?;
+        let dist: f64 = f[cd].parse().map_err(|_| bad("distance"))?;
+        let e = out.entry((field, run)).or_insert((0, f64::NAN, f64::NAN));
+        if step >= e.0 {
+            *e = (step, rmse, dist);
+        }
+    }
+    if out.is_empty() {
+        return Err(ExperimentError::input(
+            &path,
+            format!("no episodes of method {:?}", side.method),
+        ));
+    }
+    Ok(out)
+}
+
+/// Pairs `a` and `b` by (field, run); both must hold the same episodes.
+pub fn compare(a: &Side, b: &Side) -> Result<Comparison> {
+    let (fa, fb) = (finals(a)?, finals(b)?);
+    if fa.keys().ne(fb.keys()) {
+        return Err(ExperimentError::Input(format!(
+            "{}:{} and {}:{} hold different (field, run) episodes ({} and {}): compare evaluations of the same fields and runs",
+            a.dir.display(),
+            a.method,
+            b.dir.display(),
+            b.method,
+            fa.len(),
+            fb.len()
+        )));
+    }
+    let pick = |m: &Finals, k: usize| -> Vec<f64> {
+        m.values().map(|v| if k == 0 { v.1 } else { v.2 }).collect()
+    };
+    let (ra, rb, da, db) = (pick(&fa, 0), pick(&fb, 0), pick(&fa, 1), pick(&fb, 1));
+    use ipp_eval::stats::{TTest, mean, p_value};
+    Ok(Comparison {
+        pairs: ra.len(),
+        rmse: [mean(&ra), mean(&rb)],
+        distance: [mean(&da), mean(&db)],
+        p_rmse: p_value(&ra, &rb, TTest::Paired),
+        p_distance: p_value(&da, &db, TTest::Paired),
+    })
+}
+
+/// `ipp compare A B`'s lines: a sentence and a JSON last line.
+pub fn run(a: &Side, b: &Side) -> Result<Vec<String>> {
+    let c = compare(a, b)?;
+    let name = |s: &Side| format!("{}:{}", s.dir.display(), s.method);
+    // The t distribution's tail underflows to 0 far out.
+    let p = |v: f64| {
+        if v < 1e-16 {
+            "< 1e-16".to_string()
+        } else {
+            format!("{v:.2e}")
+        }
+    };
+    Ok(vec![
+        format!(
+            "{} vs {}, {} paired episodes: final RMSE {:.4} vs {:.4} ({:+.1}%, paired p {}), distance {:.1} vs {:.1} (p {})",
+            name(a),
+            name(b),
+            c.pairs,
+            c.rmse[0],
+            c.rmse[1],
+            100.0 * (c.rmse[0] / c.rmse[1] - 1.0),
+            if c.p_rmse < 1e-16 {
+                p(c.p_rmse)
+            } else {
+                format!("= {}", p(c.p_rmse))
+            },
+            c.distance[0],
+            c.distance[1],
+            if c.p_distance < 1e-16 {
+                p(c.p_distance)
+            } else {
+                format!("= {}", p(c.p_distance))
+            }
+        ),
+        serde_json::json!({
+            "a": name(a), "b": name(b), "pairs": c.pairs,
+            "rmse_a": c.rmse[0], "rmse_b": c.rmse[1], "p_rmse": c.p_rmse,
+            "distance_a": c.distance[0], "distance_b": c.distance[1], "p_distance": c.p_distance,
+        })
+        .to_string(),
+    ])
+}
