@@ -157,6 +157,8 @@ MD
 echo "docs/results.md: RL section appended (${cf15:+CF test: $cf15})"
 
 # The headroom section (oracles, the CF frontier, the belief rollout), then
-# the generalisation section (blocked split, humidity, sensor noise).
+# the generalisation section (blocked split, humidity, sensor noise), then
+# the maps from a prior.
 scripts/reproduce-headroom.sh
 scripts/reproduce-generalisation.sh
+scripts/reproduce-prior.sh
