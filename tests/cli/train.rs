@@ -472,3 +472,45 @@ fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
     let r = ipp(&["train", "--resume", &s(&run)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+/// The non-myopic issue, item 1: a run on the `improvement` reward with the
+/// extra scalar records both in its model card (a network of 2 scalars),
+/// and `ipp eval` runs it with the same observation; the paper's cards
+/// carry neither field; a negative lambda is refused.
+#[test]
+fn train_with_the_improvement_reward_and_the_extra_scalar() {
+    let dir = tmpdir("trainimprove");
+    let cfg = tiny_train_config(
+        &dir,
+        "extra_scalars = true\n[reward]\nkind = \"improvement\"\nlambda = 0.002",
+    );
+    let out = dir.join("run");
+    let _ = std::fs::remove_dir_all(&out);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let r = ipp(&["train", "--config", &s(&cfg), "--out", &s(&out)]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let card: serde_json::Value = serde_json::from_str(&read(&out.join("model.json"))).unwrap();
+    assert_eq!(card["reward"], "improvement");
+    assert_eq!(card["lambda"], 0.002);
+    assert_eq!(card["extra_scalars"], true);
+    assert_eq!(card["net"]["scalars"], 2);
+    let shipped: serde_json::Value =
+        serde_json::from_str(&read(&root().join("models/rl21.json"))).unwrap();
+    assert!(shipped.get("reward").is_none() && shipped.get("extra_scalars").is_none());
+    let ev = dir.join("eval.toml");
+    std::fs::write(
+        &ev,
+        format!(
+            "dataset = \"datasets/intel-lab\"\nlimit = 2\nruns = 1\nseed = 0\nreferences = [\"RL-imp\"]\n\
+             [[method]]\nname = \"RL-imp\"\nkind = \"rl\"\nweights = \"{}\"\n",
+            s(&out.join("model.bpk"))
+        ),
+    )
+    .unwrap();
+    let r = ipp(&["eval", "--config", &s(&ev), "--out", &s(&dir.join("ev"))]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let bad = tiny_train_config(&dir, "[reward]\nkind = \"improvement\"\nlambda = -1");
+    let r = ipp(&["train", "--config", &s(&bad), "--check"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("lambda"));
+}

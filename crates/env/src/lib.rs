@@ -26,6 +26,25 @@
 //!   that would be NaN or infinite, or a non-positive `C - rho`, is an
 //!   error, never a silent value.
 //!
+//! **Other rewards** ([`RewardKind`], `[reward] kind` in a train config;
+//! the paper's configs keep `hallucination`). The paper's reward is myopic:
+//! its optimum is the one-step oracle. `improvement` pays each step what
+//! the map gained, minus the travel at a price:
+//! `r_t = (RMSE_{t-1} - RMSE_t) / RMSE_seeds - lambda * d_t / D`, with
+//! `d_t` the step's travel and `D` the grid's diagonal (`hypot(nx - 1,
+//! ny - 1)` cells), so the undiscounted return is the normalised error
+//! reduction of the whole episode minus `lambda` times the distance
+//! travelled after the seeds in grid diagonals: `lambda` is the RMSE
+//! reduction (as a fraction of the RMSE after the seeds) that one grid
+//! diagonal of travel is worth. `final` pays that same total at the last
+//! step and 0 before. Neither needs the other actions' what-if samples, so
+//! a step costs one refit instead of one per action. `scale` multiplies
+//! every kind; `c`, `beta` and `normalise` are the hallucination reward's.
+//! With [`IppEnvConfig::extra_scalars`] the observation gains the distance
+//! travelled so far (in grid diagonals, over the budget), which `final`
+//! needs to be Markov; off for the paper's configs, whose networks take
+//! one scalar.
+//!
 //! **Choice of C** (`ipp bench reward-ablation`: random LS-3/LS-2/LS-1
 //! actions, 120 train fields x 2 runs, 2880 decisions). The paper's C = 1 on
 //! raw RMSE is undefined on 830 of them (RMSE after the seeds averages 1.7
@@ -49,6 +68,35 @@ use ipp_rl::{Env, EnvError, Observation, Policy, Step};
 use rand::rngs::StdRng as Rng;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 
+/// Which reward (see the crate docs).
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
+pub enum RewardKind {
+    /// The paper's: the sign of a one-step comparison with the other
+    /// actions, weighted by the map's error.
+    #[default]
+    Hallucination,
+    /// The normalised error reduction of each step minus its priced travel.
+    Improvement,
+    /// The same total, paid at the last step.
+    Final,
+}
+
+impl RewardKind {
+    /// The name in configs and model cards.
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardKind::Hallucination => "hallucination",
+            RewardKind::Improvement => "improvement",
+            RewardKind::Final => "final",
+        }
+    }
+}
+
 /// Reward settings. With the `serde` feature they deserialise from a
 /// table in which every field is optional (missing ones take
 /// [`RewardConfig::default`]) and unknown ones are errors.
@@ -69,6 +117,11 @@ pub struct RewardConfig {
     /// not change which policy is optimal, only the size of the Q-values
     /// the network has to fit (with C = 3 a step's reward is about 1e-4).
     pub scale: f64,
+    /// Which reward (default: the paper's hallucination reward).
+    pub kind: RewardKind,
+    /// The price of travel of `improvement` and `final`: the normalised
+    /// RMSE reduction one grid diagonal of travel is worth (default 0).
+    pub lambda: f64,
 }
 
 impl Default for RewardConfig {
@@ -80,13 +133,22 @@ impl Default for RewardConfig {
             beta: 4.0 * std::f64::consts::E,
             normalise: true,
             scale: 1.0,
+            kind: RewardKind::Hallucination,
+            lambda: 0.0,
         }
     }
 }
 
 impl RewardConfig {
-    /// Checks the settings: C, beta and scale finite, beta > 0, scale > 0.
+    /// Checks the settings: C, beta and scale finite, beta > 0, scale > 0,
+    /// lambda finite and >= 0.
     pub fn validate(&self) -> Result<(), EnvError> {
+        if !(self.lambda.is_finite() && self.lambda >= 0.0) {
+            return Err(EnvError::Failed(format!(
+                "reward: lambda = {}, expected a finite price >= 0",
+                self.lambda
+            )));
+        }
         let ok = self.c.is_finite()
             && self.beta.is_finite()
             && self.beta > 0.0
@@ -123,7 +185,7 @@ pub fn check_actions(actions: &[f64]) -> Result<(), EnvError> {
 ///
 /// ```
 /// use ipp_env::{RewardConfig, reward};
-/// let cfg = RewardConfig { c: 1.5, beta: 2.0, normalise: true, scale: 1.0 };
+/// let cfg = RewardConfig { c: 1.5, beta: 2.0, ..RewardConfig::default() };
 /// // Better than the alternative: positive; worse: negative; a tie: positive.
 /// assert!((reward(0.5, 0.5, &[0.6], &cfg).unwrap() - 0.5).abs() < 1e-12);
 /// assert!(reward(0.5, 0.5, &[0.4], &cfg).unwrap() < 0.0);
@@ -164,6 +226,9 @@ pub struct IppEnvConfig {
     pub actions: Vec<f64>,
     /// Reward settings.
     pub reward: RewardConfig,
+    /// Add the distance travelled so far to the observation's scalars
+    /// (see the crate docs); networks then take 2 scalars. Default off.
+    pub extra_scalars: bool,
 }
 
 /// What happened at the last step, for logs and figures.
@@ -204,6 +269,8 @@ pub struct IppEnv<'a> {
     rng: StdRng,
     kv: Vec<f64>,
     last: Option<StepInfo>,
+    /// Distance after the seeds of the running episode.
+    d_seeds: f64,
 }
 
 impl<'a> IppEnv<'a> {
@@ -229,6 +296,7 @@ impl<'a> IppEnv<'a> {
             rng: StdRng::seed_from_u64(0),
             kv: Vec::new(),
             last: None,
+            d_seeds: 0.0,
         })
     }
 
@@ -243,13 +311,24 @@ impl<'a> IppEnv<'a> {
     }
 
     fn observe(&self, ep: &Episode<'_>) -> Observation {
-        observe(ep, self.cfg.episode.budget)
+        observe_with(ep, self.cfg.episode.budget, self.cfg.extra_scalars)
     }
+}
+
+/// The scalars an observation has: 1, or 2 with the extra scalars.
+pub fn scalar_count(extra_scalars: bool) -> usize {
+    1 + usize::from(extra_scalars)
 }
 
 /// The observation of an episode (see the crate docs): standardised mean,
 /// variance over its maximum, one-hot robot, and `t' = samples / budget`.
 pub fn observe(ep: &Episode<'_>, budget: usize) -> Observation {
+    observe_with(ep, budget, false)
+}
+
+/// [`observe`], with `extra` the distance travelled so far as a second
+/// scalar: in grid diagonals, over the budget.
+pub fn observe_with(ep: &Episode<'_>, budget: usize, extra: bool) -> Observation {
     let (nx, ny) = ep.size();
     let cells = nx * ny;
     let mut planes = vec![0.0f32; 3 * cells];
@@ -270,8 +349,22 @@ pub fn observe(ep: &Episode<'_>, budget: usize) -> Observation {
         height: ny,
         width: nx,
         planes,
-        scalars: vec![(ep.samples() as f64 / budget.max(1) as f64) as f32],
+        scalars: {
+            let t = (ep.samples() as f64 / budget.max(1) as f64) as f32;
+            if extra {
+                let d = ep.records().last().map_or(0.0, |r| r.distance);
+                let diag = grid_diagonal(nx, ny);
+                vec![t, (d / diag / budget.max(1) as f64) as f32]
+            } else {
+                vec![t]
+            }
+        },
     }
+}
+
+/// The grid's diagonal in cells, `hypot(nx - 1, ny - 1)` (1 at least).
+pub fn grid_diagonal(nx: usize, ny: usize) -> f64 {
+    ((nx.saturating_sub(1) as f64).hypot(ny.saturating_sub(1) as f64)).max(1.0)
 }
 
 impl Env for IppEnv<'_> {
@@ -285,6 +378,7 @@ impl Env for IppEnv<'_> {
         let ep = Episode::new(self.fields[field], self.nx, self.ny, &self.cfg.episode)
             .map_err(|e| EnvError::Failed(e.to_string()))?;
         let rmse0 = ep.records().last().map_or(1.0, |r| r.rmse);
+        self.d_seeds = ep.records().last().map_or(0.0, |r| r.distance);
         let obs = self.observe(&ep);
         self.state = Some(Running {
             episode: ep,
@@ -310,45 +404,89 @@ impl Env for IppEnv<'_> {
         };
         // One noise field per step, shared by every hypothetical action.
         noisy_kv(&ep, &mut self.rng, &mut self.kv);
-        let mut outcomes: Vec<(ipp_planners::Cell, Option<Episode<'_>>)> = Vec::with_capacity(n);
-        let mut rmse = vec![0.0; n];
-        for (b, planner) in self.planners.iter().enumerate() {
-            let cell = planner
+        let kind = self.cfg.reward.kind;
+        let scale = if self.cfg.reward.normalise || kind != RewardKind::Hallucination {
+            rmse0.max(1e-12)
+        } else {
+            1.0
+        };
+        // The hallucination reward compares the action with every other;
+        // the others need only the action taken.
+        let tried: Vec<usize> = if kind == RewardKind::Hallucination {
+            (0..n).collect()
+        } else {
+            vec![action]
+        };
+        let mut outcomes: Vec<(usize, ipp_planners::Cell, Option<Episode<'_>>)> =
+            Vec::with_capacity(n);
+        let mut rmse = vec![f64::NAN; n];
+        for &b in &tried {
+            let cell = self.planners[b]
                 .choose(&ep, &self.kv)
                 .ok_or_else(|| EnvError::Failed("no unvisited cell left".into()))?;
-            if let Some(prev) = outcomes.iter().position(|(c, _)| *c == cell) {
-                rmse[b] = rmse[prev];
-                outcomes.push((cell, None));
+            if let Some(prev) = outcomes.iter().position(|(_, c, _)| *c == cell) {
+                rmse[b] = rmse[outcomes[prev].0];
+                outcomes.push((b, cell, None));
                 continue;
             }
             let mut next = ep.clone();
             next.sample(cell, VisitOrigin::Planned)
                 .map_err(|e| EnvError::Failed(e.to_string()))?;
             rmse[b] = next.records().last().map_or(f64::NAN, |r| r.rmse);
-            outcomes.push((cell, Some(next)));
+            outcomes.push((b, cell, Some(next)));
         }
-        let scale = if self.cfg.reward.normalise {
-            rmse0.max(1e-12)
-        } else {
-            1.0
-        };
         let rho: Vec<f64> = rmse.iter().map(|r| r / scale).collect();
-        let others: Vec<f64> = (0..n).filter(|&b| b != action).map(|b| rho[b]).collect();
+        let others: Vec<f64> = (0..n)
+            .filter(|&b| b != action && !rho[b].is_nan())
+            .map(|b| rho[b])
+            .collect();
         // The taken action's episode: its own copy, or the copy of the first
         // action that chose the same cell.
-        let cell = outcomes[action].0;
+        let mine = outcomes
+            .iter()
+            .position(|(b, _, _)| *b == action)
+            .ok_or_else(|| EnvError::Failed("internal: the action was not tried".into()))?;
+        let cell = outcomes[mine].1;
         let owner = outcomes
             .iter()
-            .position(|(c, e)| *c == cell && e.is_some())
-            .unwrap_or(action);
+            .position(|(_, c, e)| *c == cell && e.is_some())
+            .unwrap_or(mine);
         let next = outcomes
             .swap_remove(owner)
-            .1
+            .2
             .ok_or_else(|| EnvError::Failed("internal: missing episode copy".into()))?;
-        let t_frac = next.samples() as f64 / self.cfg.episode.budget as f64;
-        let r = reward(t_frac, rho[action], &others, &self.cfg.reward).map_err(|e| {
-            EnvError::Failed(format!("field {field}, sample {}: {e}", next.samples()))
-        })?;
+        let at = |e: &Episode<'_>| {
+            e.records()
+                .last()
+                .map_or((f64::NAN, 0.0), |r| (r.rmse, r.distance))
+        };
+        let ((rmse_before, d_before), (rmse_after, d_after)) = (at(&ep), at(&next));
+        let diag = grid_diagonal(self.nx, self.ny);
+        let lambda = self.cfg.reward.lambda;
+        let r = match kind {
+            RewardKind::Hallucination => {
+                let t_frac = next.samples() as f64 / self.cfg.episode.budget as f64;
+                reward(t_frac, rho[action], &others, &self.cfg.reward).map_err(|e| {
+                    EnvError::Failed(format!("field {field}, sample {}: {e}", next.samples()))
+                })?
+            }
+            RewardKind::Improvement => {
+                self.cfg.reward.scale
+                    * ((rmse_before - rmse_after) / scale - lambda * (d_after - d_before) / diag)
+            }
+            RewardKind::Final if next.done() => {
+                self.cfg.reward.scale
+                    * ((rmse0 - rmse_after) / scale - lambda * (d_after - self.d_seeds) / diag)
+            }
+            RewardKind::Final => 0.0,
+        };
+        if !r.is_finite() {
+            return Err(EnvError::Failed(format!(
+                "field {field}, sample {}: the {} reward is {r}",
+                next.samples(),
+                kind.name()
+            )));
+        }
         let delta = others.iter().copied().fold(f64::INFINITY, f64::min) - rho[action];
         self.last = Some(StepInfo {
             rmse,
@@ -356,7 +494,7 @@ impl Env for IppEnv<'_> {
             delta: if delta.is_finite() { delta } else { 0.0 },
             field,
             action,
-            distance: next.records().last().map_or(0.0, |r| r.distance),
+            distance: d_after,
         });
         let obs = self.observe(&next);
         let terminated = next.done();
@@ -385,6 +523,8 @@ impl Env for IppEnv<'_> {
 pub struct Selector {
     planners: Vec<LocalSearch>,
     budget: usize,
+    /// The observation's extra scalars (as the policy was trained).
+    extra_scalars: bool,
     chooser: Chooser,
     chosen: Vec<usize>,
 }
@@ -426,7 +566,15 @@ impl Selector {
             budget,
             chooser: Chooser::Policy { policy, epsilon },
             chosen: Vec::new(),
+            extra_scalars: false,
         })
+    }
+
+    /// This selector observing with the extra scalars (for a policy trained
+    /// with [`IppEnvConfig::extra_scalars`]).
+    pub fn with_extra_scalars(mut self, extra: bool) -> Self {
+        self.extra_scalars = extra;
+        self
     }
 
     /// A context-free selector (the paper's CF baseline): at every sample,
@@ -468,6 +616,7 @@ impl Selector {
             budget,
             chooser: Chooser::Frequencies(cumulative),
             chosen: Vec::new(),
+            extra_scalars: false,
         })
     }
 
@@ -499,7 +648,7 @@ impl Planner for Selector {
                 rng.random_range(0..self.planners.len())
             }
             Chooser::Policy { policy, .. } => {
-                let obs = observe(episode, self.budget);
+                let obs = observe_with(episode, self.budget, self.extra_scalars);
                 policy
                     .action(&obs)
                     .map_err(|e| PlanError::Config(format!("policy: {e}")))?

@@ -28,6 +28,7 @@ fn env(fields: &[Vec<f64>], actions: Vec<f64>) -> IppEnv<'_> {
             episode: EpisodeConfig::default(),
             actions,
             reward: RewardConfig::default(),
+            extra_scalars: false,
         },
     )
     .unwrap()
@@ -39,7 +40,7 @@ fn reward_follows_the_formula() {
         c: 1.5,
         beta: 4.0 * std::f64::consts::E,
         normalise: true,
-        scale: 1.0,
+        ..RewardConfig::default()
     };
     let r = reward(0.6, 0.8, &[0.9, 1.0], &cfg).unwrap();
     assert!((r - 0.6 / 0.7f64.powf(cfg.beta)).abs() < 1e-12 * r.abs());
@@ -187,4 +188,72 @@ fn context_free_selector_draws_with_the_frequencies() {
     // 480 draws: the share of action 0 within 4.5 sd (sd = 0.022) of 0.62.
     let share = counts[0] as f64 / 480.0;
     assert!((share - 0.62).abs() < 0.1, "share {share}");
+}
+
+/// The non-myopic issue, item 1: the `improvement` reward pays each step
+/// the normalised RMSE gain minus the priced travel, so an episode's return
+/// is (RMSE_seeds - RMSE_T) / RMSE_seeds - lambda x travel / diagonal;
+/// `final` pays that same total at the last step (0 before) on the same
+/// trajectory; neither samples the other actions. The extra scalar is the
+/// distance so far in grid diagonals over the budget.
+#[test]
+fn improvement_and_final_rewards_pay_the_episode_total() {
+    use ipp_env::{RewardKind, grid_diagonal};
+    let f = fields();
+    let run = |kind, extra| {
+        let mut e = IppEnv::new(
+            f.iter().map(|v| v.as_slice()).collect(),
+            32,
+            32,
+            IppEnvConfig {
+                episode: EpisodeConfig::default(),
+                actions: vec![2.0, 1.0],
+                reward: RewardConfig {
+                    kind,
+                    lambda: 0.01,
+                    scale: 2.0,
+                    ..RewardConfig::default()
+                },
+                extra_scalars: extra,
+            },
+        )
+        .unwrap();
+        let obs = e.reset(5).unwrap();
+        assert_eq!(obs.scalars.len(), if extra { 2 } else { 1 });
+        let start = *e.episode().unwrap().records().last().unwrap();
+        let (mut rewards, mut path) = (Vec::new(), Vec::new());
+        loop {
+            let s = e.step(rewards.len() % 2).unwrap();
+            rewards.push(s.reward);
+            let info = e.last_step().unwrap().clone();
+            assert!(
+                info.rmse[1 - info.action].is_nan(),
+                "the other action is not sampled"
+            );
+            path.push((info.rmse[info.action], info.distance));
+            if extra {
+                let want = info.distance / grid_diagonal(32, 32) / 15.0;
+                assert!((f64::from(s.observation.scalars[1]) - want).abs() < 1e-6);
+            }
+            if s.terminated {
+                return (rewards, path, start);
+            }
+        }
+    };
+    let (imp, path, start) = run(RewardKind::Improvement, false);
+    let (fin, fin_path, _) = run(RewardKind::Final, true);
+    assert_eq!(path, fin_path, "the reward does not change the trajectory");
+    let (rmse_t, d_t) = *path.last().unwrap();
+    let total = 2.0
+        * ((start.rmse - rmse_t) / start.rmse
+            - 0.01 * (d_t - start.distance) / grid_diagonal(32, 32));
+    let sum: f64 = imp.iter().sum();
+    assert!((sum - total).abs() < 1e-9, "{sum} vs {total}");
+    assert!(fin[..fin.len() - 1].iter().all(|&r| r == 0.0));
+    assert!((fin[fin.len() - 1] - total).abs() < 1e-9);
+    let bad = RewardConfig {
+        lambda: -1.0,
+        ..RewardConfig::default()
+    };
+    assert!(bad.validate().is_err());
 }

@@ -220,8 +220,9 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
             c: 1e9,
             beta: 1.0,
             normalise,
-            scale: 1.0,
+            ..RewardConfig::default()
         },
+        extra_scalars: false,
     };
     let mut rows = Vec::new();
     for normalise in [true, false] {
@@ -313,6 +314,7 @@ pub fn dqn(
             episode: ipp_planners::EpisodeConfig::default(),
             actions: vec![2.0, 1.0],
             reward: RewardConfig::default(),
+            extra_scalars: false,
         },
     )?;
     let net = ipp_dqn::QNetConfig::paper(3, 2);

@@ -23,6 +23,17 @@ pub struct ModelCard {
     pub timesteps: u64,
     /// Gradient steps taken.
     pub gradient_steps: u64,
+    /// The reward trained on, when not the paper's hallucination reward
+    /// (`"improvement"` or `"final"`; absent: hallucination).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward: Option<String>,
+    /// That reward's travel price `lambda` (with `reward`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    /// Whether the observation has the extra scalar (the distance so far);
+    /// absent: false, the paper's one scalar.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub extra_scalars: bool,
     /// SHA-256 (hex) of the weights file the card describes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights_sha256: Option<String>,
@@ -127,14 +138,16 @@ impl TrainedPolicy {
         let card_path = ModelCard::path_of(weights);
         let card = ModelCard::read(&card_path)?;
         let n = &card.net;
-        if (n.channels, n.scalars, n.actions) != (3, 1, card.actions.len()) {
+        let scalars = ipp_env::scalar_count(card.extra_scalars);
+        if (n.channels, n.scalars, n.actions) != (3, scalars, card.actions.len()) {
             return Err(ExperimentError::input(
                 &card_path,
                 format!(
-                    "net: {} channels, {} scalars and {} actions; a policy of the IPP environment has 3, 1 and one per entry of `actions` ({})",
+                    "net: {} channels, {} scalars and {} actions; a policy of the IPP environment has 3, {scalars} (extra_scalars {}) and one per entry of `actions` ({})",
                     n.channels,
                     n.scalars,
                     n.actions,
+                    card.extra_scalars,
                     card.actions.len()
                 ),
             ));
@@ -152,7 +165,8 @@ impl TrainedPolicy {
         let policy =
             ipp_dqn::GreedyPolicy::load(card.net.clone(), weights, device).map_err(as_input)?;
         let selector = ipp_env::Selector::new(&card.actions, budget, Arc::new(policy), epsilon)
-            .map_err(as_input)?;
+            .map_err(as_input)?
+            .with_extra_scalars(card.extra_scalars);
         Ok(TrainedPolicy { card, selector })
     }
 }

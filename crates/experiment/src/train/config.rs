@@ -48,9 +48,16 @@ pub struct TrainConfig {
     /// (default true; about 12 KB per stored observation).
     #[serde(default = "default_true")]
     pub save_replay: bool,
-    /// The reward (`[reward]`, [`RewardConfig`]'s defaults).
+    /// The reward (`[reward]`, [`RewardConfig`]'s defaults: the paper's
+    /// hallucination reward; `kind = "improvement"` or `"final"` with a
+    /// travel price `lambda`, see `ipp_env`).
     #[serde(default)]
     pub reward: RewardConfig,
+    /// The distance travelled so far as a second observation scalar (see
+    /// `ipp_env::IppEnvConfig::extra_scalars`; default false, the paper's
+    /// one scalar). Recorded in the model card.
+    #[serde(default)]
+    pub extra_scalars: bool,
     /// The network's widths (`[network]`, the paper's by default).
     #[serde(default)]
     pub network: NetWidths,
@@ -117,7 +124,10 @@ impl TrainConfig {
             .check(32, 32)
             .map_err(|e| bad(format!("network.{}", trim(&e))))?;
         self.reward.validate().map_err(|e| bad(e.to_string()))?;
-        if self.reward.normalise && self.reward.c <= 1.0 {
+        if self.reward.kind == ipp_env::RewardKind::Hallucination
+            && self.reward.normalise
+            && self.reward.c <= 1.0
+        {
             // RMSE / RMSE after the seeds is 1 at the first decision.
             return Err(bad(format!(
                 "reward.c = {}: with normalise, C must exceed 1 (the normalised RMSE after the seeds), or the reward is undefined",
@@ -129,7 +139,14 @@ impl TrainConfig {
             .clone()
             .check()
             .map_err(|e| bad(format!("[dqn] {}", trim(&e))))?;
-        let net = QNetConfig::with_widths(3, 32, 32, 1, self.actions.len(), &self.network);
+        let net = QNetConfig::with_widths(
+            3,
+            32,
+            32,
+            ipp_env::scalar_count(self.extra_scalars),
+            self.actions.len(),
+            &self.network,
+        );
         Ok(TrainPlan {
             config: self,
             path: path.to_path_buf(),

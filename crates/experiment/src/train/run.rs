@@ -212,6 +212,11 @@ impl Session {
             budget: self.plan.config.budget,
             timesteps: self.agent.timesteps(),
             gradient_steps: self.agent.gradient_steps(),
+            reward: (self.plan.config.reward.kind != ipp_env::RewardKind::Hallucination)
+                .then(|| self.plan.config.reward.kind.name().to_string()),
+            lambda: (self.plan.config.reward.kind != ipp_env::RewardKind::Hallucination)
+                .then_some(self.plan.config.reward.lambda),
+            extra_scalars: self.plan.config.extra_scalars,
             weights_sha256: None,
             card_sha256: None,
         }
@@ -512,6 +517,7 @@ impl<'a> Loop<'a> {
             episode: cfg.episode(),
             actions: cfg.actions.clone(),
             reward: cfg.reward,
+            extra_scalars: cfg.extra_scalars,
         };
         let fields = train_ids
             .iter()
