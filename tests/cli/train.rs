@@ -368,6 +368,7 @@ fn toml_configs(dir: &str) -> Vec<String> {
 fn every_shipped_train_config_checks() {
     let mut configs = toml_configs("configs/rl");
     configs.extend(toml_configs("configs/rl/ablation"));
+    configs.extend(toml_configs("configs/rl/beyond"));
     assert!(configs.len() >= 3, "{configs:?}");
     for c in &configs {
         let r = ipp(&["train", "--config", c, "--check"]);
