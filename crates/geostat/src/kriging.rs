@@ -426,6 +426,16 @@ impl Grid {
         self.y0 + j as f64 * self.dy
     }
 
+    /// The spacing of the nodes along x.
+    pub fn dx(&self) -> f64 {
+        self.dx
+    }
+
+    /// The spacing of the nodes along y.
+    pub fn dy(&self) -> f64 {
+        self.dy
+    }
+
     /// The grid index `(i, j)` of the node at `(x, y)`, if there is one
     /// (within 1e-9 of a spacing).
     pub fn node_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {

@@ -120,6 +120,14 @@ impl std::fmt::Debug for UniversalKriging {
     }
 }
 
+/// `-gamma` by grid cell offset (`table[dy * nx + dx]`) and each sample's
+/// node.
+struct Offsets<'a> {
+    table: &'a [f64],
+    nodes: &'a [(usize, usize)],
+    nx: usize,
+}
+
 /// Checks drift values: `expected` terms, each `len` finite numbers.
 fn check_drift(
     drift: &[&[f64]],
@@ -382,7 +390,7 @@ impl UniversalKriging {
         crate::check_coordinates("x", xs)?;
         crate::check_coordinates("y", ys)?;
         check_drift(drift, self.terms, len, "targets")?;
-        Ok(self.solve(len, |t| (xs[t], ys[t]), drift))
+        Ok(self.solve(len, |t| (xs[t], ys[t]), drift, None))
     }
 
     /// Mean and variance on every node of `grid`, with the value of each
@@ -396,16 +404,54 @@ impl UniversalKriging {
         let len = grid.len();
         check_drift(drift, self.terms, len, "grid nodes")?;
         let nx = grid.nx();
-        let (mean, variance) = self.solve(len, |t| (grid.x(t % nx), grid.y(t / nx)), drift);
+        // Samples on grid nodes (a field sampled cell by cell): -gamma by
+        // cell offset, one variogram evaluation per offset instead of one
+        // per sample and node.
+        let nodes: Option<Vec<(usize, usize)>> = self
+            .xs
+            .iter()
+            .zip(&self.ys)
+            .map(|(&x, &y)| grid.node_of(x, y))
+            .collect();
+        let table = nodes.map(|nodes| {
+            let ny = grid.ny();
+            let mut t = Vec::with_capacity(len);
+            for j in 0..ny {
+                let ddy = j as f64 * grid.dy();
+                t.extend((0..nx).map(|i| {
+                    let ddx = i as f64 * grid.dx();
+                    let d = (ddx * ddx + ddy * ddy).sqrt();
+                    if self.options.exact_values && d <= EXACT_EPS {
+                        0.0
+                    } else {
+                        -self.variogram.gamma(d)
+                    }
+                }));
+            }
+            (t, nodes)
+        });
+        let by_offset = table.as_ref().map(|(t, nodes)| Offsets {
+            table: t,
+            nodes,
+            nx,
+        });
+        let (mean, variance) = self.solve(
+            len,
+            |t| (grid.x(t % nx), grid.y(t / nx)),
+            drift,
+            by_offset.as_ref(),
+        );
         Ok(GridPrediction::from_parts(nx, grid.ny(), mean, variance))
     }
 
-    /// Solves `len` targets in blocks.
+    /// Solves `len` targets in blocks (grid nodes by cell offset when
+    /// `offsets` is given).
     fn solve(
         &self,
         len: usize,
         at: impl Fn(usize) -> (f64, f64) + Sync,
         drift: &[&[f64]],
+        offsets: Option<&Offsets<'_>>,
     ) -> (Vec<f64>, Vec<f64>) {
         use rayon::prelude::*;
         let n = self.xs.len();
@@ -435,31 +481,46 @@ impl UniversalKriging {
                     return;
                 }
             };
-            let b = Mat::<f64>::from_fn(size, cols, |r, c| {
+            // The right-hand sides, one column per target.
+            let mut b = Mat::<f64>::zeros(size, cols);
+            let exact = self.options.exact_values;
+            for c in 0..cols {
                 let t = start + c;
                 let (x, y) = at(t);
-                if r < n {
-                    let d = ((x - self.xs[r]).powi(2) + (y - self.ys[r]).powi(2)).sqrt();
-                    if self.options.exact_values && d <= EXACT_EPS {
-                        0.0
-                    } else {
-                        -self.variogram.gamma(d)
+                let col = b.col_as_slice_mut(c);
+                match offsets {
+                    Some(o) => {
+                        let (ti, tj) = (t % o.nx, t / o.nx);
+                        for (v, &(i, j)) in col[..n].iter_mut().zip(o.nodes) {
+                            *v = o.table[tj.abs_diff(j) * o.nx + ti.abs_diff(i)];
+                        }
                     }
-                } else if r < n + self.terms {
-                    drift[r - n][t]
-                } else if r == n + self.terms && m > self.terms {
-                    x
-                } else if r == n + self.terms + 1 && m > self.terms {
-                    y
-                } else {
-                    1.0
+                    None => {
+                        for ((v, &sx), &sy) in col[..n].iter_mut().zip(&self.xs).zip(&self.ys) {
+                            let d = ((x - sx).powi(2) + (y - sy).powi(2)).sqrt();
+                            *v = if exact && d <= EXACT_EPS {
+                                0.0
+                            } else {
+                                -self.variogram.gamma(d)
+                            };
+                        }
+                    }
                 }
-            });
+                for (k, d) in drift.iter().enumerate() {
+                    col[n + k] = d[t];
+                }
+                if m > self.terms {
+                    col[n + self.terms] = x;
+                    col[n + self.terms + 1] = y;
+                }
+                col[size - 1] = 1.0;
+            }
             let mut x = b.clone();
             lblt.solve_in_place(x.as_mut());
             for c in 0..cols {
-                mc[c] = (0..n).map(|r| x[(r, c)] * self.zs[r]).sum();
-                vc[c] = -(0..size).map(|r| x[(r, c)] * b[(r, c)]).sum::<f64>();
+                let (xc, bc) = (x.col_as_slice(c), b.col_as_slice(c));
+                mc[c] = xc[..n].iter().zip(&self.zs).map(|(w, z)| w * z).sum();
+                vc[c] = -xc.iter().zip(bc).map(|(w, v)| w * v).sum::<f64>();
             }
         };
         let parallel =

@@ -611,6 +611,18 @@ proptest! {
                 prop_assert!((m[i] - zs[i]).abs() <= 1e-8 * zs[i].abs(), "sample {i}");
                 prop_assert!(s[i].abs() <= 1e-8);
             }
+            // Samples on the nodes of a 32 x 32 grid (the by-offset path)
+            // agree with the same targets as points.
+            let full = Grid::cells(32, 32);
+            let fcov: Vec<f64> = (0..1024).map(|t| ((t % 32) as f64 * 0.2).sin() + 0.05 * (t / 32) as f64).collect();
+            let g = uk.predict_grid(&full, &[&fcov]).unwrap();
+            let px: Vec<f64> = (0..1024).map(|t| (t % 32) as f64).collect();
+            let py: Vec<f64> = (0..1024).map(|t| (t / 32) as f64).collect();
+            let (pm, pv) = uk.predict_points(&px, &py, &[&fcov]).unwrap();
+            for t in 0..1024 {
+                prop_assert!((g.mean[t] - pm[t]).abs() <= 1e-9 * pm[t].abs().max(1.0), "node {t}");
+                prop_assert!((g.variance[t] - pv[t]).abs() <= 1e-9 * pv[t].abs().max(1.0), "node {t}");
+            }
             let gcov: Vec<f64> = (0..64).map(|t| ((t % 8) as f64 * 0.2).sin() + 0.05 * (t / 8) as f64).collect();
             let q = uk.predict_grid(&grid, &[&gcov]).unwrap();
             for t in 0..grid.len() {
