@@ -10,7 +10,7 @@
 //! checkpoint state, resume and `--until`); the model card and the
 //! loading of a trained policy as a planner ([`policy`]); dataset builds
 //! from configs ([`dataset`]); the `ipp krige` JSON format ([`krige`]);
-//! and the measurements behind `ipp bench` ([`bench`]).
+//! and the measurements behind `ipp bench` ([`bench`](mod@bench)).
 //!
 //! It knows nothing of the command line, progress bars or exit codes:
 //! callers pass a progress callback or observer and get typed results and
