@@ -113,7 +113,11 @@ for s in "${SPLITS[@]}"; do
 done
 cat <<'MD'
 
-Which P is best is read here on the test fields, so picking the best P is
+On the random split the training fields include the test fields'
+neighbours in time (the split's leak, see "Generalisation"), so its prior
+has seen near-copies of the fields it maps; the blocked split's prior has
+seen only earlier snapshots and is the measure of what a robot's past
+gives. Which P is best is read here on the test fields, so picking the best P is
 optimistic; the tables give every P, and the smallest P that meets the
 goal is the one to pick without that bias. The oracles' rows are bounds,
 not planners; the CF frontier and the oracles choose as before, only the
