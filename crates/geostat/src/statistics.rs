@@ -2,7 +2,8 @@
 //! samples it was given, by sequential cross-validation.
 //!
 //! Sample `i` (from the second on) is kriged from samples `0..i` with the
-//! model's variogram; `delta[i]` is its error (value minus prediction),
+//! model's variogram (global kriging of those subsets, for a local model
+//! too, as PyKrige computes them whatever `n_closest_points`); `delta[i]` is its error (value minus prediction),
 //! `sigma[i]` the kriging standard deviation and `epsilon = delta / sigma`
 //! the standardised error. Entries whose kriging variance is below 1e-10
 //! (a sample at or next to an earlier one) are dropped, as PyKrige drops
