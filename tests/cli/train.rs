@@ -475,15 +475,16 @@ fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
 }
 
 /// The non-myopic issue, item 1: a run on the `improvement` reward with the
-/// extra scalar records both in its model card (a network of 2 scalars),
-/// and `ipp eval` runs it with the same observation; the paper's cards
-/// carry neither field; a negative lambda is refused.
+/// extra scalar (and, the prior issue, a prior) records them in its model
+/// card (a network of 2 scalars), and `ipp eval` runs it with the same
+/// observation; the paper's cards carry none of these fields; a negative
+/// lambda is refused.
 #[test]
 fn train_with_the_improvement_reward_and_the_extra_scalar() {
     let dir = tmpdir("trainimprove");
     let cfg = tiny_train_config(
         &dir,
-        "extra_scalars = true\n[reward]\nkind = \"improvement\"\nlambda = 0.002",
+        "extra_scalars = true\nprior = { components = 1 }\n[reward]\nkind = \"improvement\"\nlambda = 0.002",
     );
     let out = dir.join("run");
     let _ = std::fs::remove_dir_all(&out);
@@ -495,9 +496,14 @@ fn train_with_the_improvement_reward_and_the_extra_scalar() {
     assert_eq!(card["lambda"], 0.002);
     assert_eq!(card["extra_scalars"], true);
     assert_eq!(card["net"]["scalars"], 2);
+    assert_eq!(card["prior_components"], 1);
     let shipped: serde_json::Value =
         serde_json::from_str(&read(&root().join("models/rl21.json"))).unwrap();
-    assert!(shipped.get("reward").is_none() && shipped.get("extra_scalars").is_none());
+    assert!(
+        ["reward", "extra_scalars", "prior_components"]
+            .iter()
+            .all(|k| shipped.get(k).is_none())
+    );
     let ev = dir.join("eval.toml");
     std::fs::write(
         &ev,

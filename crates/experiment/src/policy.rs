@@ -34,6 +34,10 @@ pub struct ModelCard {
     /// absent: false, the paper's one scalar.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub extra_scalars: bool,
+    /// The prior's principal components the policy was trained with (its
+    /// episodes kriged with a drift; absent: ordinary kriging).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_components: Option<usize>,
     /// SHA-256 (hex) of the weights file the card describes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights_sha256: Option<String>,

@@ -15,6 +15,6 @@ pub use cf::{CfReport, CfRow};
 pub use config::{
     BeliefRolloutConfig, CfComparisonConfig, CfConfig, CfFrontierConfig, EvalConfig, FieldSet,
     Figure1Config, GsTspConfig, HeadroomConfig, LsConfig, MethodConfig, Named, OracleConfig,
-    RlConfig, SolverName, TestKind,
+    PriorConfig, RlConfig, SolverName, TestKind,
 };
 pub use plan::{EvalPlan, Evaluation, Role};

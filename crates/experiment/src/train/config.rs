@@ -58,6 +58,11 @@ pub struct TrainConfig {
     /// one scalar). Recorded in the model card.
     #[serde(default)]
     pub extra_scalars: bool,
+    /// Train with a prior (`{ components = P }`): every episode krigs with
+    /// the training fields' mean map and first P principal components as
+    /// drift (the validation fields are not among those it learns from).
+    /// Recorded in the model card. Default: ordinary kriging.
+    pub prior: Option<crate::eval::PriorConfig>,
     /// The network's widths (`[network]`, the paper's by default).
     #[serde(default)]
     pub network: NetWidths,

@@ -217,6 +217,7 @@ impl Session {
             lambda: (self.plan.config.reward.kind != ipp_env::RewardKind::Hallucination)
                 .then_some(self.plan.config.reward.lambda),
             extra_scalars: self.plan.config.extra_scalars,
+            prior_components: self.plan.config.prior.map(|p| p.components),
             weights_sha256: None,
             card_sha256: None,
         }
@@ -513,8 +514,26 @@ impl<'a> Loop<'a> {
         val_ids: &[usize],
     ) -> Result<Self> {
         let cfg = &s.plan.config;
+        let mut episode = cfg.episode();
+        if let Some(p) = cfg.prior {
+            let fields: Vec<&[f64]> = train_ids.iter().filter_map(|&k| ds.field(k)).collect();
+            let prior = ipp_planners::Prior::from_fields(&fields, p.components)
+                .map_err(|e| ExperimentError::input(&s.plan.path, format!("prior: {e}")))?;
+            if prior.components.len() < p.components {
+                return Err(ExperimentError::input(
+                    &s.plan.path,
+                    format!(
+                        "prior: components = {}, but the {} training fields span only {}",
+                        p.components,
+                        fields.len(),
+                        prior.components.len()
+                    ),
+                ));
+            }
+            episode.prior = Some(std::sync::Arc::new(prior));
+        }
         let env_cfg = IppEnvConfig {
-            episode: cfg.episode(),
+            episode,
             actions: cfg.actions.clone(),
             reward: cfg.reward,
             extra_scalars: cfg.extra_scalars,
