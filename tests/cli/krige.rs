@@ -304,22 +304,46 @@ fn krige_refuses_too_many_points() {
     assert_eq!(got["mean"].as_array().unwrap().len(), 1200);
 }
 
+/// The case of a generated fixture (`crates/geostat/tests/fixtures/FILE`)
+/// that `pick` selects.
+fn fixture_case(file: &str, pick: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+    let path = root().join("crates/geostat/tests/fixtures").join(file);
+    let all: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    all["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| pick(c))
+        .unwrap()
+        .clone()
+}
+
+/// `ipp krige`'s output `got` has the fixture case's grid mean and variance
+/// to 1e-9 (relative to magnitudes above 1).
+fn assert_grid_matches(got: &serde_json::Value, case: &serde_json::Value) {
+    for (key, want) in [("mean", "grid_mean"), ("variance", "grid_variance")] {
+        let g = got[key].as_array().unwrap();
+        let w = case[want].as_array().unwrap();
+        assert_eq!(g.len(), w.len());
+        for (a, b) in g.iter().zip(w) {
+            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{key}: {a} vs {b}"
+            );
+        }
+    }
+}
+
 /// The kriging issue, items 2 and 6: `ipp krige` with `"neighbors"` gives
 /// PyKrige's `n_closest_points` numbers (a case of
 /// crates/geostat/tests/fixtures/pykrige_local.json); a bad k is refused.
 #[test]
 fn krige_takes_neighbors() {
-    let all: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root().join("crates/geostat/tests/fixtures/pykrige_local.json"))
-            .unwrap(),
-    )
-    .unwrap();
-    let case = all["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["model"] == "gaussian" && c["k"] == 12 && c["n"] == 150)
-        .unwrap();
+    let case = fixture_case("pykrige_local.json", |c| {
+        c["model"] == "gaussian" && c["k"] == 12 && c["n"] == 150
+    });
     let p = &case["variogram"];
     let input = serde_json::json!({
         "xs": case["xs"], "ys": case["ys"], "zs": case["zs"],
@@ -334,18 +358,7 @@ fn krige_takes_neighbors() {
     let r = krige(&inp, &out);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let got: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
-    for (key, want) in [("mean", "grid_mean"), ("variance", "grid_variance")] {
-        let g = got[key].as_array().unwrap();
-        let w = case[want].as_array().unwrap();
-        assert_eq!(g.len(), w.len());
-        for (a, b) in g.iter().zip(w) {
-            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            assert!(
-                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
-                "{key}: {a} vs {b}"
-            );
-        }
-    }
+    assert_grid_matches(&got, &case);
     for bad in ["0", "-3", "2.5", "\"20\""] {
         let text = format!(r#"{{"xs":[1,2,3],"ys":[1,2,4],"zs":[1,2,3],"neighbors":{bad}}}"#);
         std::fs::write(&inp, text).unwrap();
@@ -361,22 +374,12 @@ fn krige_takes_neighbors() {
 /// crates/geostat/tests/fixtures/pykrige_options.json).
 #[test]
 fn krige_takes_anisotropy_exact_values_and_axes() {
-    let all: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(root().join("crates/geostat/tests/fixtures/pykrige_options.json"))
-            .unwrap(),
-    )
-    .unwrap();
-    let case = all["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| {
-            c["model"] == "exponential"
-                && c["scaling"] == 1.8
-                && c["exact_values"] == false
-                && c["fitted"] == false
-        })
-        .unwrap();
+    let case = fixture_case("pykrige_options.json", |c| {
+        c["model"] == "exponential"
+            && c["scaling"] == 1.8
+            && c["exact_values"] == false
+            && c["fitted"] == false
+    });
     let p = &case["variogram"];
     let input = serde_json::json!({
         "xs": case["xs"], "ys": case["ys"], "zs": case["zs"],
@@ -396,18 +399,7 @@ fn krige_takes_anisotropy_exact_values_and_axes() {
         (got["grid"]["nx"].as_u64(), got["grid"]["ny"].as_u64()),
         (Some(24), Some(20))
     );
-    for (key, want) in [("mean", "grid_mean"), ("variance", "grid_variance")] {
-        let g = got[key].as_array().unwrap();
-        let w = case[want].as_array().unwrap();
-        assert_eq!(g.len(), w.len());
-        for (a, b) in g.iter().zip(w) {
-            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            assert!(
-                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
-                "{key}: {a} vs {b}"
-            );
-        }
-    }
+    assert_grid_matches(&got, &case);
     for (name, extra, needle) in [
         ("scaling", r#""anisotropy":{"scaling":-1}"#, "anisotropy"),
         ("angle_key", r#""anisotropy":{"tilt":3}"#, "anisotropy.tilt"),

@@ -788,19 +788,7 @@ impl OrdinaryKriging {
                 Vec::new(),
                 Some(crate::local::Local::new(xs, ys, zs, k).map_err(duplicate)?),
             ),
-            None => {
-                let mut d = Vec::with_capacity(n * (n - 1) / 2);
-                for i in 0..n {
-                    for j in i + 1..n {
-                        let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
-                        if dij <= EXACT_EPS {
-                            return Err(duplicate((i, j)));
-                        }
-                        d.push(dij);
-                    }
-                }
-                (d, None)
-            }
+            None => (pair_distances(xs, ys).map_err(duplicate)?, None),
         };
         let constant = zs.iter().all(|&z| z == zs[0]);
         let (variogram, source, fit) = match spec {
@@ -897,33 +885,7 @@ impl OrdinaryKriging {
         }
         let scale = a.norm_max();
         let lblt = a.lblt(Side::Lower);
-        let diag = lblt.B_diag();
-        let sub = lblt.B_subdiag();
-        let mut binv_diag = vec![0.0; n1];
-        let mut binv_off = vec![0.0; n1];
-        let tol = n1 as f64 * f64::EPSILON * scale;
-        let mut i = 0;
-        while i < n1 {
-            let s = if i + 1 < n1 { sub[i] } else { 0.0 };
-            if s == 0.0 {
-                let di = diag[i];
-                if di.is_nan() || di.abs() <= tol {
-                    return Err(i);
-                }
-                binv_diag[i] = 1.0 / di;
-                i += 1;
-            } else {
-                let (d0, d1) = (diag[i], diag[i + 1]);
-                let det = d0 * d1 - s * s;
-                if det.is_nan() || det.abs() <= tol * tol {
-                    return Err(i);
-                }
-                binv_diag[i] = d1 / det;
-                binv_diag[i + 1] = d0 / det;
-                binv_off[i] = -s / det;
-                i += 2;
-            }
-        }
+        let (binv_diag, binv_off) = invert_b(&lblt, scale)?;
         let (fwd, _) = lblt.P().arrays();
         let mut px = vec![0.0; n1];
         let mut py = vec![0.0; n1];
@@ -1279,6 +1241,61 @@ impl OrdinaryKriging {
             run(0, mean, variance, &mut LocalScratch::new(l.k(), row));
         }
     }
+}
+
+/// Distances of every pair `i < j` (PyKrige's pdist order); `Err((i, j))`
+/// for the first pair within [`EXACT_EPS`] (a duplicate sample).
+pub(crate) fn pair_distances(xs: &[f64], ys: &[f64]) -> Result<Vec<f64>, (usize, usize)> {
+    let n = xs.len();
+    let mut d = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+            if dij <= EXACT_EPS {
+                return Err((i, j));
+            }
+            d.push(dij);
+        }
+    }
+    Ok(d)
+}
+
+/// `B^-1` of an `LBL^T` factorization as its diagonal and first
+/// superdiagonal; `Err(pivot)` where a 1x1 pivot or a 2x2 block's
+/// determinant is at rounding level of the matrix's largest entry `scale`
+/// (the system is singular there).
+pub(crate) fn invert_b(
+    lblt: &faer::linalg::solvers::Lblt<f64>,
+    scale: f64,
+) -> Result<(Vec<f64>, Vec<f64>), usize> {
+    let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
+    let n1 = diag.dim();
+    let mut binv_diag = vec![0.0; n1];
+    let mut binv_off = vec![0.0; n1];
+    let tol = n1 as f64 * f64::EPSILON * scale;
+    let mut i = 0;
+    while i < n1 {
+        let s = if i + 1 < n1 { sub[i] } else { 0.0 };
+        if s == 0.0 {
+            let di = diag[i];
+            if di.is_nan() || di.abs() <= tol {
+                return Err(i);
+            }
+            binv_diag[i] = 1.0 / di;
+            i += 1;
+        } else {
+            let (d0, d1) = (diag[i], diag[i + 1]);
+            let det = d0 * d1 - s * s;
+            if det.is_nan() || det.abs() <= tol * tol {
+                return Err(i);
+            }
+            binv_diag[i] = d1 / det;
+            binv_diag[i + 1] = d0 / det;
+            binv_off[i] = -s / det;
+            i += 2;
+        }
+    }
+    Ok((binv_diag, binv_off))
 }
 
 /// The permuted right-hand side of the target `(tx, ty)` (in the

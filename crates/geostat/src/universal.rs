@@ -196,15 +196,13 @@ impl UniversalKriging {
         // columns scaled to unit norm, with a relative threshold.
         let q = m + 1;
         let fcol = |c: usize, i: usize| if c < m { column(c, i) } else { 1.0 };
-        let norms: Vec<f64> = (0..q)
-            .map(|c| (0..n).map(|i| fcol(c, i).powi(2)).sum::<f64>().sqrt())
-            .collect();
-        let gram = Mat::<f64>::from_fn(q, q, |a, b| {
-            let s: f64 = (0..n).map(|i| fcol(a, i) * fcol(b, i)).sum();
-            s / (norms[a] * norms[b]).max(f64::MIN_POSITIVE)
+        let gram = Mat::<f64>::from_fn(q, q, |a, b| (0..n).map(|i| fcol(a, i) * fcol(b, i)).sum());
+        let norms: Vec<f64> = (0..q).map(|c| gram[(c, c)].sqrt()).collect();
+        let scaled = Mat::<f64>::from_fn(q, q, |a, b| {
+            gram[(a, b)] / (norms[a] * norms[b]).max(f64::MIN_POSITIVE)
         });
         let rank_ok = norms.iter().all(|&v| v > 0.0 && v.is_finite())
-            && gram.llt(Side::Lower).is_ok_and(|l| {
+            && scaled.llt(Side::Lower).is_ok_and(|l| {
                 let l = l.L();
                 (0..q).all(|i| l[(i, i)] > 1e-7)
             });
@@ -213,24 +211,17 @@ impl UniversalKriging {
                 "the {m} drift terms and the constant are linearly dependent at the {n} samples (a term constant, or a combination of the others): drop a term"
             )));
         }
-        let mut d = Vec::with_capacity(n * (n - 1) / 2);
-        for i in 0..n {
-            for j in i + 1..n {
-                let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
-                if dij <= EXACT_EPS {
-                    return Err(GeostatError::DuplicatePoint {
-                        first: i,
-                        second: j,
-                        x: xs[i],
-                        y: ys[i],
-                        distance: dij,
-                    });
-                }
-                d.push(dij);
+        let d = crate::kriging::pair_distances(xs, ys).map_err(|(i, j)| {
+            GeostatError::DuplicatePoint {
+                first: i,
+                second: j,
+                x: xs[i],
+                y: ys[i],
+                distance: (xs[i] - xs[j]).hypot(ys[i] - ys[j]),
             }
-        }
+        })?;
         // The drift's least-squares coefficients when they explain the
-        // values exactly (see `exact`).
+        // values exactly (see `is_exact_drift`).
         let mut exact_beta = None;
         let (variogram, source, fit) = match spec {
             VariogramSpec::Given(v) => {
@@ -242,15 +233,12 @@ impl UniversalKriging {
                 let values = if options.fit_to_values {
                     zs.to_vec()
                 } else {
-                    // Residuals of the least-squares fit on [F 1] (the
-                    // Gram matrix above, unscaled).
-                    let g = Mat::<f64>::from_fn(q, q, |a, b| {
-                        (0..n).map(|i| fcol(a, i) * fcol(b, i)).sum::<f64>()
-                    });
+                    // Residuals of the least-squares fit on [F 1] (its
+                    // Gram matrix above).
                     let rhs = Mat::<f64>::from_fn(q, 1, |a, _| {
                         (0..n).map(|i| fcol(a, i) * zs[i]).sum::<f64>()
                     });
-                    let beta = g.partial_piv_lu().solve(rhs);
+                    let beta = gram.partial_piv_lu().solve(rhs);
                     let r: Vec<f64> = (0..n)
                         .map(|i| zs[i] - (0..q).map(|c| beta[(c, 0)] * fcol(c, i)).sum::<f64>())
                         .collect();
@@ -276,61 +264,39 @@ impl UniversalKriging {
                 (report.variogram, VariogramSource::Fitted, Some(report))
             }
         };
-        if let Some(beta) = exact_beta {
-            return Ok(UniversalKriging {
-                xs: xs.to_vec(),
-                ys: ys.to_vec(),
-                zs: zs.to_vec(),
-                terms: drift.len(),
-                options: options.clone(),
-                variogram,
-                source,
-                fit,
-                solver: UkSolver::Drift(beta),
-            });
-        }
-        let size = n + m + 1;
-        let mut gd = vec![0.0; d.len()];
-        variogram.gamma_into(&d, &mut gd);
-        // Lower triangle only: the factorization reads no more.
-        let mut a = Mat::<f64>::zeros(size, size);
-        let mut k = 0;
-        for i in 0..n {
-            for j in i + 1..n {
-                a[(j, i)] = -gd[k];
-                k += 1;
+        let solver = match exact_beta {
+            Some(beta) => UkSolver::Drift(beta),
+            None => {
+                let size = n + m + 1;
+                let mut gd = vec![0.0; d.len()];
+                variogram.gamma_into(&d, &mut gd);
+                // Lower triangle only: the factorization reads no more.
+                let mut a = Mat::<f64>::zeros(size, size);
+                let mut k = 0;
+                for i in 0..n {
+                    for j in i + 1..n {
+                        a[(j, i)] = -gd[k];
+                        k += 1;
+                    }
+                    for c in 0..m {
+                        a[(n + c, i)] = column(c, i);
+                    }
+                    a[(n + m, i)] = 1.0;
+                }
+                let scale = a.norm_max();
+                let lblt = a.lblt(Side::Lower);
+                // The ordinary model's pivot test.
+                crate::kriging::invert_b(&lblt, scale).map_err(|pivot| {
+                    GeostatError::SingularSystem {
+                        pivot,
+                        size,
+                        variogram,
+                        fitted: source == VariogramSource::Fitted,
+                    }
+                })?;
+                UkSolver::Lblt(Box::new(lblt))
             }
-            for c in 0..m {
-                a[(n + c, i)] = column(c, i);
-            }
-            a[(n + m, i)] = 1.0;
-        }
-        let scale = a.norm_max();
-        let lblt = a.lblt(Side::Lower);
-        // The same pivot test as the ordinary model's.
-        let tol = size as f64 * f64::EPSILON * scale;
-        let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
-        let mut i = 0;
-        while i < size {
-            let s = if i + 1 < size { sub[i] } else { 0.0 };
-            let bad = if s == 0.0 {
-                let v = diag[i];
-                i += 1;
-                v.is_nan() || v.abs() <= tol
-            } else {
-                let det = diag[i] * diag[i + 1] - s * s;
-                i += 2;
-                det.is_nan() || det.abs() <= tol * tol
-            };
-            if bad {
-                return Err(GeostatError::SingularSystem {
-                    pivot: i - 1,
-                    size,
-                    variogram,
-                    fitted: source == VariogramSource::Fitted,
-                });
-            }
-        }
+        };
         Ok(UniversalKriging {
             xs: xs.to_vec(),
             ys: ys.to_vec(),
@@ -340,7 +306,7 @@ impl UniversalKriging {
             variogram,
             source,
             fit,
-            solver: UkSolver::Lblt(Box::new(lblt)),
+            solver,
         })
     }
 

@@ -236,6 +236,35 @@ fn fit_statistics_agree_with_pykrige() {
     }
 }
 
+/// The grid and point predictions of a fixture case `c` (`grid_mean`,
+/// `grid_variance`, `point_mean`, `point_variance`) agree with ours to
+/// `tol`, relative to the value's magnitude (at least 1).
+fn assert_case_close(
+    c: &Value,
+    grid_mean: &[f64],
+    grid_variance: &[f64],
+    point_mean: &[f64],
+    point_variance: &[f64],
+    tol: f64,
+    label: &str,
+) {
+    for (what, got) in [
+        ("grid_mean", grid_mean),
+        ("grid_variance", grid_variance),
+        ("point_mean", point_mean),
+        ("point_variance", point_variance),
+    ] {
+        let want = floats(&c[what]);
+        assert_eq!(got.len(), want.len(), "{label}: {what}");
+        let worst = got
+            .iter()
+            .zip(&want)
+            .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
+            .fold(0.0, f64::max);
+        assert!(worst <= tol, "{label}: {what} off by {worst}");
+    }
+}
+
 fn cases_by_name(name: &str) -> Case {
     cases().into_iter().find(|c| c.name == name).unwrap()
 }
@@ -287,23 +316,8 @@ fn anisotropy_and_inexact_values_agree_with_pykrige() {
         }
         let p = ok.predict_grid(&grid);
         let (pm, pv) = ok.predict_points(&xs, &ys).unwrap();
-        for (what, got, want) in [
-            ("grid mean", &p.mean, floats(&c["grid_mean"])),
-            ("grid variance", &p.variance, floats(&c["grid_variance"])),
-            ("point mean", &pm, floats(&c["point_mean"])),
-            ("point variance", &pv, floats(&c["point_variance"])),
-        ] {
-            assert_eq!(got.len(), want.len());
-            let worst = got
-                .iter()
-                .zip(&want)
-                .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
-                .fold(0.0, f64::max);
-            assert!(
-                worst <= tol,
-                "case {k} ({model}, {scaling}, {angle}, fitted {fitted}): {what} off by {worst}"
-            );
-        }
+        let label = format!("case {k} ({model}, {scaling}, {angle}, fitted {fitted})");
+        assert_case_close(c, &p.mean, &p.variance, &pm, &pv, tol, &label);
     }
 }
 
@@ -352,23 +366,8 @@ fn local_kriging_agrees_with_pykrige_n_closest_points() {
             assert_eq!(ok.neighbors(), Some(k));
             let p = ok.predict_grid(&grid);
             let (pm, pv) = ok.predict_points(&xs, &ys).unwrap();
-            for (what, got, want) in [
-                ("grid mean", &p.mean, floats(&c["grid_mean"])),
-                ("grid variance", &p.variance, floats(&c["grid_variance"])),
-                ("point mean", &pm, floats(&c["point_mean"])),
-                ("point variance", &pv, floats(&c["point_variance"])),
-            ] {
-                assert_eq!(got.len(), want.len());
-                let worst = got
-                    .iter()
-                    .zip(&want)
-                    .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
-                    .fold(0.0, f64::max);
-                assert!(
-                    worst <= tol,
-                    "case {i} ({model}, k {k}, fitted {fitted}): {what} off by {worst}"
-                );
-            }
+            let label = format!("case {i} ({model}, k {k}, fitted {fitted})");
+            assert_case_close(c, &p.mean, &p.variance, &pm, &pv, tol, &label);
         }
     }
 }
@@ -418,25 +417,11 @@ fn universal_kriging_agrees_with_pykrige() {
         for (tol, uk) in models {
             let p = uk.predict_grid(&grid, &dg).unwrap();
             let (pm, pv) = uk.predict_points(&xs, &ys, &ds).unwrap();
-            for (what, got, want) in [
-                ("grid mean", &p.mean, floats(&c["grid_mean"])),
-                ("grid variance", &p.variance, floats(&c["grid_variance"])),
-                ("point mean", &pm, floats(&c["point_mean"])),
-                ("point variance", &pv, floats(&c["point_variance"])),
-            ] {
-                assert_eq!(got.len(), want.len());
-                let worst = got
-                    .iter()
-                    .zip(&want)
-                    .map(|(g, w)| (g - w).abs() / w.abs().max(1.0))
-                    .fold(0.0, f64::max);
-                assert!(
-                    worst <= tol,
-                    "case {i} ({model}, {} terms, linear {}, fitted {fitted}): {what} off by {worst}",
-                    c["terms"],
-                    c["regional_linear"]
-                );
-            }
+            let label = format!(
+                "case {i} ({model}, {} terms, linear {}, fitted {fitted})",
+                c["terms"], c["regional_linear"]
+            );
+            assert_case_close(c, &p.mean, &p.variance, &pm, &pv, tol, &label);
         }
     }
 }

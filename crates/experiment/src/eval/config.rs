@@ -77,6 +77,25 @@ pub struct PriorConfig {
     pub components: usize,
 }
 
+impl PriorConfig {
+    /// The prior of `fields` (a split's training fields) with these
+    /// components; an error message (for the config's `prior` key) when
+    /// the fields cannot give them.
+    pub fn learn(&self, fields: &[&[f64]]) -> std::result::Result<ipp_planners::Prior, String> {
+        let prior = ipp_planners::Prior::from_fields(fields, self.components)
+            .map_err(|e| format!("prior: {e}"))?;
+        if prior.components.len() < self.components {
+            return Err(format!(
+                "prior: components = {}, but the {} training fields span only {}",
+                self.components,
+                fields.len(),
+                prior.components.len()
+            ));
+        }
+        Ok(prior)
+    }
+}
+
 fn default_refs() -> Vec<String> {
     vec!["GS".into()]
 }

@@ -165,16 +165,7 @@ impl EvalPlan {
             // The training fields of the split only: the test fields'
             // maps never enter the drift.
             let fields: Vec<&[f64]> = train.iter().filter_map(|&k| dataset.field(k)).collect();
-            let prior = ipp_planners::Prior::from_fields(&fields, p.components)
-                .map_err(|e| bad(format!("prior: {e}")))?;
-            if prior.components.len() < p.components {
-                return Err(bad(format!(
-                    "prior: components = {}, but the {} training fields span only {}",
-                    p.components,
-                    fields.len(),
-                    prior.components.len()
-                )));
-            }
+            let prior = p.learn(&fields).map_err(bad)?;
             let bytes: Vec<u8> = prior
                 .maps(prior.len())
                 .flat_map(|m| m.iter().flat_map(|v| v.to_le_bytes()))

@@ -517,19 +517,9 @@ impl<'a> Loop<'a> {
         let mut episode = cfg.episode();
         if let Some(p) = cfg.prior {
             let fields: Vec<&[f64]> = train_ids.iter().filter_map(|&k| ds.field(k)).collect();
-            let prior = ipp_planners::Prior::from_fields(&fields, p.components)
-                .map_err(|e| ExperimentError::input(&s.plan.path, format!("prior: {e}")))?;
-            if prior.components.len() < p.components {
-                return Err(ExperimentError::input(
-                    &s.plan.path,
-                    format!(
-                        "prior: components = {}, but the {} training fields span only {}",
-                        p.components,
-                        fields.len(),
-                        prior.components.len()
-                    ),
-                ));
-            }
+            let prior = p
+                .learn(&fields)
+                .map_err(|e| ExperimentError::input(&s.plan.path, e))?;
             episode.prior = Some(std::sync::Arc::new(prior));
         }
         let env_cfg = IppEnvConfig {
