@@ -978,6 +978,27 @@ impl OrdinaryKriging {
         (&self.xs, &self.ys, &self.zs)
     }
 
+    /// The experimental variogram of the samples in `n_lags` bins, on the
+    /// model's distances (anisotropy applied): PyKrige's `lags` and
+    /// `semivariance`, which it reports whether the variogram was fitted
+    /// or given. Errors: `n_lags` 0, fewer than 2 samples.
+    ///
+    /// ```
+    /// use ipp_geostat::{OrdinaryKriging, Variogram};
+    /// let v = Variogram::Linear { slope: 1.0, nugget: 0.0 };
+    /// let ok = OrdinaryKriging::new(&[0.0, 1.0, 3.0], &[0.0, 0.0, 0.0], &[1.0, 2.0, 4.0], v)?;
+    /// let ev = ok.experimental_variogram(2)?;
+    /// assert_eq!(ev.lags.len(), ev.semivariance.len());
+    /// # Ok::<(), ipp_geostat::GeostatError>(())
+    /// ```
+    pub fn experimental_variogram(
+        &self,
+        n_lags: usize,
+    ) -> Result<ExperimentalVariogram, GeostatError> {
+        let (xs, ys) = self.space_samples();
+        ExperimentalVariogram::new(xs, ys, &self.zs, n_lags)
+    }
+
     /// Mean and variance at one target.
     pub fn predict(&self, x: f64, y: f64) -> Result<Prediction, GeostatError> {
         let mut m = [0.0];

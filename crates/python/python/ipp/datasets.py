@@ -1,0 +1,67 @@
+"""Dataset folders (``meta.json`` + ``.npy``, the format ``ipp dataset``
+writes) as numpy arrays."""
+
+from dataclasses import dataclass, field
+from os import PathLike
+from typing import Dict, Optional, Union
+
+import numpy as np
+
+from . import _ipp
+
+__all__ = ["Dataset", "load"]
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A dataset's fields and splits.
+
+    ``temperature`` (and ``humidity`` when the dataset has it) has shape
+    ``(n, ny, nx)``; ``temperature[k, y, x]`` is field ``k`` at cell
+    ``(x, y)``. ``train`` and ``test`` are the default split's field ids
+    (``split`` names it: ``"random"`` or ``"blocked"``); ``splits`` holds
+    both kinds as ``{"random": {"train", "test"}, "blocked": {...}}``.
+    ``sensors`` are the sensors' cell coordinates ``(x, y)``, shape
+    ``(k, 2)`` (empty for synthetic data).
+    """
+
+    temperature: np.ndarray
+    train: np.ndarray
+    test: np.ndarray
+    split: str
+    splits: Dict[str, Dict[str, np.ndarray]]
+    nx: int
+    ny: int
+    sensors: np.ndarray
+    humidity: Optional[np.ndarray] = field(default=None)
+
+    def fields(self, split: str = "train", kind: Optional[str] = None) -> np.ndarray:
+        """The fields of ``split`` (``"train"`` or ``"test"``) of the split
+        ``kind`` (default: the dataset's), shape ``(m, ny, nx)``."""
+        if split not in ("train", "test"):
+            raise ValueError(f"split: {split!r}, expected 'train' or 'test'")
+        kind = self.split if kind is None else kind
+        if kind not in self.splits:
+            raise ValueError(f"kind: {kind!r}, expected 'random' or 'blocked'")
+        return self.temperature[self.splits[kind][split]]
+
+
+def load(path: Union[str, PathLike] = "datasets/intel-lab") -> Dataset:
+    """Reads the dataset folder at ``path``; its checksums are verified.
+
+    >>> ds = load("datasets/intel-lab")      # doctest: +SKIP
+    >>> ds.temperature.shape, len(ds.train)  # doctest: +SKIP
+    ((240, 32, 32), 120)
+    """
+    d = _ipp.load_dataset(str(path))
+    return Dataset(
+        temperature=d["temperature"],
+        humidity=d.get("humidity"),
+        train=d["train"],
+        test=d["test"],
+        split=d["split"],
+        splits={"random": d["random_split"], "blocked": d["blocked_split"]},
+        nx=d["nx"],
+        ny=d["ny"],
+        sensors=d["sensors"],
+    )

@@ -1,0 +1,95 @@
+"""ipp.env.PlannerSelectionEnv: Gymnasium's checker, registration, and
+episodes step for step equal to the Rust environment's (the fixture
+crates/python/tests/fixtures/episodes.json, written by the Rust test
+crates/experiment/tests/python_episodes.rs); ipp.datasets.load."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+from conftest import DATASET, EPISODES
+
+gym = pytest.importorskip("gymnasium")
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import ipp.datasets  # noqa: E402
+import ipp.env  # noqa: E402
+from ipp.env import PlannerSelectionEnv  # noqa: E402
+
+
+def digest(obs):
+    """The Rust test's digest: planes' then scalars' f32 bytes, little-endian."""
+    planes = np.ascontiguousarray(obs["planes"], dtype="<f4").tobytes()
+    scalars = np.ascontiguousarray(obs["scalars"], dtype="<f4").tobytes()
+    return hashlib.sha256(planes + scalars).hexdigest()
+
+
+@pytest.mark.parametrize("reward", ["hallucination", {"kind": "improvement", "lambda": 0.1}, "final"])
+def test_check_env(reward):
+    env = PlannerSelectionEnv(dataset=DATASET, reward=reward, extra_scalars=reward != "hallucination")
+    check_env(env, skip_render_check=True)
+
+
+def test_registered_with_gymnasium():
+    env = gym.make(ipp.env.ENV_ID, dataset=str(DATASET), actions=(3, 2, 1))
+    assert env.action_space.n == 3
+    obs, info = env.reset(seed=1)
+    assert obs["planes"].shape == (3, 32, 32) and obs["scalars"].shape == (1,)
+    assert obs in env.observation_space
+
+
+@pytest.mark.parametrize("case", json.loads(EPISODES.read_text())["episodes"], ids=lambda c: c["name"])
+def test_episode_matches_rust(case):
+    env = PlannerSelectionEnv(dataset=DATASET, split="train", actions=case["actions"],
+                              reward=case["reward"], extra_scalars=case["extra_scalars"])
+    obs, info = env.reset(seed=case["seed"])
+    assert info["episode_seed"] == case["seed"]
+    assert digest(obs) == case["reset_observation"]
+    for want in case["steps"]:
+        obs, reward, terminated, truncated, info = env.step(want["action"])
+        assert reward == want["reward"]
+        assert info["rmse"] == want["rmse"]
+        assert info["distance"] == want["distance"]
+        assert info["field"] == want["field"]
+        assert terminated == want["terminated"] and not truncated
+        assert digest(obs) == want["observation"]
+    with pytest.raises(RuntimeError):
+        env.step(0)
+
+
+def test_seeding_is_reproducible():
+    a, b = PlannerSelectionEnv(dataset=DATASET), PlannerSelectionEnv(dataset=DATASET)
+    for env in (a, b):
+        env.reset(seed=7)
+    seeds = [[env.reset()[1]["episode_seed"] for _ in range(3)] for env in (a, b)]
+    assert seeds[0] == seeds[1] and len(set(seeds[0])) == 3
+
+
+def test_bad_settings_raise_value_error():
+    with pytest.raises(ValueError, match="split"):
+        PlannerSelectionEnv(dataset=DATASET, split="validation")
+    with pytest.raises(ValueError, match="reward"):
+        PlannerSelectionEnv(dataset=DATASET, reward={"kind": "improvement", "lamda": 1.0})
+    with pytest.raises(ValueError, match="lambda"):
+        PlannerSelectionEnv(dataset=DATASET, reward={"kind": "improvement", "lambda": -1.0})
+    with pytest.raises(ValueError, match="actions"):
+        PlannerSelectionEnv(dataset=DATASET, actions=(2, 2))
+    with pytest.raises(ValueError, match="meta.json"):
+        PlannerSelectionEnv(dataset=DATASET / "no-such-folder")
+    env = PlannerSelectionEnv(dataset=DATASET)
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(5)
+
+
+def test_datasets_load():
+    ds = ipp.datasets.load(DATASET)
+    assert ds.temperature.shape == (240, 32, 32) and ds.humidity.shape == (240, 32, 32)
+    assert ds.split == "random" and len(ds.train) == len(ds.test) == 120
+    assert set(ds.train).isdisjoint(ds.test)
+    assert ds.fields("test", kind="blocked").shape == (120, 32, 32)
+    np.testing.assert_array_equal(ds.fields("train"), ds.temperature[ds.train])
+    assert ds.sensors.shape[1] == 2
+    with pytest.raises(ValueError, match="meta.json"):
+        ipp.datasets.load(DATASET / "missing")
