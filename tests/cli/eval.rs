@@ -651,3 +651,81 @@ fn eval_with_a_prior_and_compare() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("components"));
 }
+
+/// Sharded evaluation (the sweeps issue, item 3): three shards, merged,
+/// give every table and figure byte-identical to the unsharded run, a
+/// trained policy and its CF baseline (built from all the policy's
+/// episodes, so in the merge) included; bad merges are refused.
+#[test]
+fn sharded_eval_merges_byte_identically() {
+    let dir = tmpdir("shards");
+    let methods = format!(
+        "{METHODS}[[method]]\nname = \"RL-21\"\nkind = \"rl\"\nweights = \"{}\"\n[[method]]\nname = \"CF-21\"\nkind = \"cf\"\npolicy = \"RL-21\"\n",
+        root().join("models/rl21.bpk").display()
+    );
+    let cfg = small_eval_config(&dir, "sharded", &methods);
+    let cfg = cfg.to_str().unwrap();
+    let whole = dir.join("whole");
+    let r = ipp(&["eval", "--config", cfg, "--out", whole.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let parts: Vec<PathBuf> = (1..=3).map(|k| dir.join(format!("part{k}"))).collect();
+    for (k, part) in parts.iter().enumerate() {
+        let shard = format!("{}/3", k + 1);
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg,
+            "--shard",
+            &shard,
+            "--out",
+            part.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(part.join("shard.json").is_file());
+    }
+    let merged = dir.join("merged");
+    let mut args = vec!["eval", "merge", "--out", merged.to_str().unwrap()];
+    // In any order.
+    args.extend(parts.iter().rev().map(|p| p.to_str().unwrap()));
+    let r = ipp(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mut files: Vec<_> = std::fs::read_dir(&whole)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 10, "{files:?}");
+    for f in &files {
+        let same = std::fs::read(whole.join(f)).unwrap() == std::fs::read(merged.join(f)).unwrap();
+        assert!(
+            same,
+            "{f:?} differs between the whole and the merged evaluation"
+        );
+    }
+    let steps = std::fs::read_to_string(merged.join("steps.csv")).unwrap();
+    assert_eq!(steps.lines().count(), 1 + 6 * 6 * 2 * 15);
+    // A part missing, a part twice, an edited config: refused with exit 2.
+    let bad = |args: &[&str], what: &str| {
+        let r = ipp(args);
+        assert_eq!(
+            r.status.code(),
+            Some(2),
+            "{what}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    let out2 = dir.join("merged2");
+    let (p1, p2) = (parts[0].to_str().unwrap(), parts[1].to_str().unwrap());
+    let o2 = out2.to_str().unwrap();
+    assert!(
+        bad(&["eval", "merge", "--out", o2, p1, p2], "missing").contains("shard 3/3 is missing")
+    );
+    assert!(bad(&["eval", "merge", "--out", o2, p1, p1, p2], "twice").contains("is also"));
+    assert!(bad(&["eval", "--config", cfg, "--shard", "4/3"], "bad K/N").contains("K/N"));
+    std::fs::write(cfg, std::fs::read_to_string(cfg).unwrap() + "\n# edited\n").unwrap();
+    let all: Vec<&str> = parts.iter().map(|p| p.to_str().unwrap()).collect();
+    let mut args = vec!["eval", "merge", "--out", o2];
+    args.extend(all);
+    assert!(bad(&args, "edited").contains("changed since the shards ran"));
+}

@@ -209,8 +209,28 @@ pub fn run_suite(
     episode: &EpisodeConfig,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeResult>, EvalError> {
+    run_jobs(methods, fields, runs, seed, episode, progress, &|_| true)
+}
+
+/// [`run_suite`] restricted to the episodes whose job index `keep` accepts:
+/// job `j` is the `j`-th (method, field, run) in that order. An episode's
+/// result does not depend on which others run (its RNG is its own), so
+/// disjoint subsets run apart (shards) give exactly the whole suite's
+/// episodes.
+pub fn run_jobs(
+    methods: &[Method],
+    fields: Fields<'_>,
+    runs: usize,
+    seed: u64,
+    episode: &EpisodeConfig,
+    progress: &(dyn Fn() + Sync),
+    keep: &(dyn Fn(usize) -> bool + Sync),
+) -> Result<Vec<EpisodeResult>, EvalError> {
     let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
         .flat_map(|m| (0..fields.ids.len()).flat_map(move |f| (0..runs).map(move |r| (m, f, r))))
+        .enumerate()
+        .filter(|(j, _)| keep(*j))
+        .map(|(_, job)| job)
         .collect();
     jobs.par_iter()
         .map(|&(m, f, r)| {

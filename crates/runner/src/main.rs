@@ -10,7 +10,9 @@
 //!   C [--out DIR]`, `ipp dataset show [--dataset DIR] --instance K [--png
 //!   FILE]`: field datasets (`ipp_experiment::dataset`);
 //! * `ipp eval --config C [--out DIR]`: methods x fields x runs, tables and
-//!   figures (`ipp_experiment::eval`);
+//!   figures (`ipp_experiment::eval`); `--shard K/N` runs part K of N of
+//!   the episodes, `ipp eval merge --out DIR DIR_1 ... DIR_N` puts them
+//!   together;
 //! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`, with
 //!   `--until N`, `--check` and `--plot DIR`: DQN training of a
 //!   planner-selection policy (`ipp_experiment::train`);
@@ -53,6 +55,20 @@ struct Cli {
 }
 
 #[derive(Debug, Subcommand)]
+enum EvalCommand {
+    /// Put the shards of one evaluation together: the tables and figures
+    /// `ipp eval --config C` writes, byte-identical.
+    Merge {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The shard folders, every part once.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
 enum Command {
     /// Ordinary Kriging of samples in a JSON file onto a regular grid.
     Krige {
@@ -69,13 +85,23 @@ enum Command {
         what: DatasetCommand,
     },
     /// Evaluate planners: methods x fields x runs, tables and figures.
+    #[command(subcommand_negates_reqs = true, args_conflicts_with_subcommands = true)]
     Eval {
         /// TOML config (e.g. configs/baselines.toml).
-        #[arg(long)]
-        config: PathBuf,
-        /// Output folder (default `results/<config name>/`).
+        #[arg(long, required = true)]
+        config: Option<PathBuf>,
+        /// Output folder (default `results/<config name>/`; with
+        /// `--shard`, the shard's folder, default `results/<config
+        /// name>.shard-K-of-N/`).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Run only part K of N of the episodes (K/N, 1 <= K <= N) and
+        /// write them to the output folder's shard.json; `ipp eval merge`
+        /// puts the N parts together.
+        #[arg(long)]
+        shard: Option<ipp_experiment::eval::Shard>,
+        #[command(subcommand)]
+        merge: Option<EvalCommand>,
     },
     /// Train a planner-selection policy (DQN) from a config, or resume a run.
     Train {
@@ -265,7 +291,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } => say_all(&dataset::show(&dataset, instance, png.as_deref())?),
             DatasetCommand::Synth { config, out } => say!("{}", dataset::synth(&config, &out)?),
         },
-        Command::Eval { config, out } => eval::run(&config, out.as_deref())?,
+        Command::Eval {
+            merge: Some(EvalCommand::Merge { out, shards }),
+            ..
+        } => eval::merge(&shards, &out)?,
+        Command::Eval {
+            config: Some(config),
+            out,
+            shard,
+            merge: None,
+        } => match shard {
+            Some(shard) => eval::run_shard(&config, shard, out.as_deref())?,
+            None => eval::run(&config, out.as_deref())?,
+        },
+        Command::Eval { config: None, .. } => {
+            anyhow::bail!(ipp_experiment::ExperimentError::Input(
+                "ipp eval: --config is required".into()
+            ))
+        }
         Command::Compare { a, b } => say_all(&ipp_experiment::compare::run(&a, &b)?),
         Command::Train {
             config,

@@ -4,12 +4,15 @@
 //!
 //! [`EvalPlan::load`] reads and checks a config (every error before any
 //! episode runs), [`EvalPlan::run`] runs every episode, and
-//! [`Evaluation::write`] writes the tables and figures.
+//! [`Evaluation::write`] writes the tables and figures. [`Shard`]s split
+//! the episodes over machines; [`read_shards`] and [`EvalPlan::merged`] put
+//! them back together, byte-identically.
 
 mod cf;
 mod config;
 pub mod headroom;
 mod plan;
+mod shard;
 
 pub use cf::{CfReport, CfRow};
 pub use config::{
@@ -18,3 +21,4 @@ pub use config::{
     PriorConfig, RlConfig, SolverName, TestKind,
 };
 pub use plan::{EvalPlan, Evaluation, Role};
+pub use shard::{MAX_SHARDS, SHARD_FILE, SHARD_FORMAT, Shard, read_shards};

@@ -299,6 +299,11 @@ impl EvalPlan {
         &self.ids
     }
 
+    /// The config file's path, as given to [`EvalPlan::load`].
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// Each method's role, in config order.
     pub fn roles(&self) -> &[Role] {
         &self.roles
@@ -341,11 +346,48 @@ impl EvalPlan {
     /// baseline from its policy's pooled action frequencies in phase 1 and
     /// runs it.
     pub fn run(&self, progress: &(dyn Fn() + Sync)) -> Result<Evaluation<'_>> {
+        let first = self.run_phase1(progress, &|_| true)?;
+        self.complete(first, progress)
+    }
+
+    /// The methods of phase 1 (every method but the CF baselines), in
+    /// config order.
+    pub(crate) fn phase1(&self) -> Vec<Method> {
+        self.methods.iter().flatten().cloned().collect()
+    }
+
+    /// The episodes of phase 1 (job `j`: the `j`-th (method, field, run)
+    /// of [`EvalPlan::phase1`]'s methods) that `keep` accepts.
+    pub(crate) fn run_phase1(
+        &self,
+        progress: &(dyn Fn() + Sync),
+        keep: &(dyn Fn(usize) -> bool + Sync),
+    ) -> Result<Vec<EpisodeResult>> {
         let truths = self.truths();
         let fields = self.fields(&truths);
         let (cfg, ep) = (&self.cfg, &self.episode);
-        let phase1: Vec<Method> = self.methods.iter().flatten().cloned().collect();
-        let first = ipp_eval::run_suite(&phase1, fields, cfg.runs, cfg.seed, ep, progress)?;
+        Ok(ipp_eval::run_jobs(
+            &self.phase1(),
+            fields,
+            cfg.runs,
+            cfg.seed,
+            ep,
+            progress,
+            keep,
+        )?)
+    }
+
+    /// Phase 2 on phase 1's complete results `first` (in job order): the
+    /// CF baselines built and run, every result in config order.
+    pub(crate) fn complete(
+        &self,
+        first: Vec<EpisodeResult>,
+        progress: &(dyn Fn() + Sync),
+    ) -> Result<Evaluation<'_>> {
+        let truths = self.truths();
+        let fields = self.fields(&truths);
+        let (cfg, ep) = (&self.cfg, &self.episode);
+        let phase1 = self.phase1();
         // Index in phase 1 of each method in config order.
         let mut in_phase1 = Vec::new();
         let mut n1 = 0;
