@@ -8,4 +8,5 @@ mod dataset;
 mod docs;
 mod eval;
 mod krige;
+mod sweep;
 mod train;

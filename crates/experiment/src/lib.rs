@@ -25,6 +25,7 @@ pub mod eval;
 pub mod json;
 pub mod krige;
 pub mod policy;
+pub mod sweep;
 mod toml_config;
 pub mod train;
 

@@ -16,6 +16,9 @@
 //! * `ipp train --config C [--out DIR]`, `ipp train --resume DIR`, with
 //!   `--until N`, `--check` and `--plot DIR`: DQN training of a
 //!   planner-selection policy (`ipp_experiment::train`);
+//! * `ipp sweep --config S [--engine local|slurm] [--jobs N] [--out DIR]`,
+//!   `ipp sweep report DIR`: sweeps of training runs
+//!   (`ipp_experiment::sweep`);
 //! * `ipp compare DIR_A:METHOD DIR_B:METHOD`: a paired comparison of two
 //!   evaluations' methods over the same episodes;
 //! * `ipp bench krige|episode|reward-ablation|dqn`: timings and ablations
@@ -39,6 +42,7 @@ macro_rules! say {
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 mod eval;
+mod sweep;
 mod train;
 
 use std::path::PathBuf;
@@ -142,6 +146,65 @@ enum Command {
     Bench {
         #[command(subcommand)]
         what: BenchCommand,
+    },
+    /// A sweep of training runs: a base train config and a grid of
+    /// overrides, one run per point, on this machine or as a Slurm array;
+    /// again to resume (finished points are skipped).
+    #[command(subcommand_negates_reqs = true, args_conflicts_with_subcommands = true)]
+    Sweep {
+        /// Sweep file (e.g. configs/sweeps/tiny.toml).
+        #[arg(long, required = true)]
+        config: Option<PathBuf>,
+        /// Sweep folder (default: the file's `out`, else runs/sweeps/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Where the runs go: `local` (a pool of --jobs processes) or
+        /// `slurm` (an sbatch array, submitted).
+        #[arg(long, value_enum, default_value_t = Engine::Local)]
+        engine: Engine,
+        /// Concurrent runs of the local engine, each with its share of the
+        /// cores (default 1).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Only prepare the folder and say what would run (slurm: write
+        /// the sbatch script without submitting it).
+        #[arg(long)]
+        dry_run: bool,
+        #[command(subcommand)]
+        what: Option<SweepCommand>,
+    },
+}
+
+/// Where a sweep's runs go.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Engine {
+    /// Child processes on this machine.
+    Local,
+    /// A Slurm job array.
+    Slurm,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepCommand {
+    /// One table over a sweep folder's points: each run's last validation,
+    /// and per setting the mean and standard deviation across seeds
+    /// (report.md, report.csv, report_settings.csv).
+    Report {
+        /// The sweep folder.
+        dir: PathBuf,
+    },
+    /// Train point INDEX of a sweep: start it, resume it, or nothing if it
+    /// finished (what each Slurm array task runs).
+    Point {
+        /// Sweep file.
+        #[arg(long)]
+        config: PathBuf,
+        /// Sweep folder (as for `ipp sweep`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The point, from 0.
+        #[arg(long)]
+        index: usize,
     },
 }
 
@@ -307,6 +370,33 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval { config: None, .. } => {
             anyhow::bail!(ipp_experiment::ExperimentError::Input(
                 "ipp eval: --config is required".into()
+            ))
+        }
+        Command::Sweep {
+            what: Some(SweepCommand::Report { dir }),
+            ..
+        } => say!("{}", ipp_experiment::sweep::report(&dir)?),
+        Command::Sweep {
+            what: Some(SweepCommand::Point { config, out, index }),
+            ..
+        } => sweep::point(&config, out.as_deref(), index)?,
+        Command::Sweep {
+            config: Some(config),
+            out,
+            engine,
+            jobs,
+            dry_run,
+            what: None,
+        } => sweep::run(
+            &config,
+            out.as_deref(),
+            engine == Engine::Slurm,
+            jobs.unwrap_or(1),
+            dry_run,
+        )?,
+        Command::Sweep { config: None, .. } => {
+            anyhow::bail!(ipp_experiment::ExperimentError::Input(
+                "ipp sweep: --config is required".into()
             ))
         }
         Command::Compare { a, b } => say_all(&ipp_experiment::compare::run(&a, &b)?),

@@ -1,12 +1,15 @@
 //! `ipp train`: a training session of `ipp-experiment` with a progress bar.
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ipp_experiment::ExperimentError;
 use ipp_experiment::train::{Outcome, Progress, Start, TrainObserver};
 
-/// The progress bar of a training session.
-struct Bar(Option<indicatif::ProgressBar>);
+/// The progress bar of a training session, and the stop flag that SIGTERM
+/// and SIGINT raise.
+struct Bar(Option<indicatif::ProgressBar>, Arc<AtomicBool>);
 
 impl TrainObserver for Bar {
     fn begin(&mut self, timesteps: u64, total: u64, resumed: Option<&str>) {
@@ -21,6 +24,10 @@ impl TrainObserver for Bar {
         bar.set_position(timesteps);
         bar.reset_eta();
         self.0 = Some(bar);
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.1.load(Ordering::Relaxed)
     }
 
     fn episode(&mut self, p: &Progress) {
@@ -62,7 +69,15 @@ pub fn run(
     let run_dir = match &start {
         Start::New { run_dir, .. } | Start::Resume { run_dir } => run_dir.clone(),
     };
-    let mut bar = Bar(None);
+    // SIGTERM (Slurm's preemption warning, `--signal`) or SIGINT: finish
+    // the episode, checkpoint, write the weights so far and exit; a second
+    // one ends the process at once.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())?;
+        signal_hook::flag::register(sig, stop.clone())?;
+    }
+    let mut bar = Bar(None, stop.clone());
     let outcome = ipp_experiment::train::train(&start, until, &mut bar);
     if let Some(b) = &bar.0 {
         b.finish_and_clear();

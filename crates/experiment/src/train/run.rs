@@ -67,6 +67,13 @@ pub trait TrainObserver {
     fn episode(&mut self, progress: &Progress) {
         let _ = progress;
     }
+    /// Whether to stop after this episode as `--until` stops (a
+    /// checkpoint and the weights so far; a resume continues to the bit):
+    /// the runner says yes after SIGTERM (Slurm's preemption signal) or
+    /// SIGINT.
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 impl TrainObserver for () {}
@@ -599,7 +606,8 @@ impl<'a> Loop<'a> {
         if crossed(validate_every) {
             self.validate(now)?;
         }
-        let stop = until.is_some_and(|u| now >= u) && !finished;
+        let signal = obs.stop_requested() && !finished;
+        let stop = (until.is_some_and(|u| now >= u) && !finished) || signal;
         if crossed(checkpoint_every) || stop {
             self.checkpoint(now)?;
         }
@@ -607,8 +615,9 @@ impl<'a> Loop<'a> {
             return Ok(None);
         }
         self.s.write_model("model")?;
+        let why = if signal { "a stop signal" } else { "--until" };
         self.event(&format!(
-            "stopped at {now} steps (--until); model.bpk holds these weights"
+            "stopped at {now} steps ({why}); model.bpk holds these weights"
         ))?;
         Ok(Some(Outcome::Stopped {
             timesteps: now,
