@@ -94,9 +94,18 @@ fn a_local_sweep_runs_resumes_and_reports() {
     let md = ok(&["sweep", "report", folder.to_str().unwrap()]);
     assert!(md.contains("| dqn.learning_rate = 0.01 | 2 |"), "{md}");
     assert!(md.contains("| dqn.learning_rate = 0.02 | 2 |"), "{md}");
+    for k in 0..2 {
+        assert!(folder.join(format!("report_curve_{k}.png")).is_file());
+    }
     let csv = std::fs::read_to_string(folder.join("report.csv")).unwrap();
     assert_eq!(csv.lines().count(), 5);
     assert_eq!(csv.matches(",finished,96,").count(), 4, "{csv}");
+    // The test split of the final weights, per point and per setting.
+    let md = ok(&["sweep", "report", folder.to_str().unwrap(), "--test"]);
+    assert!(md.contains("Test split"), "{md}");
+    assert!(md.contains("| dqn.learning_rate = 0.02 | 2 |"), "{md}");
+    let test = std::fs::read_to_string(folder.join("report_test.csv")).unwrap();
+    assert_eq!(test.lines().count(), 5, "{test}");
     // The Slurm engine's script, not submitted.
     ok(&["sweep", "--config", s, "--engine", "slurm", "--dry-run"]);
     let script = std::fs::read_to_string(folder.join("sweep.sbatch")).unwrap();

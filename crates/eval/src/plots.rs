@@ -847,3 +847,75 @@ pub fn frontier(
         Ok(())
     })
 }
+
+/// A learning-curve band over training seeds: each seed's greedy
+/// validation RMSE (`seeds[k]`: `(timesteps, mean_final_rmse)`, thin), and
+/// their mean with a band of +- one standard deviation (n - 1) at the
+/// steps every seed reached (`ipp sweep report`'s figure per setting).
+pub fn seed_band(path: &Path, title: &str, seeds: &[Vec<(f64, f64)>]) -> Result<(), EvalError> {
+    let n = seeds.iter().map(Vec::len).min().unwrap_or(0);
+    if n == 0 {
+        return Err(err(path, "no validation points to plot"));
+    }
+    let band: Vec<(f64, f64, f64)> = (0..n)
+        .map(|i| {
+            let v: Vec<f64> = seeds.iter().map(|s| s[i].1).collect();
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let sd = if v.len() > 1 {
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+            } else {
+                0.0
+            };
+            (seeds[0][i].0, m, sd)
+        })
+        .collect();
+    let x1 = seeds
+        .iter()
+        .flat_map(|s| s.iter().map(|p| p.0))
+        .fold(1.0, f64::max);
+    let (lo, hi) = bounds(
+        seeds
+            .iter()
+            .flat_map(|s| s.iter().map(|p| p.1))
+            .chain(band.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2])),
+    );
+    atomic_png(path, (900, 520), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x1, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("environment steps")
+            .y_desc("validation final RMSE (greedy)")
+            .draw()?;
+        let mut area: Vec<(f64, f64)> = band.iter().map(|b| (b.0, b.1 + b.2)).collect();
+        area.extend(band.iter().rev().map(|b| (b.0, b.1 - b.2)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                area,
+                colour(0).mix(0.2).filled(),
+            )))?
+            .label(format!("mean +- sd over {} seeds", seeds.len()))
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], colour(0).mix(0.2).filled())
+            });
+        for s in seeds {
+            chart.draw_series(LineSeries::new(s.iter().copied(), RGBColor(170, 170, 170)))?;
+        }
+        chart.draw_series(LineSeries::new(
+            band.iter().map(|b| (b.0, b.1)),
+            colour(0).stroke_width(2),
+        ))?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+        Ok(())
+    })
+}

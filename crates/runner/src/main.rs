@@ -192,6 +192,10 @@ enum SweepCommand {
     Report {
         /// The sweep folder.
         dir: PathBuf,
+        /// Also evaluate every finished point's final weights on the test
+        /// split (DIR/test.toml into DIR/test/) and table them.
+        #[arg(long)]
+        test: bool,
     },
     /// Train point INDEX of a sweep: start it, resume it, or nothing if it
     /// finished (what each Slurm array task runs).
@@ -373,9 +377,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             ))
         }
         Command::Sweep {
-            what: Some(SweepCommand::Report { dir }),
+            what: Some(SweepCommand::Report { dir, test }),
             ..
-        } => say!("{}", ipp_experiment::sweep::report(&dir)?),
+        } => sweep::report(&dir, test)?,
         Command::Sweep {
             what: Some(SweepCommand::Point { config, out, index }),
             ..

@@ -210,3 +210,15 @@ pub fn point(config: &Path, out: Option<&Path>, index: usize) -> anyhow::Result<
     }
     Ok(())
 }
+
+/// Runs `ipp sweep report DIR [--test]`.
+pub fn report(dir: &Path, test: bool) -> anyhow::Result<()> {
+    if !test {
+        say!("{}", ipp_experiment::sweep::report(dir)?);
+        return Ok(());
+    }
+    let config = ipp_experiment::sweep::write_test_config(dir)?;
+    crate::eval::run(&config, Some(&dir.join("test")))?;
+    say!("{}", ipp_experiment::sweep::report_with_test(dir)?);
+    Ok(())
+}
