@@ -16,9 +16,10 @@
 //! ```
 //!
 //! Points are the grid's Cartesian product, keys in alphabetical order
-//! (the last varying fastest); a point is named by its values,
-//! `lambda-0.002_seed-1` (each key by its last segment, or the whole
-//! dotted path where two keys share one). The sweep folder holds
+//! (the last varying fastest); a point is named by the values of the keys
+//! that vary, `lambda-0.002_seed-1` (each key by its last segment, or the
+//! whole dotted path where two keys share one; keys with one value apply
+//! to every point and stay out of names). The sweep folder holds
 //! `sweep.toml` (the sweep file as expanded), `configs/<point>.toml` (the
 //! base config with the point's overrides, checked as a train config) and
 //! the run folder `<point>/` of each point (`ipp train`'s). Preparing the
@@ -210,7 +211,10 @@ impl Sweep {
             for (j, k) in keys.iter().enumerate() {
                 let v = config.grid[*k][picks[j]].clone();
                 set_path(&mut table, k, v.clone()).map_err(|e| ExperimentError::input(path, e))?;
-                name.push(format!("{}-{}", shorts[j], sanitize(&value_text(&v))));
+                // Keys with one value are the same for every point: not in names.
+                if config.grid[*k].len() > 1 {
+                    name.push(format!("{}-{}", shorts[j], sanitize(&value_text(&v))));
+                }
                 overrides.push(((*k).clone(), v));
             }
             let text = toml::to_string(&table).map_err(|e| ExperimentError::input(path, e))?;
@@ -225,7 +229,11 @@ impl Sweep {
                     .join(", ")
             );
             points.push(Point {
-                name: name.join("_"),
+                name: if name.is_empty() {
+                    format!("point-{i}")
+                } else {
+                    name.join("_")
+                },
                 overrides,
                 config: header + &text,
             });
