@@ -224,3 +224,30 @@ fn sigterm_checkpoints_and_the_resume_loses_nothing() {
         std::fs::read(straight.join("model.bpk")).unwrap()
     );
 }
+
+/// Every shipped sweep file expands, and each point's config checks as a
+/// train config (`--dry-run` into a scratch folder).
+#[test]
+fn every_shipped_sweep_expands() {
+    let dir = tmpdir("sweeps");
+    let mut n = 0;
+    for e in std::fs::read_dir(crate::common::root().join("configs/sweeps")).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with("-base.toml") || !name.ends_with(".toml") {
+            continue;
+        }
+        let out = dir.join(&name);
+        let text = ok(&[
+            "sweep",
+            "--config",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--dry-run",
+        ]);
+        assert!(text.contains(" to run "), "{name}: {text}");
+        n += 1;
+    }
+    assert!(n >= 3, "{n}");
+}
