@@ -66,6 +66,28 @@ fn a_local_sweep_runs_resumes_and_reports() {
         "--until",
         "48",
     ]);
+    // Point 2 stopped before its first checkpoint (at 12 steps, < 36): it
+    // starts again in place.
+    let cfg2 = folder.join("configs").join(format!("{}.toml", names[2]));
+    ok(&[
+        "train",
+        "--config",
+        cfg2.to_str().unwrap(),
+        "--out",
+        folder.join(names[2]).to_str().unwrap(),
+        "--until",
+        "12",
+    ]);
+    // As if killed before it: no checkpoint left.
+    for e in std::fs::read_dir(folder.join(names[2])).unwrap() {
+        let p = e.unwrap().path();
+        let n = p.file_name().unwrap().to_string_lossy().into_owned();
+        if n == "latest" {
+            std::fs::remove_file(&p).unwrap();
+        } else if n.starts_with("ckpt-") {
+            std::fs::remove_dir_all(&p).unwrap();
+        }
+    }
     assert!(ok(&["sweep", "--config", s, "--jobs", "2"]).contains("all 4 points finished"));
     for n in names {
         let log = std::fs::read_to_string(folder.join(n).join("train.log")).unwrap();

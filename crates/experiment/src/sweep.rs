@@ -27,7 +27,8 @@
 //! or base config edited since is refused rather than mixed in.
 //!
 //! A point is *finished* when its run's `train.log` records `finished at`;
-//! it *resumes* when its run folder holds a run, and starts otherwise.
+//! it *resumes* when its run folder holds a checkpoint, and starts (again,
+//! in place) otherwise.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -85,9 +86,9 @@ impl Point {
 pub enum PointState {
     /// Its run reached its total steps.
     Finished,
-    /// Its run folder holds a run to resume.
+    /// Its run folder holds a checkpoint to resume from.
     Resume,
-    /// Not started.
+    /// Not started, or stopped before its first checkpoint.
     New,
 }
 
@@ -399,8 +400,11 @@ pub fn point_state(run: &Path) -> PointState {
     let log = std::fs::read_to_string(run.join("train.log")).unwrap_or_default();
     if log.lines().any(|l| l.contains("] finished at ")) {
         PointState::Finished
-    } else {
+    } else if run.join("latest").exists() {
         PointState::Resume
+    } else {
+        // Stopped before its first checkpoint: started again in place.
+        PointState::New
     }
 }
 
