@@ -425,6 +425,25 @@ pub struct ReportRow {
     pub final_distance: f64,
 }
 
+/// The points of the sweep folder `dir` (its `points.txt`): name and
+/// setting of each, in order.
+fn read_points(dir: &Path) -> Result<Vec<(String, String)>> {
+    let stamp = dir.join("points.txt");
+    let listing = ipp_atomic::read_text(&stamp, 64 << 20).map_err(|e| {
+        ExperimentError::input(
+            &stamp,
+            format!("cannot read ({e}); is this a sweep folder?"),
+        )
+    })?;
+    Ok(listing
+        .lines()
+        .map(|l| {
+            let (n, s) = l.split_once('\t').unwrap_or((l, ""));
+            (n.to_string(), s.to_string())
+        })
+        .collect())
+}
+
 /// The report of the sweep folder `dir`: each point's last validation (the
 /// final weights', the shipped policies' selection rule), and per setting
 /// (the overrides but the keys ending in `seed`) the mean and standard
@@ -433,17 +452,10 @@ pub struct ReportRow {
 /// figure per setting (`dir/report_curve_<k>.png`, k in setting order);
 /// returns the Markdown.
 pub fn report(dir: &Path) -> Result<String> {
-    let stamp = dir.join("points.txt");
-    let listing = ipp_atomic::read_text(&stamp, 64 << 20).map_err(|e| {
-        ExperimentError::input(
-            &stamp,
-            format!("cannot read ({e}); is this a sweep folder?"),
-        )
-    })?;
+    let points = read_points(dir)?;
     let mut rows = Vec::new();
     let mut curves: BTreeMap<String, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
-    for line in listing.lines() {
-        let (name, setting) = line.split_once('\t').unwrap_or((line, ""));
+    for (name, setting) in &points {
         let run = dir.join(name);
         let state = point_state(&run);
         let folder = RunFolder::new(&run);
@@ -543,19 +555,10 @@ fn mean_std(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// runs it into `dir/test/` ([`crate::eval::EvalPlan`]) before
 /// [`report_with_test`].
 pub fn write_test_config(dir: &Path) -> Result<PathBuf> {
-    let stamp = dir.join("points.txt");
-    let listing = ipp_atomic::read_text(&stamp, 64 << 20).map_err(|e| {
-        ExperimentError::input(
-            &stamp,
-            format!("cannot read ({e}); is this a sweep folder?"),
-        )
-    })?;
-    let names: Vec<&str> = listing
-        .lines()
-        .map(|l| l.split_once('\t').map_or(l, |(n, _)| n))
-        .collect();
+    let points = read_points(dir)?;
+    let names: Vec<&str> = points.iter().map(|(n, _)| n.as_str()).collect();
     let Some(first) = names.first() else {
-        return Err(ExperimentError::input(&stamp, "no points"));
+        return Err(ExperimentError::input(&dir.join("points.txt"), "no points"));
     };
     let cfg_path = dir.join("configs").join(format!("{first}.toml"));
     let text = std::fs::read_to_string(&cfg_path).map_err(|e| ExperimentError::io(&cfg_path, e))?;
@@ -640,20 +643,16 @@ pub fn report_with_test(dir: &Path) -> Result<String> {
             );
         }
     }
-    let listing = std::fs::read_to_string(dir.join("points.txt")).unwrap_or_default();
+    let points = read_points(dir)?;
     let mut settings: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     let mut csv = String::from("point,setting,test_rmse,test_distance\n");
     md += "\nTest split (3 runs per field; final weights):\n\n| point or planner | test final RMSE | distance |\n| --- | --- | --- |\n";
     for (name, (r, d)) in &by_method {
-        if !listing
-            .lines()
-            .any(|l| l.split('\t').next() == Some(name.as_str()))
-        {
+        if !points.iter().any(|(n, _)| n == name) {
             md += &format!("| {name} | {r:.4} | {d:.1} |\n");
         }
     }
-    for line in listing.lines() {
-        let (name, setting) = line.split_once('\t').unwrap_or((line, ""));
+    for (name, setting) in &points {
         if let Some(&(r, d)) = by_method.get(name) {
             md += &format!("| {name} | {r:.4} | {d:.1} |\n");
             csv += &format!("{name},\"{setting}\",{r},{d}\n");
