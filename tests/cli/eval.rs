@@ -169,11 +169,13 @@ fn bad_eval_configs_exit_2() {
 }
 
 /// The headroom kinds: a CF frontier, truth oracles (marked as bounds) and
-/// the belief rollout, with the headroom table and figure.
+/// the belief rollout, with the headroom table and figure; a group row
+/// (e.g. a policy's training seeds) averages its members field by field.
 #[test]
 fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
     let dir = tmpdir("headroom");
     let methods = "references = [\"LS-2\"]\n[headroom]\nreference = \"LS-2\"\nfrontier = \"CF\"\n\
+        [[headroom.group]]\nname = \"G\"\nmembers = [\"LS-2\", \"Mix\"]\n\
         [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
         [[method]]\nname = \"CF\"\nkind = \"cf-frontier\"\nactions = [2, 1]\np = [0, 0.5, 1]\n\
         [[method]]\nname = \"Mix\"\nkind = \"cf\"\nactions = [2, 1]\nprobabilities = [0.3, 0.7]\n\
@@ -213,7 +215,37 @@ fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
             ("Mix", "mixture"),
             ("O", "bound"),
             ("BR", "adaptive"),
+            ("G", "seeds"),
         ]
+    );
+    let col = |method: &str, name: &str| -> f64 {
+        let head: Vec<&str> = h.lines().next().unwrap().split(',').collect();
+        let k = head.iter().position(|c| *c == name).unwrap();
+        let line = h
+            .lines()
+            .find(|l| l.starts_with(&format!("{method},")))
+            .unwrap();
+        line.split(',').nth(k).unwrap().parse().unwrap()
+    };
+    for c in ["rmse_mean", "distance_mean"] {
+        let want = (col("LS-2", c) + col("Mix", c)) / 2.0;
+        assert!((col("G", c) - want).abs() < 1e-12, "{c}: {h}");
+    }
+    let sd = (col("LS-2", "rmse_mean") - col("Mix", "rmse_mean")).abs() / 2f64.sqrt();
+    assert!((col("G", "rmse_sd_members") - sd).abs() < 1e-12, "{h}");
+    assert_eq!(col("G", "members"), 2.0);
+    // A group of a method that is not there is refused before any work.
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("\"Mix\"]", "\"Nope\"]");
+    let bad_group = dir.join("bad-group.toml");
+    std::fs::write(&bad_group, text).unwrap();
+    let r = ipp(&["eval", "--config", bad_group.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("headroom: group 1 (\"G\"): members: no method named \"Nope\""),
+        "{err}"
     );
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("| O (bound: reads the truth) |"), "{md}");

@@ -381,6 +381,24 @@ pub struct HeadroomConfig {
     pub reference: String,
     /// The name of a `cf-frontier` method.
     pub frontier: String,
+    /// Methods reported together as one row, e.g. one policy's training
+    /// seeds (default none).
+    #[serde(default, rename = "group")]
+    pub groups: Vec<HeadroomGroup>,
+}
+
+/// `[[headroom.group]]`: a row whose per-field RMSE and distance are the
+/// means over its `members` (e.g. a policy's training seeds), so its paired
+/// tests are those of the members' mean; the row also gives the standard
+/// deviation across members of their mean RMSE and distance. Members keep
+/// their own rows; the figure draws the group in their place.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadroomGroup {
+    /// The row's name (not a method's).
+    pub name: String,
+    /// The methods it averages (at least one).
+    pub members: Vec<String>,
 }
 
 #[cfg(test)]

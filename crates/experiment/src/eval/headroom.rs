@@ -34,18 +34,35 @@ pub struct HeadroomRow {
     /// Paired t-test of the per-field RMSE against the frontier's
     /// per-field RMSE interpolated the same way.
     pub p_vs_frontier: f64,
+    /// A group's members: the standard deviation across them of their mean
+    /// RMSE and mean distance, and how many (`None` for a method's row).
+    pub spread: Option<Spread>,
+}
+
+/// The spread of a group's members (e.g. training seeds) around the group.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spread {
+    /// Number of members.
+    pub members: usize,
+    /// Sample standard deviation of the members' mean final RMSE (0 for one).
+    pub rmse_sd: f64,
+    /// Sample standard deviation of their mean final distance (0 for one).
+    pub distance_sd: f64,
 }
 
 fn se(v: &[f64]) -> f64 {
     sample_std(v) / (v.len() as f64).sqrt()
 }
 
-/// The rows: `frontier` lists the indices of the frontier's methods.
+/// The rows: one per method, then one per group (`groups`: a name and its
+/// members' method indices); `frontier` lists the indices of the
+/// frontier's methods.
 pub fn rows(
     report: &Report<'_>,
     roles: &[Role],
     reference: usize,
     frontier: &[usize],
+    groups: &[(String, Vec<usize>)],
 ) -> Vec<HeadroomRow> {
     let PerField { rmse, distance } = report.per_field(report.budget);
     let mut front: Vec<usize> = frontier.to_vec();
@@ -64,16 +81,30 @@ pub fn rows(
         }
     };
     let fields = rmse.first().map_or(0, Vec::len);
-    report
+    let row = |method: String, kind: &'static str, r: &[f64], dist: &[f64], spread| {
+        let d = mean(dist);
+        let w = weights(d);
+        let f: Vec<f64> = (0..fields)
+            .map(|k| w.iter().map(|&(j, wj)| wj * rmse[j][k]).sum())
+            .collect();
+        HeadroomRow {
+            method,
+            kind,
+            rmse: mean(r),
+            rmse_se: se(r),
+            distance: d,
+            distance_se: se(dist),
+            p_vs_reference: p_value(r, &rmse[reference], TTest::Paired),
+            frontier_rmse: mean(&f),
+            p_vs_frontier: p_value(r, &f, TTest::Paired),
+            spread,
+        }
+    };
+    let mut out: Vec<HeadroomRow> = report
         .methods
         .iter()
         .enumerate()
         .map(|(i, m)| {
-            let d = mean(&distance[i]);
-            let w = weights(d);
-            let f: Vec<f64> = (0..fields)
-                .map(|k| w.iter().map(|&(j, wj)| wj * rmse[j][k]).sum())
-                .collect();
             let kind = if frontier.contains(&i) {
                 "frontier"
             } else {
@@ -85,32 +116,61 @@ pub fn rows(
                     Role::Oracle => "bound",
                 }
             };
-            HeadroomRow {
-                method: m.name.clone(),
-                kind,
-                rmse: mean(&rmse[i]),
-                rmse_se: se(&rmse[i]),
-                distance: d,
-                distance_se: se(&distance[i]),
-                p_vs_reference: p_value(&rmse[i], &rmse[reference], TTest::Paired),
-                frontier_rmse: mean(&f),
-                p_vs_frontier: p_value(&rmse[i], &f, TTest::Paired),
-            }
+            row(m.name.clone(), kind, &rmse[i], &distance[i], None)
         })
-        .collect()
+        .collect();
+    for (name, members) in groups {
+        let n = members.len().max(1) as f64;
+        let avg = |v: &[Vec<f64>]| -> Vec<f64> {
+            (0..fields)
+                .map(|k| members.iter().map(|&j| v[j][k]).sum::<f64>() / n)
+                .collect()
+        };
+        let sd = |v: &[Vec<f64>]| {
+            let means: Vec<f64> = members.iter().map(|&j| mean(&v[j])).collect();
+            if means.len() < 2 {
+                0.0
+            } else {
+                sample_std(&means)
+            }
+        };
+        let spread = Spread {
+            members: members.len(),
+            rmse_sd: sd(&rmse),
+            distance_sd: sd(&distance),
+        };
+        out.push(row(
+            name.clone(),
+            "seeds",
+            &avg(&rmse),
+            &avg(&distance),
+            Some(spread),
+        ));
+    }
+    out
 }
 
-/// Writes `headroom.csv`, `headroom.md` and `fig_headroom.png` into `out`.
-pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str) -> Result<()> {
+/// Writes `headroom.csv`, `headroom.md` and `fig_headroom.png` into `out`;
+/// the figure leaves out the methods named in `hidden` (a group's members,
+/// drawn as their group).
+pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str]) -> Result<()> {
     let mut csv = format!(
-        "method,kind,rmse_mean,rmse_se,distance_mean,distance_se,p_rmse_vs_{reference},frontier_rmse_at_distance,p_rmse_vs_frontier\n"
+        "method,kind,rmse_mean,rmse_se,distance_mean,distance_se,p_rmse_vs_{reference},frontier_rmse_at_distance,p_rmse_vs_frontier,members,rmse_sd_members,distance_sd_members\n"
     );
     let mut md = format!(
-        "| method | kind | final RMSE (SE) | distance (SE) | p vs {reference} | CF frontier at that distance | p vs frontier |\n| --- | --- | --- | --- | --- | --- | --- |\n"
+        "| method | kind | final RMSE (SE) | distance (SE) | p vs {reference} | CF frontier at that distance | p vs frontier | members: sd of RMSE, distance |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n"
     );
     for r in rows {
+        let (members, spread_csv, spread_md) = match r.spread {
+            Some(s) => (
+                s.members.to_string(),
+                format!("{},{}", s.rmse_sd, s.distance_sd),
+                format!("{}: {:.4}, {:.1}", s.members, s.rmse_sd, s.distance_sd),
+            ),
+            None => (String::new(), ",".to_owned(), String::new()),
+        };
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{members},{spread_csv}\n",
             r.method,
             r.kind,
             r.rmse,
@@ -122,7 +182,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str) -> Result<()> {
             r.p_vs_frontier
         ));
         md.push_str(&format!(
-            "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} |\n",
+            "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} | {spread_md} |\n",
             r.method,
             r.kind,
             r.rmse,
@@ -144,6 +204,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str) -> Result<()> {
     line.sort_by(|a, b| a.0.total_cmp(&b.0));
     let points: Vec<FrontierPoint> = rows
         .iter()
+        .filter(|r| !hidden.contains(&r.method.as_str()))
         .map(|r| FrontierPoint {
             label: r.method.clone(),
             distance: r.distance,
@@ -152,7 +213,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str) -> Result<()> {
             rmse_se: r.rmse_se,
             style: match r.kind {
                 "bound" => PointStyle::Bound,
-                "policy" | "adaptive" => PointStyle::Adaptive,
+                "policy" | "adaptive" | "seeds" => PointStyle::Adaptive,
                 _ => PointStyle::Fixed,
             },
         })

@@ -17,8 +17,8 @@ mod shard;
 pub use cf::{CfReport, CfRow};
 pub use config::{
     BeliefRolloutConfig, CfComparisonConfig, CfConfig, CfFrontierConfig, EvalConfig, FieldSet,
-    Figure1Config, GsTspConfig, HeadroomConfig, LsConfig, MethodConfig, Named, OracleConfig,
-    PriorConfig, RlConfig, SolverName, TestKind,
+    Figure1Config, GsTspConfig, HeadroomConfig, HeadroomGroup, LsConfig, MethodConfig, Named,
+    OracleConfig, PriorConfig, RlConfig, SolverName, TestKind,
 };
 pub use plan::{EvalPlan, Evaluation, Role};
 pub use shard::{MAX_SHARDS, SHARD_FILE, SHARD_FORMAT, Shard, read_shards};

@@ -248,6 +248,18 @@ impl EvalPlan {
                     h.frontier
                 )));
             }
+            for (k, g) in h.groups.iter().enumerate() {
+                let bad = |msg: String| bad(format!("group {} ({:?}): {msg}", k + 1, g.name));
+                if g.members.is_empty() {
+                    return Err(bad("members = []: expected at least one method".into()));
+                }
+                if let Some(m) = g.members.iter().find(|m| self.index(m).is_none()) {
+                    return Err(bad(format!("members: no method named {m:?}")));
+                }
+                if self.index(&g.name).is_some() || h.groups[..k].iter().any(|o| o.name == g.name) {
+                    return Err(bad("name: already a method's or another group's".into()));
+                }
+            }
         }
         if let Some(cmp) = &self.cfg.cf_comparison {
             let bad =
@@ -561,8 +573,22 @@ impl Evaluation<'_> {
         if let Some(h) = &self.plan.cfg.headroom {
             let reference = self.plan.index(&h.reference).unwrap_or(0);
             let frontier = self.plan.frontier_of(&h.frontier);
-            let rows = super::headroom::rows(&report, &self.plan.roles, reference, &frontier);
-            super::headroom::write(out, &rows, &h.reference)?;
+            let groups: Vec<(String, Vec<usize>)> = h
+                .groups
+                .iter()
+                .map(|g| {
+                    let idx = g.members.iter().filter_map(|m| self.plan.index(m));
+                    (g.name.clone(), idx.collect())
+                })
+                .collect();
+            let rows =
+                super::headroom::rows(&report, &self.plan.roles, reference, &frontier, &groups);
+            let hidden: Vec<&str> = h
+                .groups
+                .iter()
+                .flat_map(|g| g.members.iter().map(String::as_str))
+                .collect();
+            super::headroom::write(out, &rows, &h.reference, &hidden)?;
         }
         if let Some(cmp) = &self.plan.cfg.cf_comparison {
             let pick = |name: &str| {
