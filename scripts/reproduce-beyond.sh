@@ -149,6 +149,11 @@ Mean +- sd over training seeds (test):
 | --- | --- | --- | --- | --- | --- | --- |
 $(grp "RL-21-l0 (3 seeds)")
 $(grp "RL-21-l0.05 (3 seeds)")
+$(grp "RL-21-l0-s0 (3 streams)")
+
+The last row is a control: the seed-0 weights of RL-21-l0 under three
+method names, whose planner RNG streams (LS tie-breaks) differ; its sd is
+the evaluation's own spread, to set beside the training seeds' sd.
 
 Learning curves (validation, each seed and mean +- sd):
 ![rl21 lambda 0](img/beyond/beyond-rl21.report_curve_0.png)
