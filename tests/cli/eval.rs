@@ -175,7 +175,7 @@ fn bad_eval_configs_exit_2() {
 fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
     let dir = tmpdir("headroom");
     let methods = "references = [\"LS-2\"]\n[headroom]\nreference = \"LS-2\"\nfrontier = \"CF\"\n\
-        [[headroom.group]]\nname = \"G\"\nmembers = [\"LS-2\", \"Mix\"]\n\
+        [[headroom.group]]\nname = \"G\"\nmembers = [\"LS-2\", \"Mix\"]\nfigure = false\n\
         [[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n\
         [[method]]\nname = \"CF\"\nkind = \"cf-frontier\"\nactions = [2, 1]\np = [0, 0.5, 1]\n\
         [[method]]\nname = \"Mix\"\nkind = \"cf\"\nactions = [2, 1]\nprobabilities = [0.3, 0.7]\n\

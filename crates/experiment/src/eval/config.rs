@@ -399,6 +399,13 @@ pub struct HeadroomGroup {
     pub name: String,
     /// The methods it averages (at least one).
     pub members: Vec<String>,
+    /// Draw the group in the figure (default true; false for a control).
+    #[serde(default = "drawn")]
+    pub figure: bool,
+}
+
+fn drawn() -> bool {
+    true
 }
 
 #[cfg(test)]
@@ -484,6 +491,14 @@ mod tests {
         };
         assert_eq!((b.samples, b.base, b.lambda), (16, 2.0, 0.0));
         assert!(matches!(&c.method[2], MethodConfig::CfFrontier(f) if f.p == [0.0, 1.0]));
+        let g = parse(
+            "[headroom]\nreference = \"O\"\nfrontier = \"F\"\n\
+             [[headroom.group]]\nname = \"G\"\nmembers = [\"O\"]\n\
+             [[method]]\nname = \"O\"\nkind = \"ls\"\nr = 1\n",
+        )
+        .unwrap();
+        let h = g.headroom.unwrap();
+        assert_eq!((h.groups.len(), h.groups[0].figure), (1, true));
         let e = parse(
             "[[method]]\nname = \"O\"\nkind = \"oracle\"\nactions = [2]\nlookahead = \"far\"\n",
         )

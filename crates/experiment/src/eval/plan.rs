@@ -587,6 +587,12 @@ impl Evaluation<'_> {
                 .groups
                 .iter()
                 .flat_map(|g| g.members.iter().map(String::as_str))
+                .chain(
+                    h.groups
+                        .iter()
+                        .filter(|g| !g.figure)
+                        .map(|g| g.name.as_str()),
+                )
                 .collect();
             super::headroom::write(out, &rows, &h.reference, &hidden)?;
         }
