@@ -51,9 +51,9 @@ if [[ -n "${TRAIN:-}${EXPORT:-}" ]]; then
   for s in beyond-rl21 beyond-rl321; do
     "$IPP" sweep report "runs/sweeps/$s" > /dev/null
     cp "runs/sweeps/$s/report_settings.csv" "$M/$s.validation_settings.csv"
-    for png in runs/sweeps/$s/report_curve_*.png; do
-      cp "$png" "docs/img/beyond/$s.$(basename "$png")"
-    done
+  done
+  for png in runs/sweeps/beyond-rl21/report_curve_*.png; do # the 3-seed bands
+    cp "$png" "docs/img/beyond/beyond-rl21.$(basename "$png")"
   done
 fi
 if [[ -z "${SKIP_EVAL:-}" ]]; then
