@@ -88,10 +88,11 @@ goal() {
     printf "%s: %s, %s, %s", ok ? "**reached**" : "**not reached**", a, b, c }'
 }
 last() { tail -n 1 "$1" | awk -F, '{printf "%.4f @ %.1f", $4, $5}'; }
+base() { awk -F, -v p="$2" '$1 == p {printf "%.4f @ %.1f", $2, $3}' "$1"; }
 wall() { awk '/finished at/ {gsub(/[^0-9]/, "", $3); s=$3} END{printf "%.0f", s/60}' "$1"; }
 seedrows() {
   while read -r _ _ stem m; do
-    echo "| $m | $(last "$M/$stem.validation.csv") | $(fmt "$(col "$m" rmse_mean)" %.4f) @ $(fmt "$(col "$m" distance_mean)" %.1f) | $(pl "$m") | $(gap "$m") | $(pf "$m") | $(wall "$M/$stem.train.log") |"
+    echo "| $m | $(last "$M/$stem.validation.csv") | $(base "$M/$stem.validation_baselines.csv" LS-2) | $(base "$M/$stem.validation_baselines.csv" LS-1) | $(fmt "$(col "$m" rmse_mean)" %.4f) @ $(fmt "$(col "$m" distance_mean)" %.1f) | $(pl "$m") | $(gap "$m") | $(pf "$m") | $(wall "$M/$stem.train.log") |"
   done <<< "$POINTS"
 }
 grp() { # mean +- sd over seeds
@@ -135,12 +136,12 @@ $(cat "$OUT/headroom.md")
 
 ![beyond](img/beyond/fig_beyond.png)
 
-Per training seed (validation: the run's 12 validation fields x 3 runs,
-final weights, \`final RMSE @ distance\`; LS-2 and LS-1 on the same fields
-in \`models/beyond/*.validation_baselines.csv\`):
+Per training seed (validation: the run's 12 validation fields, drawn by
+its seed, x 3 runs, final weights, \`final RMSE @ distance\`, with LS-2 and
+LS-1 on the same fields; test: the 120 test fields x 3 runs):
 
-| policy | validation | test | p vs LS-2 | vs frontier | p vs frontier | wall (min) |
-| --- | --- | --- | --- | --- | --- | --- |
+| policy | validation | LS-2 there | LS-1 there | test | p vs LS-2 | vs frontier | p vs frontier | wall (min) |
+| --- | --- | --- | --- | --- | --- | --- | --- | --- |
 $(seedrows)
 
 Mean +- sd over training seeds (test):
