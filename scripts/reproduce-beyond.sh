@@ -176,6 +176,19 @@ Readings (every number above, from \`$H\`):
   BR-21 at $(at BR-21), BR-21-d at $(at BR-21-d). The truth-aware rollout
   bound over {LS-2, LS-1} (Headroom section) is far lower: the learned
   selectors take only a part of the headroom that the truth shows.
+
+Earlier attempts, not evaluated on the test split (validation only; kept
+for the record): the paper's network on the same reward
+(\`configs/rl/beyond/rl21-improvement-l0.toml\`, seed 21) reached 14 868
+of its 100K steps in 1 h 40 min beside other work before it was stopped;
+at 10 008 steps it validated at 0.6150 @ 164.9 against LS-2 0.5657 @
+194.7 and LS-1 0.6706 @ 114.0 on its validation fields. A 5000-step sweep
+of it (\`configs/sweeps/rl21-improvement-short.toml\`, seed 22) gave 0.511
+@ 151 at lambda 0 and 0.696 @ 114 at lambda 0.5 (LS-1's behaviour: 0.5 is
+ten times the chord's slope) against LS-2 0.493 @ 202 and LS-1 0.585 @ 115.
+At 139 s per 1500 steps on one core against 16.7 s for the smaller
+network, 100K steps of the paper's network take about 2.6 h a run here,
+which is why the runs above use the smaller one.
 MD
 } >> docs/results.md
 echo "docs/results.md: beyond section replaced"
