@@ -81,11 +81,9 @@ goal() {
       -v p="$(col "$1" p_rmse_vs_LS-2)" -v f="$(col "$1" frontier_rmse_at_distance)" \
       -v pf="$(col "$1" p_rmse_vs_frontier)" \
       -v r2="$(col LS-2 rmse_mean)" -v d2="$(col LS-2 distance_mean)" 'BEGIN{
-    a = (r < r2 && p < 0.01) ? "lower RMSE than LS-2 (p < .01)" : "not lower RMSE than LS-2 at p < .01";
-    b = (d <= d2) ? "no more distance" : "more distance than LS-2";
-    c = (r < f && pf < 0.01) ? "below the CF frontier (p < .01)" : "not below the CF frontier at p < .01";
     ok = (r < r2 && p < 0.01 && d <= d2 && r < f && pf < 0.01);
-    printf "%s: %s, %s, %s", ok ? "**reached**" : "**not reached**", a, b, c }'
+    printf "RMSE %+.4f against LS-2 (%s, p = %.3g), distance %+.1f cells, %+.4f against the frontier at its distance (p = %.3g): the goal is %s",
+      r - r2, r < r2 ? "lower" : "higher", p, d - d2, r - f, pf, ok ? "**reached**" : "**not reached**" }'
 }
 last() { tail -n 1 "$1" | awk -F, '{printf "%.4f @ %.1f", $4, $5}'; }
 base() { awk -F, -v p="$2" '$1 == p {printf "%.4f @ %.1f", $2, $3}' "$1"; }
@@ -164,18 +162,33 @@ Readings (every number above, from \`$H\`):
 
 - LS-2: $(at LS-2); LS-1: $(at LS-1); the CF frontier between them, e.g.
   $(at "CF p=0.5") (p = 0.5).
-- The goal (a selector over {LS-2, LS-1}, mean over its training seeds):
-  RL-21-l0 at $(at "RL-21-l0 (3 seeds)"), $(gap "RL-21-l0 (3 seeds)") from the
-  frontier: $(goal "RL-21-l0 (3 seeds)").
-  RL-21-l0.05 at $(at "RL-21-l0.05 (3 seeds)"), $(gap "RL-21-l0.05 (3 seeds)")
-  from the frontier: $(goal "RL-21-l0.05 (3 seeds)").
+- The goal (a selector over {LS-2, LS-1}, the mean over its training
+  seeds, with lower RMSE than LS-2 at p < .01, no more distance, and
+  below the CF frontier at its distance at p < .01):
+  RL-21-l0 at $(at "RL-21-l0 (3 seeds)"): $(goal "RL-21-l0 (3 seeds)").
+  RL-21-l0.05 at $(at "RL-21-l0.05 (3 seeds)"): $(goal "RL-21-l0.05 (3 seeds)").
+- Seeds against evaluation noise: the training seeds' sd (RMSE, distance)
+  is $(fmt "$(col "RL-21-l0 (3 seeds)" rmse_sd_members)" %.4f), $(fmt "$(col "RL-21-l0 (3 seeds)" distance_sd_members)" %.1f) at lambda 0 and
+  $(fmt "$(col "RL-21-l0.05 (3 seeds)" rmse_sd_members)" %.4f), $(fmt "$(col "RL-21-l0.05 (3 seeds)" distance_sd_members)" %.1f) at lambda 0.05, against
+  $(fmt "$(col "RL-21-l0-s0 (3 streams)" rmse_sd_members)" %.4f), $(fmt "$(col "RL-21-l0-s0 (3 streams)" distance_sd_members)" %.1f) for one policy under three
+  evaluation streams: the seeds learn different trade-offs (distance),
+  each near the frontier. The validation bands mix the seeds' own
+  validation fields (drawn by the seed), so their width is mostly the
+  fields'; the test rows are the comparable ones.
 - Over {LS-3, LS-2, LS-1}: RL-321-l0 at $(at RL-321-l0-s0) (p = $(pl RL-321-l0-s0)
   vs LS-2), RL-321-l0.05 at $(at RL-321-l0.05-s0) (p = $(pl RL-321-l0.05-s0)); LS-3 at $(at LS-3).
 - The paper's reward, same fields: RL-21 at $(at RL-21), RL-321 at
   $(at RL-321). The belief rollout, which plans with the samples only:
-  BR-21 at $(at BR-21), BR-21-d at $(at BR-21-d). The truth-aware rollout
-  bound over {LS-2, LS-1} (Headroom section) is far lower: the learned
-  selectors take only a part of the headroom that the truth shows.
+  BR-21 at $(at BR-21), BR-21-d at $(at BR-21-d).
+- The bound: the truth-aware rollout over {LS-2, LS-1} reaches
+  $(at Oracle-rollout-21), $(gap Oracle-rollout-21) from the frontier. The
+  selectors' $(gap "RL-21-l0 (3 seeds)") (lambda 0) and $(gap "RL-21-l0.05 (3 seeds)")
+  (lambda 0.05) are a small part of it, and BR-21 (no truth) is no
+  closer. These runs do not say whether a larger network, more steps or a
+  richer observation would take more; they say that on the paper's
+  observation, 100K steps and this network, the non-myopic reward moves
+  the learned selector along the frontier (lambda sets where) rather
+  than below it.
 
 Earlier attempts, not evaluated on the test split (validation only; kept
 for the record): the paper's network on the same reward

@@ -14,6 +14,8 @@ fn every_shipped_eval_config_loads() {
         "configs/paper.toml",
         "configs/baselines.toml",
         "configs/headroom.toml",
+        "configs/beyond.toml",
+        "configs/beyond-lambda.toml",
     ]
     .iter()
     .map(PathBuf::from)
@@ -33,5 +35,5 @@ fn every_shipped_eval_config_loads() {
             panic!("{}: {e}", c.display());
         }
     }
-    assert!(configs.len() >= 18, "{}", configs.len());
+    assert!(configs.len() >= 20, "{}", configs.len());
 }
