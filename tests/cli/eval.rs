@@ -215,7 +215,7 @@ fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
             ("Mix", "mixture"),
             ("O", "bound"),
             ("BR", "adaptive"),
-            ("G", "seeds"),
+            ("G", "group"),
         ]
     );
     let col = |method: &str, name: &str| -> f64 {
@@ -234,6 +234,29 @@ fn headroom_methods_run_and_oracles_are_marked_as_bounds() {
     let sd = (col("LS-2", "rmse_mean") - col("Mix", "rmse_mean")).abs() / 2f64.sqrt();
     assert!((col("G", "rmse_sd_members") - sd).abs() < 1e-12, "{h}");
     assert_eq!(col("G", "members"), 2.0);
+    // Without groups, the tables have no group columns (as before groups).
+    let plain_text = std::fs::read_to_string(&cfg).unwrap().replace(
+        "[[headroom.group]]\nname = \"G\"\nmembers = [\"LS-2\", \"Mix\"]\nfigure = false\n",
+        "",
+    );
+    assert!(!plain_text.contains("headroom.group"));
+    let plain = dir.join("plain.toml");
+    std::fs::write(&plain, plain_text).unwrap();
+    let plain_out = dir.join("plain-out");
+    let r = ipp(&[
+        "eval",
+        "--config",
+        plain.to_str().unwrap(),
+        "--out",
+        plain_out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let p = std::fs::read_to_string(plain_out.join("headroom.csv")).unwrap();
+    assert!(
+        p.lines().next().unwrap().ends_with(",p_rmse_vs_frontier"),
+        "{p}"
+    );
+    assert!(p.lines().all(|l| l.split(',').count() == 9), "{p}");
     // A group of a method that is not there is refused before any work.
     let text = std::fs::read_to_string(&cfg)
         .unwrap()

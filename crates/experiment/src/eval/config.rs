@@ -391,7 +391,8 @@ pub struct HeadroomConfig {
 /// means over its `members` (e.g. a policy's training seeds), so its paired
 /// tests are those of the members' mean; the row also gives the standard
 /// deviation across members of their mean RMSE and distance. Members keep
-/// their own rows; the figure draws the group in their place.
+/// their own table rows; the figure draws the group in their place, or,
+/// with `figure = false` (a control), neither the group nor its members.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HeadroomGroup {

@@ -16,7 +16,8 @@ use crate::error::Result;
 pub struct HeadroomRow {
     /// Method.
     pub method: String,
-    /// `fixed`, `mixture`, `frontier`, `policy`, `adaptive` or `bound`.
+    /// `fixed`, `mixture`, `frontier`, `policy`, `adaptive`, `bound` or
+    /// `group` (a `[[headroom.group]]` row).
     pub kind: &'static str,
     /// Mean over fields of the per-field mean final RMSE.
     pub rmse: f64,
@@ -141,7 +142,7 @@ pub fn rows(
         };
         out.push(row(
             name.clone(),
-            "seeds",
+            "group",
             &avg(&rmse),
             &avg(&distance),
             Some(spread),
@@ -154,23 +155,37 @@ pub fn rows(
 /// the figure leaves out the methods named in `hidden` (a group's members,
 /// drawn as their group).
 pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str]) -> Result<()> {
+    // The group columns only when there are groups: a config without them
+    // writes the tables it wrote before groups existed.
+    let grouped = rows.iter().any(|r| r.spread.is_some());
     let mut csv = format!(
-        "method,kind,rmse_mean,rmse_se,distance_mean,distance_se,p_rmse_vs_{reference},frontier_rmse_at_distance,p_rmse_vs_frontier,members,rmse_sd_members,distance_sd_members\n"
+        "method,kind,rmse_mean,rmse_se,distance_mean,distance_se,p_rmse_vs_{reference},frontier_rmse_at_distance,p_rmse_vs_frontier{}\n",
+        if grouped {
+            ",members,rmse_sd_members,distance_sd_members"
+        } else {
+            ""
+        }
     );
     let mut md = format!(
-        "| method | kind | final RMSE (SE) | distance (SE) | p vs {reference} | CF frontier at that distance | p vs frontier | members: sd of RMSE, distance |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n"
+        "| method | kind | final RMSE (SE) | distance (SE) | p vs {reference} | CF frontier at that distance | p vs frontier |{}\n| --- | --- | --- | --- | --- | --- | --- |{}\n",
+        if grouped {
+            " members: sd of RMSE, distance |"
+        } else {
+            ""
+        },
+        if grouped { " --- |" } else { "" }
     );
     for r in rows {
-        let (members, spread_csv, spread_md) = match r.spread {
-            Some(s) => (
-                s.members.to_string(),
-                format!("{},{}", s.rmse_sd, s.distance_sd),
-                format!("{}: {:.4}, {:.1}", s.members, s.rmse_sd, s.distance_sd),
+        let (spread_csv, spread_md) = match (grouped, r.spread) {
+            (false, _) => (String::new(), String::new()),
+            (true, Some(s)) => (
+                format!(",{},{},{}", s.members, s.rmse_sd, s.distance_sd),
+                format!(" {}: {:.4}, {:.1} |", s.members, s.rmse_sd, s.distance_sd),
             ),
-            None => (String::new(), ",".to_owned(), String::new()),
+            (true, None) => (",,,".to_owned(), "  |".to_owned()),
         };
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{members},{spread_csv}\n",
+            "{},{},{},{},{},{},{},{},{}{spread_csv}\n",
             r.method,
             r.kind,
             r.rmse,
@@ -182,7 +197,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
             r.p_vs_frontier
         ));
         md.push_str(&format!(
-            "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} | {spread_md} |\n",
+            "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} |{spread_md}\n",
             r.method,
             r.kind,
             r.rmse,
@@ -213,7 +228,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
             rmse_se: r.rmse_se,
             style: match r.kind {
                 "bound" => PointStyle::Bound,
-                "policy" | "adaptive" | "seeds" => PointStyle::Adaptive,
+                "policy" | "adaptive" | "group" => PointStyle::Adaptive,
                 _ => PointStyle::Fixed,
             },
         })
