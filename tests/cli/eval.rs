@@ -398,12 +398,15 @@ fn a_locked_output_folder_is_refused() {
     let cfg = small_eval_config(&dir, "lock", METHODS);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
-    // This test process stands for another ipp holding the folder.
+    // This test process stands for another ipp holding the folder: it
+    // holds the lock file's lock, as a live ipp does.
     std::fs::write(
         out.join(".ipp.lock"),
-        format!("{} ipp eval\n", std::process::id()),
+        format!("{} host ipp eval\n", std::process::id()),
     )
     .unwrap();
+    let held = std::fs::File::open(out.join(".ipp.lock")).unwrap();
+    held.try_lock().unwrap();
     let args = [
         "eval",
         "--config",
@@ -419,7 +422,8 @@ fn a_locked_output_folder_is_refused() {
         "{err}"
     );
     assert!(!out.join("summary.csv").exists());
-    std::fs::write(out.join(".ipp.lock"), format!("{} ipp eval\n", u32::MAX)).unwrap();
+    // Gone (its lock released by the kernel): the lock file is taken over.
+    drop(held);
     let r = ipp(&args);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(!out.join(".ipp.lock").exists(), "released");
@@ -571,7 +575,8 @@ fn endless_inputs_are_refused_not_read_forever() {
         let r = ipp(&args);
         let err = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("larger than the limit"), "{args:?}: {err}");
+        // Devices are refused before a byte is read.
+        assert!(err.contains("not a regular file"), "{args:?}: {err}");
     }
 }
 

@@ -8,5 +8,6 @@ mod dataset;
 mod docs;
 mod eval;
 mod krige;
+mod reliability;
 mod sweep;
 mod train;

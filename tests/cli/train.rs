@@ -91,6 +91,8 @@ fn train_writes_logs_checkpoints_and_a_model_and_resumes_bit_identically() {
     let stale_dir = b.join(format!(".ckpt-000000000012.tmp{}", u32::MAX));
     let stale_file = b.join(format!(".model.bpk.tmp{}_0.bpk", u32::MAX));
     std::fs::create_dir_all(&stale_dir).unwrap();
+    // Its owner marker, which nobody holds locked any more.
+    std::fs::write(stale_dir.join(".ipp-owner"), format!("ipp {}\n", u32::MAX)).unwrap();
     std::fs::write(&stale_file, "half").unwrap();
     let r = ipp(&["train", "--resume", &s(&b)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -428,6 +430,7 @@ fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
     let run = dir.join("run");
     // What a kill before the first checkpoint leaves.
     std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join(".ipp-run"), "ipp run folder\n").unwrap();
     std::fs::copy(&cfg, run.join("config.toml")).unwrap();
     std::fs::write(run.join("train.csv"), "episode,timesteps\n0,12\n").unwrap();
     let r = ipp(&["train", "--resume", &s(&run)]);
@@ -460,15 +463,19 @@ fn runs_restart_before_a_checkpoint_and_refuse_edited_configs() {
         "{err}"
     );
     std::fs::write(run.join("config.toml"), text).unwrap();
-    // A run folder in use by another process is refused.
+    // A run folder in use by another process (it holds the lock file's
+    // lock) is refused.
     std::fs::write(
         run.join(".ipp.lock"),
-        format!("{} ipp train\n", std::process::id()),
+        format!("{} host ipp train\n", std::process::id()),
     )
     .unwrap();
+    let held = std::fs::File::open(run.join(".ipp.lock")).unwrap();
+    held.try_lock().unwrap();
     let r = ipp(&["train", "--resume", &s(&run)]);
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("in use by process"));
+    drop(held);
     std::fs::remove_file(run.join(".ipp.lock")).unwrap();
     let r = ipp(&["train", "--resume", &s(&run)]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));

@@ -1,8 +1,8 @@
 //! `ipp-atomic`: crash-safe writes of files and folders.
 //!
 //! This crate's one job is the file-system policy every ipp command shares
-//! (and [`read_text`], reads bounded in size), above all the durability
-//! policy of every writer:
+//! (and [`read_text`] / [`read_bytes`], bounded reads of regular files
+//! only), above all the durability policy of every writer:
 //! a file is written under a temporary name in its own folder, flushed to
 //! disk (`fsync`), renamed over the target, and the folder is flushed so
 //! that the rename itself survives a crash. Readers see the old file or the
@@ -14,10 +14,22 @@
 //! that choose a format by extension (plotters) or add one (burn) still
 //! work. A temporary is created exclusively (`O_CREAT | O_EXCL`: never
 //! through a symlink planted at its name, never over another file), with a
-//! name no other process can predict. A process killed mid-write leaves
-//! such a file behind: [`remove_stale`] removes the ones of processes that
-//! no longer run, and every ipp command that writes into a folder calls it
-//! first.
+//! name no other process can predict.
+//!
+//! **Only what ipp can prove it made is ever removed.** A name alone proves
+//! nothing (a user's `.notes.tmp99999` looks like one of ours), so every
+//! temporary carries an owner lock (`flock`, held by the writing process
+//! while it lives, released by the kernel when it dies, also across PID
+//! namespaces, containers and, on file systems with locks, hosts):
+//! a temporary file is locked itself; a temporary folder, and a folder
+//! renamed aside during a swap, holds the marker file [`OWNER_FILE`] that
+//! names the random token of its folder's name and is locked. A process
+//! killed mid-write leaves such a file behind: [`remove_stale`] (in a
+//! folder ipp owns: a run folder, a results folder) and
+//! [`remove_stale_swaps`] (beside an output folder: only the swap entries
+//! of that one folder, only with a matching, unlocked marker) remove what
+//! dead writers left, and nothing else. Entries they cannot remove are left
+//! in place (their names are random, so they are in nobody's way).
 //!
 //! Only regular files are replaced: a target that exists as anything else
 //! (`/dev/null`, a folder, a symlink, a FIFO) is refused with an error,
@@ -35,8 +47,8 @@
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-use std::fs::File;
-use std::io::Write as _;
+use std::fs::{File, OpenOptions};
+use std::io::{Read as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -57,6 +69,10 @@ fn err(path: &Path, source: std::io::Error) -> AtomicError {
         path: path.to_path_buf(),
         source,
     }
+}
+
+fn invalid(msg: impl Into<String>) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::InvalidData, msg.into())
 }
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
@@ -120,18 +136,97 @@ pub fn check_target(path: &Path) -> Result<(), AtomicError> {
     }
 }
 
+/// `O_NONBLOCK` (a FIFO opens without waiting for a writer) and, with
+/// `nofollow`, `O_NOFOLLOW` (a symlink at the final component is refused).
+fn special_flags(o: &mut OpenOptions, nofollow: bool) -> &mut OpenOptions {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt as _;
+        let mut f = libc::O_NONBLOCK;
+        if nofollow {
+            f |= libc::O_NOFOLLOW;
+        }
+        o.custom_flags(f);
+    }
+    #[cfg(not(unix))]
+    let _ = nofollow;
+    o
+}
+
 /// Creates the temporary `tmp` exclusively (fails if anything, a symlink
-/// included, is already there).
+/// included, is already there) and takes its owner lock.
 fn create_exclusive(tmp: &Path) -> std::io::Result<File> {
-    std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(tmp)
+    let f = OpenOptions::new().write(true).create_new(true).open(tmp)?;
+    take_owner_lock(&f)?;
+    Ok(f)
+}
+
+/// The owner lock of a fresh file of ours: an exclusive `flock`, held
+/// while the file stays open. A file system without locks gets none (its
+/// temporaries then look stale to a cleanup, which runs only in folders
+/// that [`FolderLock`] keeps to one writer).
+fn take_owner_lock(f: &File) -> std::io::Result<()> {
+    match f.try_lock() {
+        Ok(()) => Ok(()),
+        Err(std::fs::TryLockError::WouldBlock) => Err(std::io::Error::new(
+            std::io::ErrorKind::WouldBlock,
+            "a fresh temporary is locked by another process",
+        )),
+        Err(std::fs::TryLockError::Error(_)) => Ok(()),
+    }
+}
+
+/// True when nobody holds the owner lock of the open file `f` (its writer
+/// is gone). A shared probe, so that a read-only descriptor can ask where
+/// locks are emulated by `fcntl` (NFS).
+fn unlocked(f: &File) -> bool {
+    match f.try_lock_shared() {
+        Ok(()) => {
+            let _ = f.unlock();
+            true
+        }
+        Err(_) => false,
+    }
+}
+
+/// What a name of ipp's temporary or backup scheme says: the kind, the
+/// original name and the token (`<pid>_<hex>`, or a bare pid for the
+/// schemes before this one).
+#[derive(Debug, PartialEq, Eq)]
+struct Owned<'a> {
+    backup: bool,
+    original: &'a str,
+    token: &'a str,
+}
+
+fn parse_owned(file_name: &str) -> Option<Owned<'_>> {
+    if let Some((_, original)) = backup_owner(file_name) {
+        let token = &file_name[original.len() + 5..];
+        return Some(Owned {
+            backup: true,
+            original,
+            token,
+        });
+    }
+    tmp_owner(file_name)?;
+    let rest = &file_name[1..];
+    let at = rest.rfind(".tmp")?;
+    let tail = &rest[at + 4..];
+    let end = tail
+        .char_indices()
+        .find(|&(_, c)| !(c.is_ascii_hexdigit() || c == '_'))
+        .map_or(tail.len(), |(i, _)| i);
+    Some(Owned {
+        backup: false,
+        original: &rest[..at],
+        token: &tail[..end],
+    })
 }
 
 /// The process id in a temporary name made by [`tmp_path`] (or by the
 /// temporary-name schemes ipp used before it, `.<name>.tmp<pid>[.<ext>]`);
-/// `None` for any other name.
+/// `None` for any other name. A name is no proof of ownership: see
+/// [`remove_stale`].
 pub fn tmp_owner(file_name: &str) -> Option<u32> {
     let rest = file_name.strip_prefix('.')?;
     let at = rest.rfind(".tmp")?;
@@ -151,25 +246,92 @@ pub fn tmp_owner(file_name: &str) -> Option<u32> {
     digits.parse().ok()
 }
 
-fn alive(pid: u32) -> bool {
-    if pid == std::process::id() {
-        return true;
+/// The marker file in a temporary folder of ipp's, and in a folder renamed
+/// aside by a swap: `ipp <token>` (the token of the folder's name), held
+/// under an exclusive lock by the process that made it while it lives.
+pub const OWNER_FILE: &str = ".ipp-owner";
+
+/// Marks `folder` as ours under `token`: the marker is written and locked
+/// under a staging name, then renamed into place, so that a marker is
+/// never seen unlocked while its writer lives. Returns the locked file
+/// (keep it open).
+fn mark(folder: &Path, token: &str) -> std::io::Result<File> {
+    let staging = folder.join(".ipp-owner.new");
+    let mut f = special_flags(
+        OpenOptions::new().write(true).create(true).truncate(true),
+        true,
+    )
+    .open(&staging)?;
+    if !f.metadata()?.is_file() {
+        return Err(invalid(format!(
+            "{} is not a regular file",
+            staging.display()
+        )));
     }
-    if cfg!(target_os = "linux") {
-        Path::new(&format!("/proc/{pid}")).exists()
-    } else {
-        // Without a cheap liveness check, only our own temporaries are kept
-        // out of the way of a concurrent writer: another process's are
-        // treated as stale.
-        false
+    take_owner_lock(&f)?;
+    f.write_all(format!("ipp {token}\n").as_bytes())?;
+    f.sync_all()?;
+    std::fs::rename(&staging, folder.join(OWNER_FILE))?;
+    Ok(f)
+}
+
+/// True when `folder` holds a marker of ours for `token` that no live
+/// process holds: a dead writer's folder, provably ours.
+fn stale_marked(folder: &Path, token: &str) -> bool {
+    let p = folder.join(OWNER_FILE);
+    let Ok(f) = special_flags(OpenOptions::new().read(true), true).open(&p) else {
+        return false;
+    };
+    if !f.metadata().is_ok_and(|m| m.is_file()) {
+        return false;
+    }
+    let mut text = String::new();
+    if (&f).take(256).read_to_string(&mut text).is_err() || text != format!("ipp {token}\n") {
+        return false;
+    }
+    unlocked(&f)
+}
+
+/// True when `p` is a regular file (not a link) whose owner lock nobody
+/// holds.
+fn stale_file(p: &Path) -> bool {
+    if !std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()) {
+        return false;
+    }
+    special_flags(OpenOptions::new().read(true), true)
+        .open(p)
+        .is_ok_and(|f| unlocked(&f))
+}
+
+/// Undoes or finishes what a dead writer left at the folder entry `p` of
+/// `dir`: a stale temporary folder is removed; a backup of a swap is
+/// renamed back when its folder is missing, else removed. Anything that
+/// is not provably ours (no marker, a live owner) is left alone.
+fn clean_folder_entry(dir: &Path, p: &Path, o: &Owned<'_>, removed: &mut Vec<PathBuf>) {
+    if !std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir()) || !stale_marked(p, o.token) {
+        return;
+    }
+    let orig = dir.join(o.original);
+    if o.backup && std::fs::symlink_metadata(&orig).is_err() {
+        // Killed between the two renames of a swap: the old folder is the
+        // only complete one.
+        if std::fs::rename(p, &orig).is_ok() {
+            let _ = std::fs::remove_file(orig.join(OWNER_FILE));
+        }
+        return;
+    }
+    if std::fs::remove_dir_all(p).is_ok() {
+        removed.push(p.to_path_buf());
     }
 }
 
-/// Removes the temporaries (files or folders) that processes no longer
-/// running left in `dir` (a kill mid-write); returns what it removed. A
-/// backup of a folder swap ([`replace_dir`]) whose folder is complete is
-/// removed too; one whose folder is missing (a kill between the swap's
-/// renames) is renamed back. A missing `dir` has none.
+/// Removes what dead writers left in the folder `dir`, which ipp owns (a
+/// run folder, a results folder): temporary files whose owner lock is
+/// free, and temporary folders and swap backups with a marker of ours
+/// ([`OWNER_FILE`]) that is free; a backup whose folder is missing (a kill
+/// between a swap's renames) is renamed back. Returns what it removed.
+/// Entries it cannot remove, and everything it cannot prove its own, stay.
+/// A missing `dir` has none.
 pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>, AtomicError> {
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
@@ -179,35 +341,45 @@ pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>, AtomicError> {
     let mut removed = Vec::new();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if let Some((pid, original)) = backup_owner(&name) {
-            if alive(pid) {
-                continue;
-            }
-            let (p, orig) = (e.path(), dir.join(original));
-            if std::fs::symlink_metadata(&orig).is_ok() {
-                std::fs::remove_dir_all(&p).map_err(|e| err(&p, e))?;
-                removed.push(p);
-            } else {
-                // Killed between the two renames of a swap: the old folder
-                // is the only complete one.
-                std::fs::rename(&p, &orig).map_err(|e| err(&orig, e))?;
-            }
-            continue;
-        }
-        let Some(pid) = tmp_owner(&name) else {
+        let Some(o) = parse_owned(&name) else {
             continue;
         };
-        if alive(pid) {
-            continue;
-        }
         let p = e.path();
-        let r = if p.is_dir() {
-            std::fs::remove_dir_all(&p)
-        } else {
-            std::fs::remove_file(&p)
+        if !o.backup && stale_file(&p) {
+            if std::fs::remove_file(&p).is_ok() {
+                removed.push(p);
+            }
+            continue;
+        }
+        clean_folder_entry(dir, &p, &o, &mut removed);
+    }
+    Ok(removed)
+}
+
+/// Removes what dead writers left beside the output folder `target`: in
+/// its parent, only the temporary folders and swap backups of `target`
+/// itself (`.<name>.tmp…`, `.<name>.old…`) that hold a free marker of ours
+/// ([`OWNER_FILE`]); a backup whose folder is missing is renamed back.
+/// Nothing else in the parent is looked at. Returns what it removed.
+pub fn remove_stale_swaps(target: &Path) -> Result<Vec<PathBuf>, AtomicError> {
+    let up = parent(target);
+    let Some(want) = target.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return Ok(Vec::new());
+    };
+    let entries = match std::fs::read_dir(up) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(err(up, e)),
+    };
+    let mut removed = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(o) = parse_owned(&name) else {
+            continue;
         };
-        r.map_err(|e| err(&p, e))?;
-        removed.push(p);
+        if o.original == want {
+            clean_folder_entry(up, &e.path(), &o, &mut removed);
+        }
     }
     Ok(removed)
 }
@@ -230,7 +402,10 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 }
 
 fn parent(path: &Path) -> &Path {
-    path.parent().unwrap_or(Path::new("."))
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
 }
 
 /// Moves the finished temporary file `tmp` over `path`: fsync of `tmp`,
@@ -250,14 +425,15 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<(), AtomicError> {
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), AtomicError> {
     check_target(path)?;
     let tmp = tmp_path(path);
-    let written = create_exclusive(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.flush()
-    });
-    if let Err(e) = written {
+    let mut f = match create_exclusive(&tmp) {
+        Ok(f) => f,
+        Err(e) => return Err(err(path, e)),
+    };
+    if let Err(e) = f.write_all(bytes).and_then(|()| f.flush()) {
         let _ = std::fs::remove_file(&tmp);
         return Err(err(path, e));
     }
+    // The owner lock is held (f open) until the rename.
     commit(&tmp, path)
 }
 
@@ -270,8 +446,9 @@ pub fn write_with<E: std::fmt::Display>(
 ) -> Result<(), AtomicError> {
     check_target(path)?;
     let tmp = tmp_path(path);
-    // Claimed exclusively before the library opens (and truncates) it.
-    create_exclusive(&tmp).map_err(|e| err(path, e))?;
+    // Claimed exclusively (and its owner lock held) before the library
+    // opens (and truncates) it.
+    let _owner = create_exclusive(&tmp).map_err(|e| err(path, e))?;
     if let Err(e) = fill(&tmp) {
         let _ = std::fs::remove_file(&tmp);
         return Err(err(path, std::io::Error::other(e.to_string())));
@@ -287,6 +464,7 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
         check_target(path)?;
     }
     let mut tmps = Vec::with_capacity(files.len());
+    let mut owners = Vec::with_capacity(files.len());
     let staged = (|| {
         for (path, bytes) in files {
             let tmp = tmp_path(path);
@@ -295,6 +473,7 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
             f.write_all(bytes)
                 .and_then(|()| f.sync_all())
                 .map_err(|e| err(path, e))?;
+            owners.push(f);
         }
         Ok(())
     })();
@@ -310,30 +489,88 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<(), AtomicError> {
     for (path, _) in files {
         sync_dir(parent(path)).map_err(|e| err(path, e))?;
     }
+    drop(owners);
     Ok(())
 }
 
+/// A temporary folder of ipp's (see [`tmp_dir`]): its path, and the owner
+/// lock of its marker, held while this value lives. Dropped without
+/// [`replace_dir`], the folder is removed.
+#[derive(Debug)]
+pub struct TmpDir {
+    path: PathBuf,
+    owner: Option<File>,
+}
+
+impl TmpDir {
+    /// The folder's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl std::ops::Deref for TmpDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for TmpDir {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for TmpDir {
+    fn drop(&mut self) {
+        if self.owner.take().is_some() {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// The token of a name made by [`tmp_path`] or [`backup_path`].
+fn token_of(p: &Path) -> String {
+    let name = p
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    parse_owned(&name)
+        .map(|o| o.token.to_string())
+        .unwrap_or_default()
+}
+
 /// A fresh, empty temporary folder for `dir` (see [`replace_dir`]),
-/// created exclusively.
-pub fn tmp_dir(dir: &Path) -> Result<PathBuf, AtomicError> {
+/// created exclusively, beside it; it holds only its owner marker
+/// ([`OWNER_FILE`], which [`replace_dir`] removes).
+pub fn tmp_dir(dir: &Path) -> Result<TmpDir, AtomicError> {
     let tmp = tmp_path(dir);
     std::fs::create_dir(&tmp).map_err(|e| err(dir, e))?;
-    Ok(tmp)
+    match mark(&tmp, &token_of(&tmp)) {
+        Ok(owner) => Ok(TmpDir {
+            path: tmp,
+            owner: Some(owner),
+        }),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            Err(err(dir, e))
+        }
+    }
 }
 
 /// Moves the finished temporary folder `tmp` (from [`tmp_dir`]) over
 /// `dir`, so that readers see the old folder or the new one, never a mix:
 /// fsync of every file in it (subfolders included) and of the folder; an
-/// old `dir` is first renamed aside to a backup (`.<name>.old<pid>_<hex>`),
-/// `tmp` renamed to `dir`, the parent flushed, and the backup removed. A
-/// crash between the two renames leaves the backup and no `dir`: the next
-/// [`remove_stale`] of the parent renames it back. On error `tmp` is
-/// removed and the old `dir` is left as it was.
-pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
+/// old `dir` is first marked as ours and renamed aside to a backup
+/// (`.<name>.old<pid>_<hex>`), `tmp` renamed to `dir`, the parent flushed,
+/// and the backup removed. A crash between the two renames leaves the
+/// backup and no `dir`: the next [`remove_stale_swaps`] of `dir` renames it
+/// back. On error `tmp` is removed and the old `dir` is left as it was.
+pub fn replace_dir(mut tmp: TmpDir, dir: &Path) -> Result<(), AtomicError> {
     if let Ok(m) = std::fs::symlink_metadata(dir)
         && !m.is_dir()
     {
-        let _ = std::fs::remove_dir_all(tmp);
         return Err(err(
             dir,
             std::io::Error::new(
@@ -342,36 +579,45 @@ pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), AtomicError> {
             ),
         ));
     }
+    let path = tmp.path.clone();
     let r = (|| -> std::io::Result<Option<PathBuf>> {
-        sync_tree(tmp)?;
+        // The marker goes before the rename (its lock stays held): a
+        // cleanup leaves a folder without one alone.
+        std::fs::remove_file(path.join(OWNER_FILE))?;
+        sync_tree(&path)?;
         if std::fs::symlink_metadata(dir).is_ok() {
             let old = backup_path(dir);
-            std::fs::rename(dir, &old)?;
-            if let Err(e) = std::fs::rename(tmp, dir) {
-                let _ = std::fs::rename(&old, dir);
+            let _backup_owner = mark(dir, &token_of(&old))?;
+            if let Err(e) = std::fs::rename(dir, &old) {
+                let _ = std::fs::remove_file(dir.join(OWNER_FILE));
+                return Err(e);
+            }
+            if let Err(e) = std::fs::rename(&path, dir) {
+                if std::fs::rename(&old, dir).is_ok() {
+                    let _ = std::fs::remove_file(dir.join(OWNER_FILE));
+                }
                 return Err(e);
             }
             sync_dir(parent(dir))?;
             Ok(Some(old))
         } else {
-            std::fs::rename(tmp, dir)?;
+            std::fs::rename(&path, dir)?;
             sync_dir(parent(dir))?;
             Ok(None)
         }
     })();
     match r {
         Ok(old) => {
+            // Swapped in: nothing of `tmp` is left to remove on drop.
+            tmp.owner = None;
             if let Some(old) = old {
                 // A failure here leaves a stale backup beside a complete
-                // `dir`: the next remove_stale deletes it.
+                // `dir`: the next remove_stale_swaps deletes it.
                 let _ = std::fs::remove_dir_all(old);
             }
             Ok(())
         }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(tmp);
-            Err(err(dir, e))
-        }
+        Err(e) => Err(err(dir, e)),
     }
 }
 
@@ -425,7 +671,8 @@ pub fn backup_owner(file_name: &str) -> Option<(u32, &str)> {
 /// name, recursing into subfolders: the files a folder replacement
 /// ([`replace_dir`]) should keep that its writer does not own (a dataset's
 /// `raw/` sources). Symbolic links are recreated as links. Temporaries,
-/// backups and lock files are never carried. A missing `from` has none.
+/// backups, markers and lock files are never carried. A missing `from` has
+/// none.
 pub fn carry_over(from: &Path, to: &Path, skip: &dyn Fn(&str) -> bool) -> Result<(), AtomicError> {
     let entries = match std::fs::read_dir(from) {
         Ok(e) => e,
@@ -437,6 +684,8 @@ pub fn carry_over(from: &Path, to: &Path, skip: &dyn Fn(&str) -> bool) -> Result
         let name = e.file_name().to_string_lossy().into_owned();
         if skip(&name)
             || name == LOCK_FILE
+            || name == OWNER_FILE
+            || name == ".ipp-owner.new"
             || tmp_owner(&name).is_some()
             || backup_owner(&name).is_some()
         {
@@ -473,29 +722,62 @@ fn copy_link(src: &Path, dst: &Path) -> std::io::Result<()> {
     std::fs::copy(src, dst).map(|_| ())
 }
 
-/// Reads the text file `path`, at most `max_bytes` of it: a larger file,
-/// or an endless one (`/dev/urandom`, `/dev/zero` given as a config), is an
-/// error of kind `InvalidData` saying so, as is text that is not UTF-8.
-/// Every ipp reader of a user's file reads through it (configs, cards,
-/// checkpoint states, datasets' metadata and sources).
-pub fn read_text(path: &Path, max_bytes: u64) -> std::io::Result<String> {
-    use std::io::Read as _;
-    let f = File::open(path)?;
+/// Opens the file `path` for reading if it is a regular file (a symlink to
+/// one is followed) of at most `max_bytes`: a FIFO, a device
+/// (`/dev/zero`), a socket or a folder is refused before it is read (and a
+/// FIFO never blocks the open), and so is a regular file over the limit,
+/// by its size, before a byte of it is read.
+pub fn open_regular(path: &Path, max_bytes: u64) -> std::io::Result<File> {
+    let m = std::fs::metadata(path)?;
+    let check = |m: &std::fs::Metadata| -> std::io::Result<()> {
+        if m.is_dir() {
+            return Err(invalid("is a folder, not a file"));
+        }
+        if !m.is_file() {
+            return Err(invalid(
+                "is not a regular file (a FIFO, device or socket); ipp reads only regular files",
+            ));
+        }
+        if m.len() > max_bytes {
+            return Err(invalid(format!(
+                "is {} bytes, larger than the limit of {max_bytes} bytes for this file",
+                m.len()
+            )));
+        }
+        Ok(())
+    };
+    check(&m)?;
+    let f = special_flags(OpenOptions::new().read(true), false).open(path)?;
+    // The path may have been swapped for something else since.
+    check(&f.metadata()?)?;
+    Ok(f)
+}
+
+/// Reads the file `path` (a regular file, [`open_regular`]), at most
+/// `max_bytes` of it (a file that grows past the limit while read is
+/// refused too).
+pub fn read_bytes(path: &Path, max_bytes: u64) -> std::io::Result<Vec<u8>> {
+    let f = open_regular(path, max_bytes)?;
     let mut bytes = Vec::new();
     f.take(max_bytes.saturating_add(1))
         .read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max_bytes {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("larger than the limit of {max_bytes} bytes for this file"),
-        ));
+        return Err(invalid(format!(
+            "larger than the limit of {max_bytes} bytes for this file"
+        )));
     }
-    String::from_utf8(bytes).map_err(|e| {
-        std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("not UTF-8 text ({e})"),
-        )
-    })
+    Ok(bytes)
+}
+
+/// Reads the text file `path`, at most `max_bytes` of it: a larger file,
+/// or anything but a regular file (`/dev/urandom`, `/dev/zero` or a FIFO
+/// given as a config), is an error of kind `InvalidData` saying so,
+/// before it is read, as is text that is not UTF-8. Every ipp reader of a
+/// user's file reads through it or [`read_bytes`] (configs, cards,
+/// checkpoint states, datasets' metadata and sources).
+pub fn read_text(path: &Path, max_bytes: u64) -> std::io::Result<String> {
+    let bytes = read_bytes(path, max_bytes)?;
+    String::from_utf8(bytes).map_err(|e| invalid(format!("not UTF-8 text ({e})")))
 }
 
 /// The limit of [`read_text`] for small files a user writes or edits:
@@ -503,8 +785,40 @@ pub fn read_text(path: &Path, max_bytes: u64) -> std::io::Result<String> {
 pub const MAX_SMALL_FILE: u64 = 16 << 20;
 
 /// The limit of [`read_text`] for data files (the raw log, CSV sources,
-/// `meta.json`): 4 GB.
+/// run-folder CSVs, shards): 4 GB.
 pub const MAX_DATA_FILE: u64 = 4 << 30;
+
+/// The longest final name of an output folder, in bytes: its temporaries
+/// and backups add up to 45 bytes, and most file systems allow 255.
+pub const MAX_OUT_NAME: usize = 200;
+
+/// Checks that the output folder `dir` is named by a final component of
+/// its own: not `.` or `..` (`--out .`, `--out X/.`: a folder replaced as a
+/// whole cannot be the one the command runs in), not empty, and at most
+/// [`MAX_OUT_NAME`] bytes, so that the failure comes before any work.
+pub fn check_out_name(dir: &Path) -> Result<(), AtomicError> {
+    let text = dir.to_string_lossy();
+    let trimmed = text.trim_end_matches('/');
+    let last = trimmed.rsplit('/').next().unwrap_or("");
+    let refuse = |msg: String| {
+        err(
+            dir,
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, msg),
+        )
+    };
+    if last.is_empty() || last == "." || last == ".." {
+        return Err(refuse(
+            "name the output folder itself (e.g. results/run), not '.', '..' or '/'".into(),
+        ));
+    }
+    if last.len() > MAX_OUT_NAME {
+        return Err(refuse(format!(
+            "the folder name is {} bytes, at most {MAX_OUT_NAME}",
+            last.len()
+        )));
+    }
+    Ok(())
+}
 
 /// Checks that the folder `dir` may be replaced as a whole ([`replace_dir`])
 /// by a writer whose folders always hold the file `marker`: `dir` is
@@ -512,6 +826,7 @@ pub const MAX_DATA_FILE: u64 = 4 << 30;
 /// `marker`. Anything but a folder, or a folder of other files (`--out ~`),
 /// is refused, so that a swap never removes what ipp did not write.
 pub fn check_replaceable(dir: &Path, marker: &str) -> Result<(), AtomicError> {
+    check_out_name(dir)?;
     let m = match std::fs::symlink_metadata(dir) {
         Ok(m) => m,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
@@ -528,14 +843,7 @@ pub fn check_replaceable(dir: &Path, marker: &str) -> Result<(), AtomicError> {
             "exists and is not a folder; ipp writes a folder there".into(),
         ));
     }
-    let foreign = std::fs::read_dir(dir)
-        .map_err(|e| err(dir, e))?
-        .flatten()
-        .any(|e| {
-            let n = e.file_name().to_string_lossy().into_owned();
-            n != LOCK_FILE && tmp_owner(&n).is_none() && backup_owner(&n).is_none()
-        });
-    if foreign && !dir.join(marker).is_file() {
+    if !is_empty_but_ours(dir)? && !dir.join(marker).is_file() {
         return Err(refuse(format!(
             "holds files but no {marker}, so ipp did not write it; ipp replaces this folder as a whole: give a new or empty folder"
         )));
@@ -543,74 +851,142 @@ pub fn check_replaceable(dir: &Path, marker: &str) -> Result<(), AtomicError> {
     Ok(())
 }
 
+/// True when the folder `dir` holds nothing but a lock file and names of
+/// ipp's temporaries.
+pub fn is_empty_but_ours(dir: &Path) -> Result<bool, AtomicError> {
+    Ok(!std::fs::read_dir(dir)
+        .map_err(|e| err(dir, e))?
+        .flatten()
+        .any(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n != LOCK_FILE && tmp_owner(&n).is_none() && backup_owner(&n).is_none()
+        }))
+}
+
 /// The name of a folder's lock file.
 pub const LOCK_FILE: &str = ".ipp.lock";
 
-/// An advisory lock on an output folder (a results or run folder): the
-/// file `.ipp.lock` in it, created exclusively and naming the holder's
-/// process id and command. A second ipp process that writes there is
-/// refused while the holder runs; a lock whose holder no longer runs (a
-/// kill) is taken over. Released when dropped.
+/// The limit on the note read from a lock file.
+const MAX_LOCK_NOTE: u64 = 4096;
+
+/// An advisory lock on an output folder (a results or run folder): an
+/// exclusive `flock` on the file `.ipp.lock` in it, which names the
+/// holder's process id, host and command. The kernel holds the lock for as
+/// long as the holder lives and drops it when it dies (a kill included),
+/// so liveness never rests on a process id: a holder in another PID
+/// namespace (a container) is seen, and so, on file systems with locks
+/// (NFS with its lock manager), is one on another host. A second ipp
+/// process that writes there is refused while the holder runs; the lock
+/// file of a holder that is gone is taken over. A lock file that is a
+/// symlink, a FIFO or a device is refused, never opened to block or read
+/// without end. Released (the file removed) when dropped.
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
+    file: File,
+}
+
+/// True when the open file `f` is what `path` names now (the same inode).
+fn same_file(f: &File, path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        match (f.metadata(), std::fs::symlink_metadata(path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (f, path);
+        true
+    }
+}
+
+/// This machine's host name (for lock notes), or `?`.
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().replace(char::is_whitespace, "_"))
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "?".into())
 }
 
 impl FolderLock {
     /// Locks the existing folder `dir` for `what` (e.g. `"ipp eval"`).
     pub fn acquire(dir: &Path, what: &str) -> Result<FolderLock, AtomicError> {
         let path = dir.join(LOCK_FILE);
-        for _ in 0..2 {
-            match create_exclusive(&path) {
-                Ok(mut f) => {
-                    let note = format!("{} {what}\n", std::process::id());
-                    f.write_all(note.as_bytes())
-                        .and_then(|()| f.sync_all())
-                        .map_err(|e| err(&path, e))?;
-                    return Ok(FolderLock { path });
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let text = std::fs::read_to_string(&path).unwrap_or_default();
-                    let holder: Option<u32> =
-                        text.split_whitespace().next().and_then(|p| p.parse().ok());
-                    match holder {
-                        Some(pid) if pid == std::process::id() || alive(pid) => {
-                            return Err(err(
-                                dir,
-                                std::io::Error::new(
-                                    std::io::ErrorKind::WouldBlock,
-                                    format!(
-                                        "in use by process {pid} ({}); wait for it, or remove {} if that process is gone",
-                                        text.split_once(' ').map_or("ipp", |x| x.1.trim()),
-                                        path.display()
-                                    ),
-                                ),
-                            ));
-                        }
-                        // A holder that no longer runs, or a lock file that
-                        // names none: taken over.
-                        _ => std::fs::remove_file(&path).map_err(|e| err(&path, e))?,
-                    }
-                }
-                Err(e) => return Err(err(&path, e)),
+        let refuse = |kind, msg: String| err(&path, std::io::Error::new(kind, msg));
+        for _ in 0..16 {
+            if let Ok(m) = std::fs::symlink_metadata(&path)
+                && !m.is_file()
+            {
+                return Err(refuse(
+                    std::io::ErrorKind::InvalidInput,
+                    "is not a regular file (a symlink, FIFO, device or folder), so it is no lock of ipp's; remove it".into(),
+                ));
             }
+            let mut f = special_flags(OpenOptions::new().read(true).write(true).create(true), true)
+                .open(&path)
+                .map_err(|e| err(&path, e))?;
+            if !f.metadata().is_ok_and(|m| m.is_file()) {
+                continue;
+            }
+            match f.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut note = String::new();
+                    let _ = (&f).take(MAX_LOCK_NOTE).read_to_string(&mut note);
+                    let note = note.replace(char::is_control, " ");
+                    let mut w = note.split_whitespace();
+                    let (pid, host) = (w.next().unwrap_or("?"), w.next().unwrap_or("?"));
+                    let cmd = w.collect::<Vec<_>>().join(" ");
+                    return Err(err(
+                        dir,
+                        std::io::Error::new(
+                            std::io::ErrorKind::WouldBlock,
+                            format!(
+                                "in use by process {pid} on {host} ({}); wait for it to finish",
+                                if cmd.is_empty() { "ipp" } else { &cmd }
+                            ),
+                        ),
+                    ));
+                }
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(refuse(
+                        e.kind(),
+                        format!("cannot be locked ({e}); ipp needs a file system with file locks"),
+                    ));
+                }
+            }
+            // The holder before us may have removed the file between our
+            // open and our lock: only the file the path names counts.
+            if !same_file(&f, &path) {
+                continue;
+            }
+            let note = format!("{} {} {what}\n", std::process::id(), host_name());
+            f.set_len(0)
+                .and_then(|()| f.write_all(note.as_bytes()))
+                .and_then(|()| f.sync_all())
+                .map_err(|e| err(&path, e))?;
+            return Ok(FolderLock { path, file: f });
         }
         Err(err(
             &path,
-            std::io::Error::other("could not take over a stale lock"),
+            std::io::Error::other("could not take the lock (it kept changing)"),
         ))
     }
 }
 
 impl Drop for FolderLock {
-    /// Removes the lock file if it is still this process's (a folder
-    /// swapped in since holds none, or another process's).
+    /// Removes the lock file if it is still this lock's (a folder swapped
+    /// in since holds none), then releases the lock.
     fn drop(&mut self) {
-        let ours = std::fs::read_to_string(&self.path)
-            .is_ok_and(|t| t.split_whitespace().next() == Some(&std::process::id().to_string()));
-        if ours {
+        if same_file(&self.file, &self.path) {
             let _ = std::fs::remove_file(&self.path);
         }
+        let _ = self.file.unlock();
     }
 }
 
@@ -649,25 +1025,74 @@ mod tests {
         }
     }
 
+    /// A marker of ours for the folder `p`, as a writer that died left it.
+    fn dead_marker(p: &Path) {
+        let name = p.file_name().unwrap().to_str().unwrap();
+        let token = parse_owned(name).unwrap().token.to_string();
+        std::fs::write(p.join(OWNER_FILE), format!("ipp {token}\n")).unwrap();
+    }
+
     #[test]
     fn stale_temporaries_of_dead_processes_go_and_live_ones_stay() {
         let d = scratch("stale");
-        // pid 0 never names a running user process; u32::MAX neither.
         let dead = d.join(format!(".train.csv.tmp{}", u32::MAX));
-        let dead_dir = d.join(format!(".ckpt-000000000001.tmp{}", u32::MAX - 1));
+        let dead_dir = d.join(format!(".ckpt-000000000001.tmp{}_00ff", u32::MAX - 1));
+        // Ours and alive: its owner lock is held (the pid in its name is
+        // not what counts).
         let ours = tmp_path(&d.join("x.csv"));
+        let _held = create_exclusive(&ours).unwrap();
         let keep = d.join("train.csv");
-        for f in [&dead, &ours, &keep] {
+        for f in [&dead, &keep] {
             std::fs::write(f, "x").unwrap();
         }
         std::fs::create_dir_all(dead_dir.join("inner")).unwrap();
+        dead_marker(&dead_dir);
+        // A folder named like ours without our marker, one whose marker
+        // names another token, and a live one: all stay.
+        let foreign = d.join(".thesis.tmp99998");
+        std::fs::create_dir_all(foreign.join("chapter")).unwrap();
+        let forged = d.join(".x.tmp5_00aa");
+        std::fs::create_dir_all(&forged).unwrap();
+        std::fs::write(forged.join(OWNER_FILE), "ipp 5_00bb\n").unwrap();
+        let live = tmp_dir(&d.join("live")).unwrap();
         let mut removed = remove_stale(&d).unwrap();
         removed.sort();
         let mut want = vec![dead_dir, dead];
         want.sort();
         assert_eq!(removed, want);
-        assert!(ours.exists() && keep.exists());
+        assert!(ours.exists() && keep.exists() && foreign.join("chapter").is_dir());
+        assert!(forged.is_dir() && live.is_dir());
         assert!(remove_stale(&d.join("missing")).unwrap().is_empty());
+        drop(live);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn cleanup_beside_an_output_folder_touches_only_that_folders_own_swaps() {
+        // The reliability issue's case: `--out P/res` must not remove or
+        // rename a user's files in P that merely look like ours.
+        let d = scratch("swaps");
+        let res = d.join("res");
+        std::fs::create_dir_all(&res).unwrap();
+        std::fs::write(d.join(".notes.tmp99999"), "mine").unwrap();
+        std::fs::create_dir_all(d.join(".thesis.tmp99998")).unwrap();
+        std::fs::write(d.join(".thesis.tmp99998/ch1.tex"), "mine").unwrap();
+        std::fs::create_dir_all(d.join(".photos.old99997_ab")).unwrap();
+        // Named like res's own swap but without our marker: stays too.
+        std::fs::create_dir_all(d.join(".res.tmp99996_ab")).unwrap();
+        // res's own, from a writer that died: goes.
+        let dead = d.join(format!(".res.tmp{}_00ff", u32::MAX));
+        std::fs::create_dir_all(&dead).unwrap();
+        dead_marker(&dead);
+        let removed = remove_stale_swaps(&res).unwrap();
+        assert_eq!(removed, vec![dead]);
+        assert_eq!(
+            std::fs::read_to_string(d.join(".notes.tmp99999")).unwrap(),
+            "mine"
+        );
+        assert!(d.join(".thesis.tmp99998/ch1.tex").is_file());
+        assert!(d.join(".photos.old99997_ab").is_dir() && !d.join("photos").exists());
+        assert!(d.join(".res.tmp99996_ab").is_dir());
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -724,12 +1149,55 @@ mod tests {
         let lock = FolderLock::acquire(&d, "ipp eval").unwrap();
         let e = FolderLock::acquire(&d, "ipp eval").unwrap_err();
         assert!(e.to_string().contains("in use by process"), "{e}");
+        assert!(e.to_string().contains("ipp eval"), "{e}");
         drop(lock);
         assert!(!d.join(LOCK_FILE).exists());
-        // The lock of a process that no longer runs.
-        std::fs::write(d.join(LOCK_FILE), format!("{} ipp train\n", u32::MAX)).unwrap();
+        // A lock file left by a holder that is gone: no lock is held on it,
+        // whatever pid it names (here a live one, pid 1, as a holder in
+        // another PID namespace would be named): taken over.
+        std::fs::write(d.join(LOCK_FILE), "1 otherhost ipp train\n").unwrap();
         let again = FolderLock::acquire(&d, "ipp train").unwrap();
         drop(again);
+        // A holder known only by its lock (another namespace or host: its
+        // pid means nothing here) is seen.
+        std::fs::write(d.join(LOCK_FILE), "4242 box ipp train\n").unwrap();
+        let other = File::open(d.join(LOCK_FILE)).unwrap();
+        other.try_lock().unwrap();
+        let e = FolderLock::acquire(&d, "ipp eval").unwrap_err();
+        assert!(
+            e.to_string().contains("in use by process 4242 on box"),
+            "{e}"
+        );
+        drop(other);
+        drop(FolderLock::acquire(&d, "ipp eval").unwrap());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn lock_files_that_are_links_or_fifos_are_refused_without_blocking() {
+        let d = scratch("lockodd");
+        std::os::unix::fs::symlink("/dev/zero", d.join(LOCK_FILE)).unwrap();
+        let e = FolderLock::acquire(&d, "ipp eval").unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        std::fs::remove_file(d.join(LOCK_FILE)).unwrap();
+        let made = std::process::Command::new("mkfifo")
+            .arg(d.join(LOCK_FILE))
+            .status()
+            .is_ok_and(|s| s.success());
+        if made {
+            let e = FolderLock::acquire(&d, "ipp eval").unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+            // Readers refuse FIFOs and devices before reading.
+            let e = read_text(&d.join(LOCK_FILE), 10).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+        let e = read_text(Path::new("/dev/zero"), 10).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        // A regular file over the limit is refused by its size.
+        std::fs::write(d.join("big"), vec![b'x'; 100]).unwrap();
+        let e = read_bytes(&d.join("big"), 10).unwrap_err();
+        assert!(e.to_string().contains("100 bytes"), "{e}");
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -740,10 +1208,17 @@ mod tests {
         std::fs::create_dir_all(&target).unwrap();
         std::fs::write(target.join("old"), "1").unwrap();
         let tmp = tmp_dir(&target).unwrap();
+        let tmp_path = tmp.path().to_path_buf();
         std::fs::write(tmp.join("new"), "2").unwrap();
-        replace_dir(&tmp, &target).unwrap();
+        replace_dir(tmp, &target).unwrap();
         assert!(!target.join("old").exists() && target.join("new").is_file());
-        assert!(!tmp.exists());
+        assert!(!target.join(OWNER_FILE).exists());
+        assert!(!tmp_path.exists());
+        // A temporary folder dropped unused is removed.
+        let unused = tmp_dir(&target).unwrap();
+        let unused_path = unused.path().to_path_buf();
+        drop(unused);
+        assert!(!unused_path.exists());
         let files = vec![(d.join("a"), b"1".to_vec()), (d.join("b"), b"2".to_vec())];
         write_all(&files).unwrap();
         assert_eq!(std::fs::read(d.join("b")).unwrap(), b"2");
@@ -767,11 +1242,14 @@ mod tests {
         // took its place: the backup is restored.
         let backup = d.join(format!(".results.old{}_00ff", u32::MAX));
         std::fs::rename(&target, &backup).unwrap();
+        dead_marker(&backup);
         let tmp = d.join(format!(".results.tmp{}_00ff", u32::MAX));
         std::fs::create_dir_all(&tmp).unwrap();
+        dead_marker(&tmp);
         assert_eq!(backup_owner(".results.old12_00ff"), Some((12, "results")));
         assert_eq!(backup_owner(".results.old12"), None);
-        remove_stale(&d).unwrap();
+        remove_stale_swaps(&target).unwrap();
+        assert!(!target.join(OWNER_FILE).exists());
         assert_eq!(
             std::fs::read_to_string(target.join("sub/old.csv")).unwrap(),
             "old"
@@ -779,13 +1257,14 @@ mod tests {
         assert!(!backup.exists() && !tmp.exists());
         // A backup beside a complete folder (a kill before its removal) goes.
         std::fs::create_dir_all(&backup).unwrap();
-        remove_stale(&d).unwrap();
+        dead_marker(&backup);
+        remove_stale_swaps(&target).unwrap();
         assert!(!backup.exists() && target.is_dir());
         // A whole swap replaces subfolders too and leaves no backup.
         let tmp = tmp_dir(&target).unwrap();
         std::fs::create_dir_all(tmp.join("sub")).unwrap();
         std::fs::write(tmp.join("sub/new.csv"), "new").unwrap();
-        replace_dir(&tmp, &target).unwrap();
+        replace_dir(tmp, &target).unwrap();
         assert!(target.join("sub/new.csv").is_file() && !target.join("sub/old.csv").exists());
         let left: Vec<_> = std::fs::read_dir(&d).unwrap().flatten().collect();
         assert_eq!(left.len(), 1, "{left:?}");

@@ -88,12 +88,9 @@ impl Dqn {
         let name = format!("ckpt-{:012}", self.timesteps);
         let dir = run_dir.join(&name);
         let tmp = ipp_atomic::tmp_dir(&dir).map_err(|e| file_err(&e.path, e.source))?;
-        let written = self.fill_checkpoint(&tmp, with_replay, extra);
-        if written.is_err() {
-            let _ = std::fs::remove_dir_all(&tmp);
-        }
-        written?;
-        ipp_atomic::replace_dir(&tmp, &dir).map_err(|e| file_err(&e.path, e.source))?;
+        // On error the temporary folder goes when `tmp` is dropped.
+        self.fill_checkpoint(&tmp, with_replay, extra)?;
+        ipp_atomic::replace_dir(tmp, &dir).map_err(|e| file_err(&e.path, e.source))?;
         ipp_atomic::write(&run_dir.join("latest"), format!("{name}\n").as_bytes())
             .map_err(|e| file_err(&e.path, e.source))?;
         // Older checkpoints go only after `latest` names the new one.
@@ -194,6 +191,12 @@ impl Dqn {
             .clone()
             .check()
             .map_err(|e| file_err(&sp, e.to_string()))?;
+        // The network's size is checked before it is built (a re-sealed
+        // state could ask for any).
+        state
+            .net
+            .check_shape()
+            .map_err(|e| file_err(&sp, e.to_string()))?;
         let mut agent = Dqn::new(state.net.clone(), dqn, device);
         agent.online = load_module(&state.net, &agent.ad, &dir.join("online.bpk"))?;
         agent.target = load_module(&state.net, &agent.device, &dir.join("target.bpk"))?;
@@ -208,7 +211,7 @@ impl Dqn {
         let rp = dir.join("replay.bin");
         let replay_restored = state.replay && rp.is_file();
         if replay_restored {
-            let f = std::fs::File::open(&rp).map_err(|e| file_err(&rp, e))?;
+            let f = ipp_atomic::open_regular(&rp, u64::MAX).map_err(|e| file_err(&rp, e))?;
             let mut r = std::io::BufReader::with_capacity(1 << 20, f);
             agent.replay = Replay::read_from(&mut r).map_err(|e| file_err(&rp, e))?;
         } else if state.replay {
@@ -246,7 +249,9 @@ struct Manifest {
 pub fn sha256_file(path: &Path) -> std::io::Result<String> {
     use sha2::Digest as _;
     use std::io::Read as _;
-    let mut f = std::fs::File::open(path)?;
+    // A regular file only: a FIFO or /dev/zero given as weights is refused
+    // before it is read, never checksummed without end.
+    let mut f = ipp_atomic::open_regular(path, u64::MAX)?;
     let mut h = sha2::Sha256::new();
     let mut buf = vec![0u8; 1 << 20];
     loop {
@@ -265,7 +270,10 @@ fn checkpoint_files(dir: &Path) -> Result<Vec<String>, DqnError> {
     for e in std::fs::read_dir(dir).map_err(|e| file_err(dir, e))? {
         let e = e.map_err(|e| file_err(dir, e))?;
         let name = e.file_name().to_string_lossy().into_owned();
-        if name != MANIFEST && e.file_type().is_ok_and(|t| t.is_file()) {
+        if name != MANIFEST
+            && name != ipp_atomic::OWNER_FILE
+            && e.file_type().is_ok_and(|t| t.is_file())
+        {
             names.push(name);
         }
     }

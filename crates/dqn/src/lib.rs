@@ -35,7 +35,7 @@ pub use burn::prelude::Device;
 pub use checkpoint::{CheckpointExtra, MANIFEST, Resumed, sha256_file};
 pub use config::{CheckedDqnConfig, DqnConfig};
 pub use error::DqnError;
-pub use net::{MAX_WIDTH, NetWidths, QNet, QNetConfig};
+pub use net::{MAX_ACTIVATIONS, MAX_PARAMETERS, MAX_WIDTH, NetWidths, QNet, QNetConfig};
 pub use policy::GreedyPolicy;
 pub use replay::{Replay, Sample};
 pub use train::{Dqn, EpisodeLog, Played};

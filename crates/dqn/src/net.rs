@@ -97,9 +97,63 @@ impl QNetConfig {
             scalar_width: self.scalar_width,
             hidden: self.hidden,
         }
-        .check(self.height, self.width)
+        .check(self.height, self.width)?;
+        self.check_cost()
+    }
+
+    /// The network's weights and the activations of one sample's forward
+    /// pass, in values (`None` past `u64`): what its size costs in memory,
+    /// known before anything is allocated.
+    pub fn cost(&self) -> Option<(u64, u64)> {
+        let u = |x: usize| u64::try_from(x).ok();
+        let (mut params, mut acts) = (0u64, 0u64);
+        let (mut cin, mut h, mut w) = (u(self.channels)?, u(self.height)?, u(self.width)?);
+        for &c in &self.conv {
+            let c = u(c)?;
+            params = params.checked_add(cin.checked_mul(c)?.checked_mul(9)?.checked_add(c)?)?;
+            acts = acts.checked_add(c.checked_mul(h)?.checked_mul(w)?)?;
+            (cin, h, w) = (c, (h / 2).max(1), (w / 2).max(1));
+        }
+        let features = cin.checked_mul(h)?.checked_mul(w)?;
+        let (sw, hidden, actions) = (u(self.scalar_width)?, u(self.hidden)?, u(self.actions)?);
+        let scalar = u(self.scalars)?.checked_mul(sw)?.checked_add(sw)?;
+        let joined = features.checked_add(if self.scalars > 0 { sw } else { 0 })?;
+        let dense = joined
+            .checked_mul(hidden)?
+            .checked_add(hidden)?
+            .checked_add(hidden.checked_mul(actions)?.checked_add(actions)?)?;
+        params = params.checked_add(scalar)?.checked_add(dense)?;
+        acts = acts
+            .checked_add(features)?
+            .checked_add(hidden)?
+            .checked_add(actions)?;
+        Some((params, acts))
+    }
+
+    /// Refuses a network whose weights exceed [`MAX_PARAMETERS`] or whose
+    /// forward pass for one sample exceeds [`MAX_ACTIVATIONS`] values (a
+    /// training step holds a batch of them, the optimizer three copies of
+    /// the weights): checked before anything is allocated.
+    pub fn check_cost(&self) -> Result<(), crate::DqnError> {
+        match self.cost() {
+            Some((p, a)) if p <= MAX_PARAMETERS && a <= MAX_ACTIVATIONS => Ok(()),
+            Some((p, a)) => Err(crate::DqnError::Config(format!(
+                "network: {p} weights and {a} activations per sample, at most {MAX_PARAMETERS} and {MAX_ACTIVATIONS} (the paper's has about 2.0e6 and 1.6e5); use narrower layers"
+            ))),
+            None => Err(crate::DqnError::Config(
+                "network: its size overflows; use narrower layers".into(),
+            )),
+        }
     }
 }
+
+/// The most weights a network may have (2^26, 256 MB as f32; the paper's
+/// has about 2 million).
+pub const MAX_PARAMETERS: u64 = 1 << 26;
+
+/// The most activations one sample's forward pass may have (2^22; the
+/// paper's has about 160 thousand).
+pub const MAX_ACTIVATIONS: u64 = 1 << 22;
 
 /// Shape and widths of the Q-network.
 ///

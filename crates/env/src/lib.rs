@@ -59,7 +59,7 @@ use std::sync::Arc;
 
 mod lookahead;
 
-pub use lookahead::{BeliefRollout, Lookahead, Oracle};
+pub use lookahead::{BeliefRollout, Lookahead, MAX_ROLLOUT_SAMPLES, Oracle};
 
 use ipp_planners::{
     Cell, Episode, EpisodeConfig, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv,
@@ -139,28 +139,57 @@ impl Default for RewardConfig {
     }
 }
 
+/// The largest reward scale, travel price and first-decision reward a
+/// [`RewardConfig`] may give (1e6; the paper's first reward is about 5e-4).
+pub const MAX_REWARD: f64 = 1e6;
+
 impl RewardConfig {
-    /// Checks the settings: C, beta and scale finite, beta > 0, scale > 0,
-    /// lambda finite and >= 0.
+    /// Checks the settings: C finite, beta in (0, 1000], scale in (0,
+    /// [`MAX_REWARD`]], lambda in [0, [`MAX_REWARD`]]; and, for the
+    /// normalised hallucination reward with C > 1, that the reward at the
+    /// first decision (RMSE / RMSE after the seeds = 1, so `scale / (C -
+    /// 1)^beta` at most) is finite and at most [`MAX_REWARD`]: a reward the
+    /// network (in f32) can fit, refused before training instead of losses
+    /// of NaN after it.
+    ///
+    /// ```
+    /// use ipp_env::RewardConfig;
+    /// assert!(RewardConfig::default().validate().is_ok());
+    /// let huge = RewardConfig { scale: 1e308, ..RewardConfig::default() };
+    /// assert!(huge.validate().is_err());
+    /// let steep = RewardConfig { c: 1.2, beta: 1e308, ..RewardConfig::default() };
+    /// assert!(steep.validate().is_err());
+    /// ```
     pub fn validate(&self) -> Result<(), EnvError> {
-        if !(self.lambda.is_finite() && self.lambda >= 0.0) {
+        if !(self.lambda.is_finite() && (0.0..=MAX_REWARD).contains(&self.lambda)) {
             return Err(EnvError::Failed(format!(
-                "reward: lambda = {}, expected a finite price >= 0",
+                "reward: lambda = {}, expected a finite price in 0..={MAX_REWARD:e}",
                 self.lambda
             )));
         }
         let ok = self.c.is_finite()
             && self.beta.is_finite()
             && self.beta > 0.0
+            && self.beta <= 1000.0
             && self.scale.is_finite()
-            && self.scale > 0.0;
-        if ok {
-            Ok(())
-        } else {
-            Err(EnvError::Failed(
-                "reward: expected finite c, beta > 0 and scale > 0".into(),
-            ))
+            && self.scale > 0.0
+            && self.scale <= MAX_REWARD;
+        if !ok {
+            return Err(EnvError::Failed(format!(
+                "reward: c = {}, beta = {}, scale = {}: expected a finite c, beta in (0, 1000] and scale in (0, {MAX_REWARD:e}]",
+                self.c, self.beta, self.scale
+            )));
         }
+        if self.kind == RewardKind::Hallucination && self.normalise && self.c > 1.0 {
+            let first = self.scale / (self.c - 1.0).powf(self.beta);
+            if !(first.is_finite() && first <= MAX_REWARD) {
+                return Err(EnvError::Failed(format!(
+                    "reward: c = {}, beta = {}, scale = {} give {first:e} at the first decision (scale / (c - 1)^beta), expected at most {MAX_REWARD:e}",
+                    self.c, self.beta, self.scale
+                )));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -177,6 +177,10 @@ impl Planner for Oracle {
     }
 }
 
+/// The most conditional simulations a [`BeliefRollout`] draws per decision
+/// (each is a field over the grid, kept in memory at once).
+pub const MAX_ROLLOUT_SAMPLES: usize = 1024;
+
 /// The belief rollout: the rollout oracle's lookahead on `samples`
 /// conditional simulations of the field instead of the truth. It reads
 /// no ground truth (only the samples taken), so it competes fairly with
@@ -201,11 +205,14 @@ impl BeliefRollout {
     /// use ipp_env::BeliefRollout;
     /// assert!(BeliefRollout::new(&[2.0, 1.0], 16, 2.0, 0.0).is_ok());
     /// assert!(BeliefRollout::new(&[2.0, 1.0], 0, 2.0, 0.0).is_err());
+    /// assert!(BeliefRollout::new(&[2.0, 1.0], usize::MAX, 2.0, 0.0).is_err());
     /// ```
     pub fn new(actions: &[f64], samples: usize, base: f64, lambda: f64) -> Result<Self, EnvError> {
         check(actions, base, lambda)?;
-        if samples == 0 {
-            return Err(EnvError::Failed("samples: expected at least 1".into()));
+        if !(1..=MAX_ROLLOUT_SAMPLES).contains(&samples) {
+            return Err(EnvError::Failed(format!(
+                "samples = {samples}, expected 1 to {MAX_ROLLOUT_SAMPLES}"
+            )));
         }
         Ok(BeliefRollout {
             planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),

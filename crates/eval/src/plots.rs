@@ -44,7 +44,23 @@ fn atomic_png(
         root.present()?;
         Ok(())
     })
-    .map_err(|e| err(path, e.source))
+    .map_err(|e| err(path, plain(&e.source.to_string())))
+}
+
+/// A one-line message from a plotting error: plotters' bitmap backend
+/// shows its I/O errors in Debug form (`ImageError(IoError(Os { code: 28,
+/// kind: StorageFull, message: "No space left on device" }))`); the quoted
+/// message inside is what a user needs.
+fn plain(msg: &str) -> String {
+    for key in ["message: \"", "error: \""] {
+        if let Some(at) = msg.find(key) {
+            let rest = &msg[at + key.len()..];
+            if let Some(end) = rest.find('"') {
+                return rest[..end].to_string();
+            }
+        }
+    }
+    msg.replace(char::is_control, " ")
 }
 
 fn colour(i: usize) -> RGBColor {
@@ -52,15 +68,43 @@ fn colour(i: usize) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
+/// The largest magnitude an axis reaches: values beyond it (a diverged
+/// run's RMSE of 1e308) are drawn clipped at it, and the axis arithmetic
+/// (padding, tick search) stays finite, so plotting always ends.
+const AXIS_MAX: f64 = 1e12;
+
+/// `x` clamped into the drawable range; NaN to 0.
+fn clamp_axis(x: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-AXIS_MAX, AXIS_MAX)
+    }
+}
+
+/// An axis range from `lo` to `hi`, both clamped ([`clamp_axis`]) and at
+/// least 1e-9 apart.
+fn axis(lo: f64, hi: f64) -> (f64, f64) {
+    let (lo, hi) = (clamp_axis(lo), clamp_axis(hi));
+    if hi - lo >= 1e-9 {
+        (lo, hi)
+    } else {
+        (lo, lo + 1e-9)
+    }
+}
+
 fn bounds(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
+    let (lo, hi) = v
+        .filter(|x| x.is_finite())
+        .map(clamp_axis)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
     let pad = ((hi - lo) * 0.08).max(1e-9);
-    (lo - pad, hi + pad)
+    axis(lo - pad, hi + pad)
 }
 
 /// Fig. 3 (top): mean RMSE and distance against the number of samples.
@@ -155,7 +199,7 @@ pub fn finals(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
                     }
                 })
                 .collect();
-            let hi = vals.iter().map(|(m, s)| m + s).fold(0.0, f64::max) * 1.1;
+            let hi = clamp_axis(vals.iter().map(|(m, s)| m + s).fold(0.0, f64::max) * 1.1);
             let n = rows.len();
             let mut chart = ChartBuilder::on(area)
                 .caption(
@@ -563,7 +607,7 @@ pub fn learning_curve(
         // widened 3x, so rare huge rewards do not flatten the curve.
         let (lo, hi) = bounds(reward_mean.iter().map(|p| p.1));
         let pad = (hi - lo).max(1e-12);
-        let (lo, hi) = (lo - pad, hi + pad);
+        let (lo, hi) = axis(lo - pad, hi + pad);
         let mut chart = ChartBuilder::on(&panels[0])
             .caption("Reward per episode", ("sans-serif", 20))
             .margin(12)
@@ -873,6 +917,7 @@ pub fn seed_band(path: &Path, title: &str, seeds: &[Vec<(f64, f64)>]) -> Result<
         .iter()
         .flat_map(|s| s.iter().map(|p| p.0))
         .fold(1.0, f64::max);
+    let x1 = clamp_axis(x1);
     let (lo, hi) = bounds(
         seeds
             .iter()

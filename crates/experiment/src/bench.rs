@@ -91,15 +91,16 @@ pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Ve
             "--neighbors: expected at least 1".to_string(),
         ));
     }
-    if b.reps == 0 {
-        return Err(ExperimentError::Input(
-            "--reps: expected at least 1".to_string(),
-        ));
+    if !(1..=MAX_REPS).contains(&b.reps) {
+        return Err(ExperimentError::Input(format!(
+            "--reps {}: expected 1 to {MAX_REPS}",
+            b.reps
+        )));
     }
-    if b.threads == Some(0) {
-        return Err(ExperimentError::Input(
-            "--threads: expected at least 1".to_string(),
-        ));
+    if b.threads.is_some_and(|t| !(1..=MAX_THREADS).contains(&t)) {
+        return Err(ExperimentError::Input(format!(
+            "--threads: expected 1 to {MAX_THREADS}"
+        )));
     }
     let reps = b.reps;
     let (mut xs, mut ys, zs) = sample_on(points, nx, ny, b.seed);
@@ -168,10 +169,10 @@ pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> Result<V
             ds.len()
         ))
     })?;
-    if reps == 0 {
-        return Err(ExperimentError::Input(
-            "--reps: expected at least 1".to_string(),
-        ));
+    if !(1..=MAX_REPS).contains(&reps) {
+        return Err(ExperimentError::Input(format!(
+            "--reps {reps}: expected 1 to {MAX_REPS}"
+        )));
     }
     let cfg = EpisodeConfig::default();
     let mut times = Vec::with_capacity(reps);
@@ -201,8 +202,10 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
     use rand::RngExt;
-    if runs == 0 {
-        return Err(ExperimentError::Input("--runs: expected at least 1".into()));
+    if !(1..=1000).contains(&runs) {
+        return Err(ExperimentError::Input(format!(
+            "--runs {runs}: expected 1 to 1000"
+        )));
     }
     let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
@@ -286,6 +289,15 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
     Ok(out)
 }
 
+/// The most repetitions of a timed benchmark.
+pub const MAX_REPS: usize = 1_000_000;
+
+/// The most threads a benchmark's pool may have.
+pub const MAX_THREADS: usize = 1024;
+
+/// The most environment or train steps `bench dqn` times.
+pub const MAX_STEPS: usize = 100_000;
+
 /// `ipp bench dqn`.
 pub fn dqn(
     dataset: &std::path::Path,
@@ -296,10 +308,10 @@ pub fn dqn(
     let mut out = Vec::new();
     use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
-    if env_steps == 0 || train_steps == 0 {
-        return Err(ExperimentError::Input(
-            "--env-steps / --train-steps: expected at least 1".into(),
-        ));
+    if !(1..=MAX_STEPS).contains(&env_steps) || !(1..=MAX_STEPS).contains(&train_steps) {
+        return Err(ExperimentError::Input(format!(
+            "--env-steps / --train-steps: expected 1 to {MAX_STEPS}"
+        )));
     }
     let device = backend
         .device()

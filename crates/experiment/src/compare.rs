@@ -18,11 +18,19 @@ pub struct Side {
 
 impl std::str::FromStr for Side {
     type Err = String;
-    /// `DIR:METHOD` (the last `:` splits).
+    /// `DIR:METHOD`: the first `:` after which the text before is a
+    /// results folder (it holds `steps.csv`) splits, so that method names
+    /// (and folder names) may hold `:`; where no prefix is such a folder,
+    /// the last `:` splits (and reading it says what is missing).
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let (d, m) = s
-            .rsplit_once(':')
-            .filter(|(d, m)| !d.is_empty() && !m.is_empty())
+        let splits = || {
+            s.match_indices(':')
+                .map(|(i, _)| (&s[..i], &s[i + 1..]))
+                .filter(|(d, m)| !d.is_empty() && !m.is_empty())
+        };
+        let (d, m) = splits()
+            .find(|(d, _)| std::path::Path::new(d).join("steps.csv").is_file())
+            .or_else(|| splits().last())
             .ok_or_else(|| {
                 format!("expected DIR:METHOD (e.g. results/prior/blocked-p3:LS-2), got {s:?}")
             })?;
@@ -82,13 +90,25 @@ fn finals(side: &Side) -> Result<Finals> {
             continue;
         }
         let bad = |what: &str| {
-            ExperimentError::input(&path, format!("line {}: `{what}` is not a number", i + 2))
+            ExperimentError::input(
+                &path,
+                format!("line {}: `{what}` is not a finite number", i + 2),
+            )
         };
         let field: usize = f[cf].parse().map_err(|_| bad("field"))?;
         let run: usize = f[cr].parse().map_err(|_| bad("run"))?;
         let step: usize = f[cs].parse().map_err(|_| bad("step"))?;
-        let rmse: f64 = f[ce].parse().map_err(|_| bad("rmse"))?;
-        let dist: f64 = f[cd].parse().map_err(|_| bad("distance"))?;
+        let finite = |x: f64| Some(x).filter(|x| x.is_finite());
+        let rmse: f64 = f[ce]
+            .parse()
+            .ok()
+            .and_then(finite)
+            .ok_or_else(|| bad("rmse"))?;
+        let dist: f64 = f[cd]
+            .parse()
+            .ok()
+            .and_then(finite)
+            .ok_or_else(|| bad("distance"))?;
         let e = out.entry((field, run)).or_insert((0, f64::NAN, f64::NAN));
         if step >= e.0 {
             *e = (step, rmse, dist);

@@ -135,7 +135,7 @@ pub enum SourceKind {
 }
 
 fn file_entry(path: &Path) -> Result<serde_json::Value> {
-    let bytes = std::fs::read(path)
+    let bytes = ipp_atomic::read_bytes(path, ipp_atomic::MAX_DATA_FILE)
         .map_err(|e| ExperimentError::Input(format!("{}: cannot read: {e}", path.display())))?;
     Ok(json!({
         "path": path.to_string_lossy(),

@@ -314,14 +314,25 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
                 })?,
         ),
     };
+    // `k >= n` neighbours is global kriging, under its limit too.
+    let global = neighbors.is_none_or(|k| k >= xs.len());
     match neighbors {
-        None if xs.len() > MAX_POINTS => {
+        _ if global && xs.len() > MAX_POINTS => {
             return Err(bad(
                 input,
                 format!(
                     "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB); set \"neighbors\" (e.g. 20) for local kriging, which takes up to {MAX_LOCAL_POINTS}",
                     xs.len(),
                     (xs.len() + 1) * (xs.len() + 1) * 8 / 1_000_000
+                ),
+            ));
+        }
+        Some(k) if !global && k > ipp_geostat::MAX_NEIGHBORS => {
+            return Err(bad(
+                input,
+                format!(
+                    "field `neighbors`: {k} is above the limit of {} for local kriging",
+                    ipp_geostat::MAX_NEIGHBORS
                 ),
             ));
         }

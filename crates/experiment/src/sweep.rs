@@ -41,6 +41,86 @@ use crate::train::{RunFolder, ValidationRow};
 /// The most points a sweep expands to.
 pub const MAX_POINTS: usize = 10_000;
 
+/// The longest point name (it names a folder and a config file).
+pub const MAX_POINT_NAME: usize = 200;
+
+/// Refuses text with control characters (a newline would start a line of
+/// its own in a generated script or config).
+fn no_control(path: &Path, what: &str, text: &str) -> Result<()> {
+    if text.chars().any(char::is_control) {
+        return Err(ExperimentError::input(
+            path,
+            format!("{what} {text:?}: control characters (a newline, a tab) are not allowed"),
+        ));
+    }
+    Ok(())
+}
+
+/// A grid key: train-config keys (letters, digits, `_` and `-`) joined by
+/// dots.
+fn check_grid_key(path: &Path, key: &str) -> Result<()> {
+    let ok = key.split('.').all(|seg| {
+        !seg.is_empty()
+            && seg
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+    });
+    if !ok {
+        return Err(ExperimentError::input(
+            path,
+            format!(
+                "grid key {key:?}: expected a dotted train-config key (letters, digits, '_' and '-' between dots)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A point name: one path component (no separator, not `.` or `..`), at
+/// most [`MAX_POINT_NAME`] bytes.
+fn check_point_name(path: &Path, name: &str) -> Result<()> {
+    let one = Path::new(name).components().count() == 1
+        && matches!(
+            Path::new(name).components().next(),
+            Some(std::path::Component::Normal(_))
+        )
+        && !name.contains(['/', '\\']);
+    if !one || name.len() > MAX_POINT_NAME || name.chars().any(char::is_control) {
+        return Err(ExperimentError::input(
+            path,
+            format!(
+                "grid: the point name {name:?} is not a plain file name of at most {MAX_POINT_NAME} bytes; use fewer or shorter keys and values"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A `[slurm]` option: a key of letters, digits and `-` (an `sbatch` long
+/// option), a string, integer, float or boolean value without control
+/// characters.
+fn check_slurm_option(path: &Path, key: &str, value: &toml::Value) -> Result<()> {
+    let key_ok = key.starts_with(|c: char| c.is_ascii_alphabetic())
+        && key.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
+    if !key_ok {
+        return Err(ExperimentError::input(
+            path,
+            format!("slurm key {key:?}: expected an sbatch option name (letters, digits and '-')"),
+        ));
+    }
+    match value {
+        toml::Value::String(v) => no_control(path, &format!("slurm.{key}"), v),
+        toml::Value::Integer(_) | toml::Value::Float(_) | toml::Value::Boolean(_) => Ok(()),
+        other => Err(ExperimentError::input(
+            path,
+            format!(
+                "slurm.{key}: expected a string, number or boolean, got a {}",
+                other.type_str()
+            ),
+        )),
+    }
+}
+
 /// A sweep file (see the module docs).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -157,7 +237,18 @@ impl Sweep {
     /// checked as a train config (its dataset included). Errors name the
     /// file and the key.
     pub fn load(path: &Path) -> Result<Self> {
+        no_control(path, "the sweep file's path", &path.to_string_lossy())?;
         let config: SweepConfig = crate::read_toml(path)?;
+        no_control(path, "base", &config.base.to_string_lossy())?;
+        if let Some(out) = &config.out {
+            no_control(path, "out", &out.to_string_lossy())?;
+        }
+        for (k, v) in &config.slurm {
+            check_slurm_option(path, k, v)?;
+        }
+        for k in config.grid.keys() {
+            check_grid_key(path, k)?;
+        }
         if config.grid.is_empty() {
             return Err(ExperimentError::input(
                 path,
@@ -180,9 +271,10 @@ impl Sweep {
                 format!("grid: {n} points, at most {MAX_POINTS}"),
             ));
         }
-        let base_text = std::fs::read_to_string(&config.base).map_err(|e| {
-            ExperimentError::input(path, format!("base {}: {e}", config.base.display()))
-        })?;
+        let base_text =
+            ipp_atomic::read_text(&config.base, ipp_atomic::MAX_SMALL_FILE).map_err(|e| {
+                ExperimentError::input(path, format!("base {}: {e}", config.base.display()))
+            })?;
         let base: toml::Table = crate::parse_toml(&base_text, &config.base)?;
         let keys: Vec<&String> = config.grid.keys().collect();
         let short = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
@@ -229,12 +321,14 @@ impl Sweep {
                     .collect::<Vec<_>>()
                     .join(", ")
             );
+            let name = if name.is_empty() {
+                format!("point-{i}")
+            } else {
+                name.join("_")
+            };
+            check_point_name(path, &name)?;
             points.push(Point {
-                name: if name.is_empty() {
-                    format!("point-{i}")
-                } else {
-                    name.join("_")
-                },
+                name,
                 overrides,
                 config: header + &text,
             });
@@ -289,7 +383,7 @@ impl Sweep {
             .map(|p| format!("{}\t{}\n", p.name, p.setting()))
             .collect();
         let stamp = dir.join("points.txt");
-        match std::fs::read_to_string(&stamp) {
+        match ipp_atomic::read_text(&stamp, ipp_atomic::MAX_SMALL_FILE) {
             Ok(old) if old != listing => {
                 return Err(ExperimentError::input(
                     &stamp,
@@ -301,7 +395,7 @@ impl Sweep {
         }
         for p in &self.points {
             let file = Self::point_config(dir, p);
-            match std::fs::read_to_string(&file) {
+            match ipp_atomic::read_text(&file, ipp_atomic::MAX_SMALL_FILE) {
                 Ok(old) if old == p.config => {}
                 Ok(_) => {
                     return Err(ExperimentError::input(
@@ -366,6 +460,14 @@ impl Sweep {
     /// Writes [`Sweep::slurm_script`] to `dir/sweep.sbatch` (and makes
     /// `dir/logs/`); returns the script's path.
     pub fn write_slurm_script(&self, dir: &Path, exe: &Path, root: &Path) -> Result<PathBuf> {
+        // Every path the script names, on a line of its own or quoted.
+        for (what, p) in [
+            ("--out", dir),
+            ("the ipp binary", exe),
+            ("the working folder", root),
+        ] {
+            no_control(&self.path, what, &p.to_string_lossy())?;
+        }
         let logs = dir.join("logs");
         std::fs::create_dir_all(&logs).map_err(|e| ExperimentError::io(&logs, e))?;
         let script = dir.join("sweep.sbatch");
@@ -378,12 +480,17 @@ impl Sweep {
 /// The steps the train config at `config` trains (`dqn.total_timesteps`;
 /// 100 000 if it cannot be read), for a progress bar.
 pub fn total_steps(config: &Path) -> u64 {
-    std::fs::read_to_string(config)
+    ipp_atomic::read_text(config, ipp_atomic::MAX_SMALL_FILE)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
         .and_then(|t| t.get("dqn")?.get("total_timesteps")?.as_integer())
         .and_then(|v| u64::try_from(v).ok())
         .unwrap_or(100_000)
+}
+
+/// `s` as one CSV field: quoted, with its quotes doubled (RFC 4180).
+fn csv_field(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
 }
 
 fn shell_quote(p: &Path) -> String {
@@ -397,7 +504,8 @@ pub fn point_state(run: &Path) -> PointState {
     if !folder.holds_run() {
         return PointState::New;
     }
-    let log = std::fs::read_to_string(run.join("train.log")).unwrap_or_default();
+    let log = ipp_atomic::read_text(&run.join("train.log"), ipp_atomic::MAX_DATA_FILE)
+        .unwrap_or_default();
     if log.lines().any(|l| l.contains("] finished at ")) {
         PointState::Finished
     } else if run.join("latest").exists() {
@@ -490,8 +598,12 @@ pub fn report(dir: &Path) -> Result<String> {
     for r in &rows {
         let state = format!("{:?}", r.state).to_lowercase();
         csv += &format!(
-            "{},\"{}\",{state},{},{},{}\n",
-            r.point, r.setting, r.timesteps, r.final_rmse, r.final_distance
+            "{},{},{state},{},{},{}\n",
+            r.point,
+            csv_field(&r.setting),
+            r.timesteps,
+            r.final_rmse,
+            r.final_distance
         );
         md += &format!(
             "| {} | {state} | {} | {:.4} | {:.1} |\n",
@@ -517,7 +629,7 @@ pub fn report(dir: &Path) -> Result<String> {
             "| {label} | {} | {rm:.4} +- {rs:.4} | {dm:.1} +- {ds:.1} |\n",
             done.len()
         );
-        summary += &format!("\"{label}\",{},{rm},{rs},{dm},{ds}\n", done.len());
+        summary += &format!("{},{},{rm},{rs},{dm},{ds}\n", csv_field(label), done.len());
     }
     md += "\nLearning curves per setting (validation final RMSE, mean +- sd across seeds):\n\n";
     for (i, (setting, seeds)) in curves.iter().enumerate() {
@@ -561,7 +673,8 @@ pub fn write_test_config(dir: &Path) -> Result<PathBuf> {
         return Err(ExperimentError::input(&dir.join("points.txt"), "no points"));
     };
     let cfg_path = dir.join("configs").join(format!("{first}.toml"));
-    let text = std::fs::read_to_string(&cfg_path).map_err(|e| ExperimentError::io(&cfg_path, e))?;
+    let text = ipp_atomic::read_text(&cfg_path, ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::io(&cfg_path, e))?;
     let base: toml::Table = crate::parse_toml(&text, &cfg_path)?;
     let mut eval = toml::Table::new();
     for key in ["dataset", "split", "budget", "seeds", "prior"] {
@@ -631,7 +744,7 @@ pub fn write_test_config(dir: &Path) -> Result<PathBuf> {
 pub fn report_with_test(dir: &Path) -> Result<String> {
     let mut md = report(dir)?;
     let summary_path = dir.join("test").join("summary.csv");
-    let summary = std::fs::read_to_string(&summary_path)
+    let summary = ipp_atomic::read_text(&summary_path, ipp_atomic::MAX_DATA_FILE)
         .map_err(|e| ExperimentError::io(&summary_path, e))?;
     let mut by_method: BTreeMap<String, (f64, f64)> = BTreeMap::new();
     for line in summary.lines().skip(1) {
@@ -655,7 +768,7 @@ pub fn report_with_test(dir: &Path) -> Result<String> {
     for (name, setting) in &points {
         if let Some(&(r, d)) = by_method.get(name) {
             md += &format!("| {name} | {r:.4} | {d:.1} |\n");
-            csv += &format!("{name},\"{setting}\",{r},{d}\n");
+            csv += &format!("{name},{},{r},{d}\n", csv_field(setting));
             settings
                 .entry(setting.to_string())
                 .or_default()

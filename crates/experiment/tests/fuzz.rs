@@ -257,3 +257,75 @@ fn run_folder_csv_logs() {
         one_line(folder.read_rows::<ValidationRow>("validation.csv"))?;
     });
 }
+
+/// A small evaluation's shard (2 test fields, 1 run, GS and LS-1).
+fn small_shard(dir: &Path) -> PathBuf {
+    let cfg = dir.join("eval.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "dataset = \"{}\"\nfields = \"test\"\nlimit = 2\nruns = 1\nseed = 5\n\
+             [[method]]\nname = \"GS\"\nkind = \"gs\"\n[[method]]\nname = \"LS-1\"\nkind = \"ls\"\nr = 1\n",
+            root().join("datasets/intel-lab").display()
+        ),
+    )
+    .unwrap();
+    let plan = ipp_experiment::eval::EvalPlan::load(&cfg).unwrap();
+    let part = dir.join("part");
+    let shard = ipp_experiment::eval::Shard { index: 1, count: 1 };
+    plan.run_shard(shard, &part, &|| {}).unwrap();
+    part
+}
+
+#[test]
+fn shard_file() {
+    let dir = scratch("shard");
+    let part = small_shard(&dir);
+    let base = std::fs::read(part.join("shard.json")).unwrap();
+    let fuzzed = dir.join("fuzzed");
+    std::fs::create_dir_all(&fuzzed).unwrap();
+    proptest!(config(), |(e in edits())| {
+        std::fs::write(fuzzed.join("shard.json"), mutate(&base, &e, usize::MAX)).unwrap();
+        one_line(ipp_experiment::eval::read_shards(std::slice::from_ref(&fuzzed)).map(|_| ()))?;
+    });
+}
+
+#[test]
+fn sweep_file() {
+    let dir = scratch("sweep");
+    let base = dir.join("base.toml");
+    std::fs::write(
+        &base,
+        format!(
+            "dataset = \"{}\"\nactions = [2, 1]\nvalidation_fields = 2\n[network]\nconv = [2, 2]\n\
+             scalar_width = 2\nhidden = 8\n[dqn]\ntotal_timesteps = 96\nseed = 5\n",
+            root().join("datasets/intel-lab").display()
+        ),
+    )
+    .unwrap();
+    let text = format!(
+        "base = \"{}\"\nout = \"{}\"\n[grid]\n\"dqn.seed\" = [1, 2]\n\"dqn.learning_rate\" = [0.01, 0.02]\n\
+         [slurm]\ntime = \"00:10:00\"\ncpus-per-task = 1\n",
+        base.display(),
+        dir.join("out").display()
+    );
+    proptest!(config(), |(e in edits())| {
+        let path = dir.join("sweep.toml");
+        std::fs::write(&path, mutate(text.as_bytes(), &e, usize::MAX)).unwrap();
+        one_line(ipp_experiment::sweep::Sweep::load(&path).map(|s| {
+            let _ = s.slurm_script(&dir.join("out"), Path::new("/bin/ipp"), &dir);
+        }))?;
+    });
+}
+
+#[test]
+fn dataset_config() {
+    let dir = scratch("synthcfg");
+    let text = "n = 3\nmean = 20.0\nseed = 1\n[grid]\nnx = 6\nny = 5\n[variogram]\nmodel = \"spherical\"\n\
+                psill = 1.0\nrange = 3.0\nnugget = 0.0\n[split]\ndefault = \"random\"\nseed = 1\nn_train = 2\n";
+    proptest!(config(), |(e in edits())| {
+        let path = dir.join("synth.toml");
+        std::fs::write(&path, mutate(text.as_bytes(), &e, usize::MAX)).unwrap();
+        one_line(ipp_experiment::dataset::synth(&path, &dir.join("ds")).map(|_| ()))?;
+    });
+}

@@ -24,6 +24,10 @@ use crate::split::{Split, SplitKind};
 /// The attributes a dataset can hold, in file order.
 pub const ATTRIBUTES: [&str; 2] = ["temperature", "humidity"];
 
+/// The most bytes an `.npy` file of a dataset may hold beyond its values
+/// (the format's header).
+const NPY_HEADER_MAX: u64 = 1 << 16;
+
 /// `meta.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -241,8 +245,9 @@ impl Dataset {
             _ => Path::new("."),
         };
         std::fs::create_dir_all(up).map_err(|e| FieldsError::io(up, e))?;
-        // Temporaries and swap backups a killed earlier save left behind.
-        ipp_atomic::remove_stale(up).map_err(|e| FieldsError::io(e.path, e.source))?;
+        // Temporaries and swap backups a killed earlier save of this very
+        // folder left behind (provably ours; nothing else in `up`).
+        ipp_atomic::remove_stale_swaps(dir).map_err(|e| FieldsError::io(e.path, e.source))?;
         meta.n_instances = self.n;
         meta.nx = self.nx;
         meta.ny = self.ny;
@@ -276,23 +281,23 @@ impl Dataset {
                 let p = tmp.join(name);
                 std::fs::write(&p, bytes).map_err(|e| FieldsError::io(dir.join(name), e))?;
             }
-            // Every file a dataset owns is rewritten or dropped (an old
-            // humidity.npy of a dataset that no longer has one).
-            let owned = |n: &str| n == "meta.json" || n.ends_with(".npy");
+            // Every file a dataset writes is rewritten or dropped (an old
+            // humidity.npy of a dataset that no longer has one); any other
+            // file (a user's my_mask.npy, raw/ sources) is carried over.
+            let owned =
+                |n: &str| n == "meta.json" || ATTRIBUTES.iter().any(|a| n == format!("{a}.npy"));
             ipp_atomic::carry_over(dir, &tmp, &owned).map_err(|e| FieldsError::io(e.path, e.source))
         })();
-        if let Err(e) = filled {
-            let _ = std::fs::remove_dir_all(&tmp);
-            return Err(e);
-        }
-        ipp_atomic::replace_dir(&tmp, dir).map_err(|e| FieldsError::io(e.path, e.source))
+        // On error the temporary folder goes when `tmp` is dropped.
+        filled?;
+        ipp_atomic::replace_dir(tmp, dir).map_err(|e| FieldsError::io(e.path, e.source))
     }
 
     /// Reads a dataset folder written by [`Dataset::save`], checking shapes
     /// and checksums against `meta.json`.
     pub fn load(dir: &Path) -> Result<(Self, Meta), FieldsError> {
         let meta_path = dir.join("meta.json");
-        let text = ipp_atomic::read_text(&meta_path, ipp_atomic::MAX_DATA_FILE)
+        let text = ipp_atomic::read_text(&meta_path, ipp_atomic::MAX_SMALL_FILE)
             .map_err(|e| FieldsError::io(&meta_path, e))?;
         let meta: Meta = serde_json::from_str(&text).map_err(|e| FieldsError::Parse {
             path: meta_path.clone(),
@@ -309,7 +314,15 @@ impl Dataset {
                 continue;
             }
             let path = dir.join(format!("{name}.npy"));
-            let bytes = std::fs::read(&path).map_err(|e| FieldsError::io(&path, e))?;
+            // The array meta.json describes, 8 bytes a value, and a header:
+            // a larger file is refused by its size before it is read.
+            let max = shape
+                .iter()
+                .try_fold(8u64, |a, &d| a.checked_mul(d))
+                .and_then(|b| b.checked_add(NPY_HEADER_MAX))
+                .unwrap_or(u64::MAX);
+            let bytes =
+                ipp_atomic::read_bytes(&path, max).map_err(|e| FieldsError::io(&path, e))?;
             // Present: Meta::check requires a checksum per attribute file.
             if let Some(want) = meta.checksums.get(&format!("{name}.npy")) {
                 let got = sha256_hex(&bytes);

@@ -34,7 +34,7 @@ use crate::error::FieldsError;
 /// Mote id -> position in metres, from `mote_locs.txt` (`moteid x y` per
 /// line, whitespace-separated).
 pub fn read_mote_locations(path: &Path) -> Result<BTreeMap<u32, [f64; 2]>, FieldsError> {
-    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_SMALL_FILE)
         .map_err(|e| FieldsError::io(path, e))?;
     let mut out = BTreeMap::new();
     for (i, line) in text.lines().enumerate() {

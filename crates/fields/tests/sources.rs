@@ -346,15 +346,27 @@ fn dataset_saves_replace_the_folder_whole() {
     std::fs::create_dir_all(dir.join("raw")).unwrap();
     std::fs::write(dir.join("raw/source.csv"), "1,2\n").unwrap();
     // What a save killed mid-way left beside the folder.
+    // (its owner marker, unlocked: the process that held it is gone).
     let stale = root.join(format!(".ds.tmp{}_0abc", u32::MAX));
     std::fs::create_dir_all(&stale).unwrap();
     std::fs::write(stale.join("meta.json"), "partial").unwrap();
+    std::fs::write(
+        stale.join(ipp_atomic::OWNER_FILE),
+        format!("ipp {}_0abc\n", u32::MAX),
+    )
+    .unwrap();
+    // A user's file in the dataset that the dataset does not write stays.
+    std::fs::write(dir.join("my_mask.npy"), "mine").unwrap();
     let (ds2, mut meta2) = small_dataset(false);
     ds2.save(&dir, &mut meta2).unwrap();
     let (back, m) = Dataset::load(&dir).unwrap();
     assert_eq!(back, ds2);
     assert_eq!(m.attributes, vec!["temperature"]);
     assert!(!dir.join("humidity.npy").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("my_mask.npy")).unwrap(),
+        "mine"
+    );
     assert_eq!(
         std::fs::read_to_string(dir.join("raw/source.csv")).unwrap(),
         "1,2\n"

@@ -144,13 +144,18 @@ pub struct KrigingOptions {
     /// target is kriged from its `k` nearest samples only (ties in distance
     /// go to the lower sample index), one small system per neighbourhood,
     /// no `n x n` system at all (see [`local`](crate::local)). The way past
-    /// a few thousand samples. `k` at least 1; `k >= n` is global kriging.
+    /// a few thousand samples. `k` from 1 to [`MAX_NEIGHBORS`]; `k >= n` is
+    /// global kriging.
     /// A variogram is still fitted to all pairs, as PyKrige fits it. With
     /// it, [`nugget_floor`](Self::nugget_floor) is not used: a target whose
     /// neighbourhood system is singular gets NaN mean and variance. `None`
     /// (the default): global kriging.
     pub neighbors: Option<usize>,
 }
+
+/// The most neighbours [`KrigingOptions::neighbors`] takes (below the
+/// number of samples; `k >= n` is global kriging).
+pub const MAX_NEIGHBORS: usize = 1000;
 
 impl Default for KrigingOptions {
     fn default() -> Self {
@@ -720,12 +725,15 @@ impl OrdinaryKriging {
         let transform = match options.anisotropy {
             None => None,
             Some(a) => {
-                if !(a.scaling.is_finite() && a.scaling > 0.0) {
+                // Beyond 1e6 either way the transformed coordinates lose
+                // the other axis (or overflow): refused, not fitted to
+                // garbage.
+                if !(a.scaling.is_finite() && (1e-6..=1e6).contains(&a.scaling)) {
                     return Err(GeostatError::InvalidParameter {
                         model: "anisotropy",
                         param: "scaling",
                         value: a.scaling,
-                        expected: "a finite number above 0",
+                        expected: "a number in 1e-6..=1e6",
                     });
                 }
                 if !a.angle.is_finite() {
@@ -769,6 +777,13 @@ impl OrdinaryKriging {
                     option: "neighbors",
                     value: "0".into(),
                     expected: "at least 1 (or none, for global kriging)",
+                });
+            }
+            Some(k) if k < n && k > MAX_NEIGHBORS => {
+                return Err(GeostatError::InvalidOption {
+                    option: "neighbors",
+                    value: k.to_string(),
+                    expected: "at most 1000 (each neighbourhood's system takes (k + 1)^2 values)",
                 });
             }
             Some(k) if k < n => Some(k),

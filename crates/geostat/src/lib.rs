@@ -70,8 +70,8 @@ pub use error::{GeostatError, MAX_COORDINATE};
 pub use experimental::{DEFAULT_N_LAGS, ExperimentalVariogram};
 pub use fit::{FitOptions, FitProblem, FitReport, fit_variogram, soft_l1_cost};
 pub use kriging::{
-    Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, OrdinaryKriging, Parallelism,
-    Prediction, VariogramSource, VariogramSpec, Weights,
+    Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, MAX_NEIGHBORS, OrdinaryKriging,
+    Parallelism, Prediction, VariogramSource, VariogramSpec, Weights,
 };
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;

@@ -43,6 +43,11 @@ pub enum PlanError {
     Exhausted,
 }
 
+/// The largest sensor noise an episode takes (a standard deviation in the
+/// field's units: 100 C is far past any reading the lab's sensors give,
+/// and every episode still runs there).
+pub const MAX_SENSOR_NOISE: f64 = 100.0;
+
 /// Budget, seeds and sensor noise. With the `serde` feature it
 /// deserialises from a table in which every field is optional (missing
 /// ones take [`EpisodeConfig::default`]) and unknown ones are errors; seeds
@@ -232,9 +237,9 @@ impl<'a> Episode<'a> {
         let grid =
             Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| PlanError::Config(e.to_string()))?;
         let sd = config.sensor_noise;
-        if !(sd.is_finite() && sd >= 0.0) {
+        if !(sd.is_finite() && (0.0..=MAX_SENSOR_NOISE).contains(&sd)) {
             return Err(PlanError::Config(format!(
-                "sensor_noise = {sd}, expected a standard deviation >= 0"
+                "sensor_noise = {sd}, expected a standard deviation in 0..={MAX_SENSOR_NOISE}"
             )));
         }
         if let Some(p) = &config.prior

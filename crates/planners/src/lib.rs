@@ -34,7 +34,8 @@ pub mod prior;
 #[cfg(feature = "serde")]
 pub use episode::deserialize_cells;
 pub use episode::{
-    Cell, Episode, EpisodeConfig, PlanError, Samples, StepRecord, VisitOrigin, dist,
+    Cell, Episode, EpisodeConfig, MAX_SENSOR_NOISE, PlanError, Samples, StepRecord, VisitOrigin,
+    dist,
 };
 pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,

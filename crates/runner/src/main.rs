@@ -42,6 +42,7 @@ macro_rules! say {
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 mod eval;
+mod signals;
 mod sweep;
 mod train;
 
@@ -256,11 +257,11 @@ enum BenchCommand {
         /// Dataset folder (train fields).
         #[arg(long, default_value = "datasets/intel-lab")]
         dataset: PathBuf,
-        /// Environment steps to time.
-        #[arg(long, default_value_t = 48)]
+        /// Environment steps to time (1 to 100 000).
+        #[arg(long, default_value_t = 48, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         env_steps: usize,
-        /// Train steps to time.
-        #[arg(long, default_value_t = 5)]
+        /// Train steps to time (1 to 100 000).
+        #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
         train_steps: usize,
         /// burn backend: flex (default), or ndarray / libtorch where built
         /// with their features.
@@ -274,8 +275,8 @@ enum BenchCommand {
         /// Dataset folder (its default split's train fields are used).
         #[arg(long, default_value = "datasets/intel-lab")]
         dataset: PathBuf,
-        /// Episodes per train field.
-        #[arg(long, default_value_t = 2)]
+        /// Episodes per train field (1 to 1000).
+        #[arg(long, default_value_t = 2, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
         runs: usize,
     },
     /// One GS episode (3 seeds + 12 GS samples, OK refitted after each) on
@@ -287,8 +288,8 @@ enum BenchCommand {
         /// Dataset instance.
         #[arg(long, default_value_t = 0)]
         field: usize,
-        /// Repetitions.
-        #[arg(long, default_value_t = 100)]
+        /// Repetitions (1 to 1 000 000).
+        #[arg(long, default_value_t = 100, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
         reps: usize,
     },
     /// Fit + predict a grid (default 32x32) on N random nodes of a smooth field.
@@ -304,14 +305,15 @@ enum BenchCommand {
         /// The prediction grid, NX or NXxNY nodes (default 32x32).
         #[arg(long, default_value = "32x32", value_parser = parse_grid)]
         grid: (usize, usize),
-        /// Threads of the prediction (default: rayon's global pool).
-        #[arg(long)]
+        /// Threads of the prediction, 1 to 1024 (default: rayon's global
+        /// pool).
+        #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1024))]
         threads: Option<usize>,
         /// Move the samples off the grid nodes (the scattered-sample path).
         #[arg(long)]
         scattered: bool,
-        /// Repetitions (at least 1).
-        #[arg(long, default_value_t = 200)]
+        /// Repetitions (1 to 1 000 000).
+        #[arg(long, default_value_t = 200, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
         reps: usize,
         /// Seed of the random point set.
         #[arg(long, default_value_t = 0)]
@@ -487,9 +489,23 @@ fn main() -> ExitCode {
                 eprintln!("error: {}", ipp_experiment::printable(&input.to_string()));
                 ExitCode::from(2)
             } else {
-                eprintln!("error: {}", ipp_experiment::printable(&format!("{e:#}")));
+                eprintln!("error: {}", ipp_experiment::printable(&chain(&e)));
                 ExitCode::from(1)
             }
         }
     }
+}
+
+/// An error and its causes on one line, each cause added only where the
+/// message before it does not already say it (library errors often end
+/// with their source's text: "X: X" otherwise).
+fn chain(e: &anyhow::Error) -> String {
+    let mut msg = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg = format!("{msg}: {c}");
+        }
+    }
+    msg
 }

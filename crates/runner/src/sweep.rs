@@ -10,14 +10,13 @@ use std::time::Duration;
 use ipp_experiment::ExperimentError;
 use ipp_experiment::sweep::{PointState, Sweep};
 
-/// The steps a run has logged (the last row of its train.csv).
+/// The steps a run has logged (the last row of its train.csv, read by
+/// `ipp-experiment`'s typed, bounded reader).
 fn logged_steps(run: &Path) -> u64 {
-    std::fs::read_to_string(run.join("train.csv"))
+    ipp_experiment::train::RunFolder::new(run)
+        .read_rows::<ipp_experiment::train::TrainRow>("train.csv")
         .ok()
-        .and_then(|t| {
-            let last = t.lines().last()?.to_string();
-            last.split(',').nth(1)?.parse().ok()
-        })
+        .and_then(|rows| rows.last().map(|r| r.timesteps))
         .unwrap_or(0)
 }
 
@@ -79,11 +78,9 @@ pub fn run(
     std::fs::create_dir_all(&logs)?;
     // SIGINT/SIGTERM: start no more points (a terminal's Ctrl-C reaches
     // the running children too; each checkpoints and stops).
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())?;
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
+    // Passed on to the running points by closing their standard input
+    // (crate::signals); if this process dies the kernel closes it.
+    let stop = crate::signals::stop_flag()?;
     let bars = indicatif::MultiProgress::new();
     let next = AtomicUsize::new(0);
     let failed = Mutex::new(Vec::new());
@@ -125,17 +122,33 @@ pub fn run(
                         .open(logs.join(format!("{}.log", p.name)));
                     let status = log.and_then(|log| {
                         let err = log.try_clone()?;
-                        Command::new(&exe)
+                        let mut child = Command::new(&exe)
                             .args(["sweep", "point", "--config"])
                             .arg(config)
                             .arg("--out")
                             .arg(&dir)
                             .args(["--index", &i.to_string()])
                             .env("RAYON_NUM_THREADS", threads.to_string())
-                            .stdin(Stdio::null())
+                            .env(crate::signals::STOP_ON_EOF, "1")
+                            .stdin(Stdio::piped())
                             .stdout(log)
                             .stderr(err)
-                            .status()
+                            .spawn()?;
+                        let mut pipe = child.stdin.take();
+                        let status = loop {
+                            match child.try_wait() {
+                                Ok(Some(s)) => break Ok(s),
+                                Ok(None) => {}
+                                Err(e) => break Err(e),
+                            }
+                            if stop.load(Ordering::Relaxed) {
+                                // The point checkpoints and stops.
+                                drop(pipe.take());
+                            }
+                            std::thread::sleep(Duration::from_millis(100));
+                        };
+                        drop(pipe);
+                        status
                     });
                     bar.set_position(logged_steps(&dir.join(&p.name)));
                     let state = ipp_experiment::sweep::point_state(&dir.join(&p.name));
@@ -153,7 +166,15 @@ pub fn run(
                             failed
                                 .lock()
                                 .unwrap_or_else(|e| e.into_inner())
-                                .push(format!("{} ({other:?}; see logs/{}.log)", p.name, p.name));
+                                .push(format!(
+                                    "{} ({}; see logs/{}.log)",
+                                    p.name,
+                                    match other {
+                                        Ok(s) => s.to_string(),
+                                        Err(e) => e.to_string(),
+                                    },
+                                    p.name
+                                ));
                         }
                     }
                     running

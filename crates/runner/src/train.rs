@@ -72,11 +72,7 @@ pub fn run(
     // SIGTERM (Slurm's preemption warning, `--signal`) or SIGINT: finish
     // the episode, checkpoint, write the weights so far and exit; a second
     // one ends the process at once.
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())?;
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
+    let stop = crate::signals::stop_flag()?;
     let mut bar = Bar(None, stop.clone());
     let outcome = ipp_experiment::train::train(&start, until, &mut bar);
     if let Some(b) = &bar.0 {

@@ -82,8 +82,21 @@ impl PriorConfig {
     /// components; an error message (for the config's `prior` key) when
     /// the fields cannot give them.
     pub fn learn(&self, fields: &[&[f64]]) -> std::result::Result<ipp_planners::Prior, String> {
-        let prior = ipp_planners::Prior::from_fields(fields, self.components)
-            .map_err(|e| format!("prior: {e}"))?;
+        // Refused before anything is computed: n fields span at most n.
+        if self.components > fields.len() {
+            return Err(format!(
+                "prior: components = {}, but the {} training fields span at most {}",
+                self.components,
+                fields.len(),
+                fields.len()
+            ));
+        }
+        let prior =
+            ipp_planners::Prior::from_fields(fields, self.components).map_err(|e| match e {
+                // Its message names the prior already ("prior: ...").
+                ipp_planners::PlanError::Config(m) => m,
+                other => format!("prior: {other}"),
+            })?;
         if prior.components.len() < self.components {
             return Err(format!(
                 "prior: components = {}, but the {} training fields span only {}",

@@ -17,6 +17,15 @@ use crate::policy::{Prototype, TrainedPolicy, ls_labels};
 /// The most runs an evaluation (or its CF comparison) takes.
 pub const MAX_RUNS: usize = 1000;
 
+/// The most points of one `cf-frontier` method.
+pub const MAX_FRONTIER_POINTS: usize = 1000;
+
+/// The most methods of one evaluation, `cf-frontier` points included.
+pub const MAX_METHODS: usize = 2000;
+
+/// The longest method name, in bytes (it names figure files).
+pub const MAX_METHOD_NAME: usize = 100;
+
 /// What a method is to the plan: a baseline, a context-free mixture, a
 /// trained policy (with its LS actions), the context-free baseline of the
 /// policy at an index of the plan's methods, a truth oracle or a
@@ -87,7 +96,24 @@ impl EvalPlan {
         if cfg.method.is_empty() {
             return Err(bad("no [[method]]".into()));
         }
+        for m in &cfg.method {
+            if let MethodConfig::CfFrontier(f) = m
+                && !(1..=MAX_FRONTIER_POINTS).contains(&f.p.len())
+            {
+                return Err(bad(format!(
+                    "method {:?}: p has {} points, expected 1 to {MAX_FRONTIER_POINTS}",
+                    f.name,
+                    f.p.len()
+                )));
+            }
+        }
         let entries = expand(&cfg.method);
+        if entries.len() > MAX_METHODS {
+            return Err(bad(format!(
+                "{} methods (cf-frontier points included), at most {MAX_METHODS}",
+                entries.len()
+            )));
+        }
         let names: Vec<&str> = entries.iter().map(|e| e.name.as_str()).collect();
         for (i, n) in names.iter().enumerate() {
             if n.is_empty()
@@ -99,8 +125,20 @@ impl EvalPlan {
                     "method {n:?}: name must be non-empty, without commas, quotes, bars, slashes, control characters or a leading dot"
                 )));
             }
+            if n.len() > MAX_METHOD_NAME {
+                return Err(bad(format!(
+                    "method {n:?}: name of {} bytes, at most {MAX_METHOD_NAME} (it names figure files)",
+                    n.len()
+                )));
+            }
             if names[..i].contains(n) {
                 return Err(bad(format!("method name {n:?} used twice")));
+            }
+            if let Some(o) = names[..i].iter().find(|o| file_stem(o) == file_stem(n)) {
+                return Err(bad(format!(
+                    "methods {o:?} and {n:?} would share the figure file name {:?}; rename one",
+                    file_stem(n)
+                )));
             }
         }
         let references = cfg
@@ -127,9 +165,10 @@ impl EvalPlan {
                 c.runs
             )));
         }
-        if !(cfg.sensor_noise.is_finite() && (0.0..=1e6).contains(&cfg.sensor_noise)) {
+        let max_noise = ipp_planners::MAX_SENSOR_NOISE;
+        if !(cfg.sensor_noise.is_finite() && (0.0..=max_noise).contains(&cfg.sensor_noise)) {
             return Err(bad(format!(
-                "sensor_noise = {}, expected a standard deviation in 0..=1e6",
+                "sensor_noise = {}, expected a standard deviation in 0..={max_noise}",
                 cfg.sensor_noise
             )));
         }
@@ -304,6 +343,11 @@ impl EvalPlan {
     /// The config.
     pub fn config(&self) -> &EvalConfig {
         &self.cfg
+    }
+
+    /// The dataset's grid, (nx, ny).
+    pub(crate) fn grid_shape(&self) -> (usize, usize) {
+        (self.dataset.nx(), self.dataset.ny())
     }
 
     /// The dataset instances evaluated.
@@ -533,14 +577,13 @@ impl Evaluation<'_> {
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&up).map_err(|e| ExperimentError::io(&up, e))?;
-        ipp_atomic::remove_stale(&up)?;
+        // Only `out`'s own swap leftovers, provably ours (ipp_atomic's
+        // markers); nothing else in the parent is touched.
+        ipp_atomic::remove_stale_swaps(out)?;
         let tmp = ipp_atomic::tmp_dir(out)?;
-        let written = self.write_into(&tmp);
-        if written.is_err() {
-            let _ = std::fs::remove_dir_all(&tmp);
-        }
-        written?;
-        ipp_atomic::replace_dir(&tmp, out)?;
+        // Dropped on error: the temporary folder goes, `out` stays.
+        self.write_into(&tmp)?;
+        ipp_atomic::replace_dir(tmp, out)?;
         Ok(())
     }
 

@@ -75,7 +75,8 @@ impl std::fmt::Display for Shard {
 }
 
 fn sha_of(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| ExperimentError::io(path, e))?;
+    let bytes = ipp_atomic::read_bytes(path, ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::input(path, format!("cannot read: {e}")))?;
     Ok(ipp_fields::dataset::sha256_hex(&bytes))
 }
 
@@ -119,6 +120,9 @@ impl EvalPlan {
     /// atomically).
     pub fn run_shard(&self, shard: Shard, out: &Path, progress: &(dyn Fn() + Sync)) -> Result<()> {
         check_shard_folder(out)?;
+        std::fs::create_dir_all(out).map_err(|e| ExperimentError::io(out, e))?;
+        let _lock = ipp_atomic::FolderLock::acquire(out, "ipp eval --shard").map_err(as_input)?;
+        ipp_atomic::check_target(&out.join(SHARD_FILE)).map_err(as_input)?;
         let n = shard.count;
         let results = self.run_phase1(progress, &|j| j % n + 1 == shard.index)?;
         let (fields, runs) = (self.field_ids().len(), self.config().runs);
@@ -151,11 +155,22 @@ impl EvalPlan {
 
 /// A shard folder may be written: missing, empty, or an earlier shard's.
 fn check_shard_folder(out: &Path) -> Result<()> {
+    ipp_atomic::check_out_name(out).map_err(|e| ExperimentError::Input(format!("--out {e}")))?;
+    if let Ok(m) = std::fs::symlink_metadata(out)
+        && !m.is_dir()
+    {
+        return Err(ExperimentError::input(
+            out,
+            "--out exists and is not a folder; a shard is written as a folder",
+        ));
+    }
     match std::fs::read_dir(out) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
         Err(e) => Err(ExperimentError::io(out, e)),
-        Ok(mut entries) => {
-            if entries.next().is_none() || out.join(SHARD_FILE).is_file() {
+        Ok(_) => {
+            if ipp_atomic::is_empty_but_ours(out).map_err(as_input)?
+                || out.join(SHARD_FILE).is_file()
+            {
                 Ok(())
             } else {
                 Err(ExperimentError::input(
@@ -255,6 +270,23 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
     let config = PathBuf::from(first.str("config")?);
     let sha = first.str("config_sha256")?.to_string();
     let count = first.uint(&first.doc["shards"], "shards")?;
+    // Every part must be given, so a count above the folders given is
+    // refused before anything is allocated for it.
+    if count == 0 {
+        return Err(first.bad("shards", "expected at least 1"));
+    }
+    if count > files.len() {
+        let given: std::collections::BTreeSet<usize> = files
+            .iter()
+            .filter_map(|f| f.doc["shard"].as_u64())
+            .filter_map(|k| usize::try_from(k).ok())
+            .collect();
+        let k = (1..).find(|k| !given.contains(k)).unwrap_or(1);
+        return Err(ExperimentError::Input(format!(
+            "ipp eval merge: shard {k}/{count} is missing ({} shard folder(s) given)",
+            files.len()
+        )));
+    }
     let mut seen = vec![None; count];
     for f in &files {
         if f.str("config")? != first.str("config")? || f.str("config_sha256")? != sha {
@@ -322,6 +354,26 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
                 .iter()
                 .map(|r| f.record(r))
                 .collect::<Result<Vec<_>>>()?;
+            let (nx, ny) = plan.grid_shape();
+            let budget = plan.config().budget;
+            if records.len() != budget {
+                return Err(f.bad(
+                    "episodes[].records",
+                    format!(
+                        "job {j}: {} records, expected the budget's {budget}",
+                        records.len()
+                    ),
+                ));
+            }
+            if let Some(r) = records.iter().find(|r| r.cell.0 >= nx || r.cell.1 >= ny) {
+                return Err(f.bad(
+                    "episodes[].records",
+                    format!(
+                        "job {j}: cell ({}, {}) is off the {nx} x {ny} grid",
+                        r.cell.0, r.cell.1
+                    ),
+                ));
+            }
             let choices = e["choices"]
                 .as_array()
                 .ok_or_else(|| f.bad("episodes[].choices", "expected an array"))?

@@ -152,6 +152,9 @@ impl TrainConfig {
             self.actions.len(),
             &self.network,
         );
+        // What the network costs in memory, and the actions a card and a
+        // checkpoint can hold, before anything is built.
+        net.check_shape().map_err(|e| bad(trim(&e).to_string()))?;
         Ok(TrainPlan {
             config: self,
             path: path.to_path_buf(),

@@ -171,6 +171,25 @@ impl RunFolder {
         self.file("config.toml")
     }
 
+    /// True if `ipp train` made this folder: it holds the marker
+    /// [`RUN_MARKER`] (written before anything else), or, for runs made
+    /// before the marker, a `config.toml` beside a `train.csv` that starts
+    /// with ipp's header. Only such a folder is ever written into again
+    /// (restarted, resumed, its checkpoints replaced).
+    pub fn is_ipp_run(&self) -> bool {
+        use std::io::Read as _;
+        if std::fs::symlink_metadata(self.file(RUN_MARKER)).is_ok_and(|m| m.is_file()) {
+            return true;
+        }
+        let want = format!("{}\n", TrainRow::HEADER);
+        let mut head = Vec::new();
+        self.config().is_file()
+            && ipp_atomic::open_regular(&self.file("train.csv"), ipp_atomic::MAX_DATA_FILE)
+                .and_then(|f| f.take(want.len() as u64).read_to_end(&mut head))
+                .is_ok()
+            && head == want.as_bytes()
+    }
+
     /// True if it already holds a run (a checkpoint or a training log).
     pub fn holds_run(&self) -> bool {
         self.file("latest").exists() || self.file("train.csv").exists()
@@ -229,7 +248,8 @@ impl RunFolder {
         for ext in ["bpk", "json"] {
             let src = self.file(&format!("{BEST}.{ext}"));
             if src.is_file() {
-                let bytes = std::fs::read(&src).map_err(|e| ExperimentError::io(&src, e))?;
+                let bytes = ipp_atomic::read_bytes(&src, u64::MAX)
+                    .map_err(|e| ExperimentError::io(&src, e))?;
                 ipp_atomic::write(&to.join(format!("{BEST}.{ext}")), &bytes)?;
                 any = true;
             }
@@ -248,6 +268,9 @@ impl RunFolder {
         Ok(())
     }
 }
+
+/// The marker file of a run folder made by `ipp train`.
+pub const RUN_MARKER: &str = ".ipp-run";
 
 /// An append-only log of a run folder, flushed after every write (so that
 /// `tail -f` follows a run).

@@ -32,7 +32,9 @@ mod run;
 mod validation;
 
 pub use config::{TrainConfig, TrainPlan};
-pub use folder::{Appender, BEST, BaselineRow, CsvRow, RunFolder, TrainRow, ValidationRow};
+pub use folder::{
+    Appender, BEST, BaselineRow, CsvRow, RUN_MARKER, RunFolder, TrainRow, ValidationRow,
+};
 pub use run::{
     CheckReport, Outcome, Progress, Start, TrainObserver, check, plot_learning_curve, train,
 };

@@ -11,7 +11,7 @@ use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
 use serde::{Deserialize, Serialize};
 
 use super::config::{TrainConfig, TrainPlan};
-use super::folder::{Appender, BEST, RunFolder, TrainRow, ValidationRow};
+use super::folder::{Appender, BEST, RUN_MARKER, RunFolder, TrainRow, ValidationRow};
 use super::validation::Validation;
 use crate::error::{ExperimentError, Result, as_input};
 use crate::policy::ModelCard;
@@ -178,7 +178,13 @@ fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
 /// and writes nothing.
 pub fn check(config: &Path) -> Result<CheckReport> {
     let plan = read_plan(config)?;
-    let (_, train, val) = load_fields(&plan)?;
+    let (ds, train, val) = load_fields(&plan)?;
+    // The prior the run would learn, learned here: its errors come now.
+    if let Some(p) = plan.config.prior {
+        let fields: Vec<&[f64]> = train.iter().filter_map(|&k| ds.field(k)).collect();
+        p.learn(&fields)
+            .map_err(|e| ExperimentError::input(&plan.path, e))?;
+    }
     Ok(CheckReport {
         plan,
         train_fields: train.len(),
@@ -284,9 +290,15 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
     let plan = read_plan(config)?;
     // The dataset is checked before the run folder is made.
     let fields = load_fields(&plan)?;
+    let folder = RunFolder::new(run_dir);
+    check_run_target(&folder)?;
     std::fs::create_dir_all(run_dir).map_err(|e| ExperimentError::io(run_dir, e))?;
     let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
-    let folder = RunFolder::new(run_dir);
+    // Checked again under the lock (another process may have written).
+    check_run_target(&folder)?;
+    if !folder.is_ipp_run() {
+        ipp_atomic::write(&folder.file(RUN_MARKER), b"ipp run folder\n")?;
+    }
     // A run killed before its first checkpoint has logs but nothing
     // to resume: it starts again in place.
     let restart = !folder.file("latest").exists() && folder.holds_run();
@@ -300,7 +312,8 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
         ));
     }
     ipp_atomic::remove_stale(run_dir)?;
-    let text = std::fs::read(config).map_err(|e| ExperimentError::io(config, e))?;
+    let text = ipp_atomic::read_bytes(config, ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::input(config, format!("cannot read: {e}")))?;
     if restart {
         folder.remove_best()?;
     }
@@ -322,13 +335,47 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
     Ok((s, note.into(), None, Some(fields)))
 }
 
+/// Refuses a `--out` that `ipp train` must not write into: anything but a
+/// folder, or a folder that holds files but is not a run folder of ipp's
+/// (it would overwrite a user's `train.csv` or `model.json`).
+fn check_run_target(folder: &RunFolder) -> Result<()> {
+    let dir = folder.dir();
+    ipp_atomic::check_out_name(dir).map_err(|e| ExperimentError::Input(format!("--out {e}")))?;
+    match std::fs::symlink_metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(ExperimentError::io(dir, e)),
+        Ok(m) if !m.is_dir() => Err(ExperimentError::input(
+            dir,
+            "--out exists and is not a folder; ipp train writes a run folder there",
+        )),
+        Ok(_) => {
+            if folder.is_ipp_run() || ipp_atomic::is_empty_but_ours(dir)? {
+                Ok(())
+            } else {
+                Err(ExperimentError::input(
+                    dir,
+                    format!(
+                        "--out holds files but is not a run folder of ipp train (no {RUN_MARKER}); give a new or empty folder"
+                    ),
+                ))
+            }
+        }
+    }
+}
+
 /// The run in `run_dir`, from its newest checkpoint.
 fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
     if !run_dir.is_dir() {
         return Err(ExperimentError::input(run_dir, "no such run folder"));
     }
-    let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
     let folder = RunFolder::new(run_dir);
+    if !folder.is_ipp_run() {
+        return Err(ExperimentError::input(
+            run_dir,
+            format!("is not a run folder of ipp train (no {RUN_MARKER})"),
+        ));
+    }
+    let lock = ipp_atomic::FolderLock::acquire(run_dir, "ipp train").map_err(as_input)?;
     if !folder.file("latest").exists() && folder.config().is_file() {
         return Err(ExperimentError::input(
             run_dir,
@@ -358,8 +405,8 @@ fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
             ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
         })?
     };
-    let now =
-        std::fs::read(folder.config()).map_err(|e| ExperimentError::io(&folder.config(), e))?;
+    let now = ipp_atomic::read_bytes(&folder.config(), ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::io(&folder.config(), e))?;
     let config_sha256 = ipp_fields::dataset::sha256_hex(&now);
     if let Some(want) = &state.config_sha256
         && config_sha256 != *want
