@@ -10,4 +10,4 @@ cd "$(dirname "$0")/.."
 CASES="${CASES:-100000}"
 start=$(date +%s)
 PROPTEST_CASES="$CASES" cargo test --release -p ipp-experiment --test fuzz -- --test-threads 2
-echo "fuzz: 8 readers x $CASES cases in $(( $(date +%s) - start )) s"
+echo "fuzz: 11 readers x $CASES cases in $(( $(date +%s) - start )) s"

@@ -453,6 +453,52 @@ fn finding_09_non_regular_inputs_are_refused_before_reading() {
         &["eval", "merge", "--out", s(&dir.join("m")), s(&part)],
         "not a regular file",
     );
+    // Regular files over their limit are refused by their size, before a
+    // byte is read (sparse files: nothing is written to disk).
+    let big = dir.join("big");
+    std::fs::create_dir_all(&big).unwrap();
+    std::fs::File::create(big.join("meta.json"))
+        .unwrap()
+        .set_len(20 << 20)
+        .unwrap();
+    let cfg = tiny_eval(&dir, "", TWO);
+    let text = std::fs::read_to_string(&cfg).unwrap().replace(
+        &root().join("datasets/intel-lab").display().to_string(),
+        &big.display().to_string(),
+    );
+    std::fs::write(&cfg, text).unwrap();
+    let t0 = std::time::Instant::now();
+    refused(
+        &["eval", "--config", s(&cfg), "--out", s(&dir.join("b"))],
+        "larger than the limit",
+    );
+    let raw = dir.join("raw.toml");
+    let log = dir.join("data.txt");
+    std::fs::File::create(&log)
+        .unwrap()
+        .set_len(5 << 30)
+        .unwrap();
+    std::fs::write(
+        &raw,
+        format!(
+            "[source]\nkind = \"raw\"\nlog = \"{}\"\nmote_locations = \"{}\"\n[grid]\nnx = 8\nny = 8\n[split]\ndefault = \"random\"\nseed = 1\nn_train = 2\n",
+            log.display(),
+            root().join("datasets/intel-lab/raw/mote_locs.txt").display()
+        ),
+    )
+    .unwrap();
+    refused(
+        &[
+            "dataset",
+            "build",
+            "--config",
+            s(&raw),
+            "--out",
+            s(&dir.join("rawds")),
+        ],
+        "larger than the limit",
+    );
+    assert!(t0.elapsed().as_secs() < 20, "read before refusing");
     // A dataset whose meta.json is a FIFO.
     let ds = dir.join("ds");
     std::fs::create_dir_all(&ds).unwrap();
@@ -625,4 +671,181 @@ fn finding_16_small_checks() {
         &format!("{}:LS:1", b.display()),
     ]);
     assert!(out.contains("LS:1"), "{out}");
+    // A NaN RMSE in steps.csv is refused naming its line.
+    let steps = std::fs::read_to_string(a.join("steps.csv")).unwrap();
+    let mut lines: Vec<String> = steps.lines().map(str::to_string).collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let col = header.iter().position(|h| *h == "rmse").unwrap();
+    let mut f: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    f[col] = "NaN".into();
+    lines[1] = f.join(",");
+    std::fs::write(a.join("steps.csv"), lines.join("\n") + "\n").unwrap();
+    refused(
+        &[
+            "compare",
+            &format!("{}:LS:1", a.display()),
+            &format!("{}:LS:1", b.display()),
+        ],
+        "not a finite number",
+    );
+}
+
+/// Finding 8: values near the largest float (a diverged run) are plotted
+/// clipped instead of sending the plotting library's tick search into an
+/// endless loop: `eval merge` and `train --plot` finish.
+#[test]
+fn finding_08_extreme_values_plot_and_finish() {
+    let dir = tmpdir("r3-plot");
+    let cfg = tiny_eval(&dir, "", TWO);
+    let part = dir.join("part");
+    ok(&[
+        "eval",
+        "--config",
+        s(&cfg),
+        "--shard",
+        "1/1",
+        "--out",
+        s(&part),
+    ]);
+    let shard = part.join("shard.json");
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&shard).unwrap()).unwrap();
+    for e in doc["episodes"].as_array_mut().unwrap() {
+        for r in e["records"].as_array_mut().unwrap() {
+            r[3] = serde_json::json!(1.7e308f64.to_bits());
+        }
+    }
+    std::fs::write(&shard, doc.to_string()).unwrap();
+    ok(&["eval", "merge", "--out", s(&dir.join("m")), s(&part)]);
+    assert!(dir.join("m/summary.csv").is_file());
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(
+        run.join("train.csv"),
+        "episode,timesteps,reward,final_rmse,final_distance,epsilon,loss\n\
+         0,12,1.7e308,1.7e308,100.0,0.5,0.01\n1,24,-1.7e308,0.5,100.0,0.4,0.01\n",
+    )
+    .unwrap();
+    std::fs::write(
+        run.join("validation.csv"),
+        "timesteps,mean_final_rmse,mean_final_distance,mean_reward,episodes\n12,1.7e308,100.0,0.1,2\n",
+    )
+    .unwrap();
+    ok(&["train", "--plot", s(&run)]);
+}
+
+/// Finding 14: messages are one line without Debug dumps or doubled
+/// prefixes.
+#[test]
+fn finding_14_messages_are_plain_single_lines() {
+    let dir = tmpdir("r3-msg");
+    // Anisotropy scaling 1e308 names the option, not "too few points".
+    let input = dir.join("k.json");
+    std::fs::write(
+        &input,
+        "{\"xs\": [0, 1, 2, 3, 4], \"ys\": [0, 2, 1, 3, 0], \"zs\": [1, 2, 3, 2, 1], \"grid\": {\"nx\": 3, \"ny\": 3}, \"anisotropy\": {\"scaling\": 1e308, \"angle\": 0}}",
+    )
+    .unwrap();
+    let r = ipp(&[
+        "krige",
+        "--input",
+        s(&input),
+        "--output",
+        s(&dir.join("o.json")),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("scaling") && !err.contains("too few"), "{err}");
+    // A prior the fields cannot give: "prior:" once.
+    let cfg = tiny_train(&dir, "prior = { components = 100000 }", SMALL_NET);
+    let err = refused(&["train", "--config", s(&cfg), "--check"], "components");
+    assert_eq!(err.matches("prior:").count(), 1, "{err}");
+    assert!(!err.contains("episode:"), "{err}");
+    // An I/O error names its file once.
+    let cfg = tiny_eval(&dir, "", TWO);
+    let part = dir.join("part");
+    ok(&[
+        "eval",
+        "--config",
+        s(&cfg),
+        "--shard",
+        "1/1",
+        "--out",
+        s(&part),
+    ]);
+    let shard = part.join("shard.json");
+    let text = std::fs::read_to_string(&shard).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let was = doc["config"].as_str().unwrap().to_string();
+    std::fs::write(&shard, text.replace(&was, "/dev/zero")).unwrap();
+    let err = refused(
+        &["eval", "merge", "--out", s(&dir.join("m")), s(&part)],
+        "/dev/zero",
+    );
+    assert_eq!(err.matches("not a regular file").count(), 1, "{err}");
+}
+
+/// Finding 15: a local sweep passes SIGTERM on to its points (each
+/// checkpoints and stops), and a sweep killed outright leaves no orphan.
+#[test]
+fn finding_15_sweep_points_stop_with_their_sweep() {
+    let dir = tmpdir("r3-sweepsig");
+    let sw = sweep_file(&dir, "\"dqn.seed\" = [1, 2]", "");
+    // Long enough to be interrupted: 20 000 steps.
+    let base = dir.join("tiny.toml");
+    let text = std::fs::read_to_string(&base)
+        .unwrap()
+        .replace("total_timesteps = 24", "total_timesteps = 20000");
+    std::fs::write(&base, text).unwrap();
+    for sig in ["TERM", "KILL"] {
+        let _ = std::fs::remove_dir_all(dir.join("sw"));
+        let mut sweep = std::process::Command::new(env!("CARGO_BIN_EXE_ipp"))
+            .current_dir(root())
+            .args(["sweep", "--config", s(&sw), "--jobs", "1"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // The first point's process, from its run folder's lock.
+        let lock = dir.join("sw/seed-1/.ipp.lock");
+        let mut child = None;
+        for _ in 0..600 {
+            if let Some(pid) = std::fs::read_to_string(&lock)
+                .ok()
+                .and_then(|t| t.split_whitespace().next().map(str::to_string))
+                && dir.join("sw/seed-1/train.csv").is_file()
+            {
+                child = Some(pid);
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        let child = child.expect("the point started");
+        let killed = std::process::Command::new("kill")
+            .args([&format!("-{sig}"), &sweep.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let _ = sweep.wait();
+        // The point ends by itself soon after (a checkpoint at the end of
+        // its episode), not at its 20 000 steps.
+        let proc = PathBuf::from(format!("/proc/{child}"));
+        let mut gone = false;
+        for _ in 0..600 {
+            let zombie_or_gone = std::fs::read_to_string(proc.join("stat"))
+                .map_or(true, |st| st.split_whitespace().nth(2) == Some("Z"));
+            if zombie_or_gone {
+                gone = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        assert!(gone, "SIG{sig}: point process {child} still runs");
+        let log = std::fs::read_to_string(dir.join("sw/seed-1/train.log")).unwrap_or_default();
+        assert!(log.contains("stopped at"), "SIG{sig}: {log}");
+        assert!(
+            dir.join("sw/seed-1/latest").is_file(),
+            "SIG{sig}: no checkpoint"
+        );
+    }
 }

@@ -329,3 +329,32 @@ impl QNet {
         self.out.forward(h)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_network_is_refused_by_what_it_costs_before_it_is_built() {
+        let paper = QNetConfig::paper(3, 2);
+        let (p, a) = paper.cost().unwrap();
+        assert!(
+            (1_500_000..3_000_000).contains(&p) && (100_000..250_000).contains(&a),
+            "{p} {a}"
+        );
+        assert!(paper.check_shape().is_ok());
+        // The case: two 65 536-wide convolutions (155 GB) are
+        // within MAX_WIDTH, so only the cost stops them.
+        let huge = QNetConfig {
+            conv: vec![65536, 65536],
+            ..paper.clone()
+        };
+        let e = huge.check_shape().unwrap_err().to_string();
+        assert!(e.contains("weights"), "{e}");
+        let overflow = QNetConfig {
+            conv: vec![usize::MAX],
+            ..paper
+        };
+        assert!(overflow.check_cost().is_err());
+    }
+}

@@ -964,3 +964,20 @@ pub fn seed_band(path: &Path, title: &str, seeds: &[Vec<(f64, f64)>]) -> Result<
         Ok(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plotting_errors_read_as_the_os_message_and_axes_stay_finite() {
+        let dump = r#"Drawing backend error: ImageError(IoError(Os { code: 28, kind: StorageFull, message: "No space left on device" }))"#;
+        assert_eq!(plain(dump), "No space left on device");
+        let custom = r#"ImageError(IoError(Custom { kind: Other, error: "disk quota exceeded" }))"#;
+        assert_eq!(plain(custom), "disk quota exceeded");
+        assert_eq!(plain("plain\ntext"), "plain text");
+        let (lo, hi) = bounds([1.7e308, -1.7e308, f64::NAN, 0.5].into_iter());
+        assert!(lo.is_finite() && hi.is_finite() && lo < hi && hi <= 2e12);
+        assert_eq!(axis(f64::INFINITY, f64::INFINITY), (1e12, 1e12 + 1e-9));
+    }
+}

@@ -30,7 +30,7 @@ impl std::str::FromStr for Side {
         };
         let (d, m) = splits()
             .find(|(d, _)| std::path::Path::new(d).join("steps.csv").is_file())
-            .or_else(|| splits().last())
+            .or_else(|| splits().next_back())
             .ok_or_else(|| {
                 format!("expected DIR:METHOD (e.g. results/prior/blocked-p3:LS-2), got {s:?}")
             })?;

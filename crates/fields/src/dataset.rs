@@ -24,6 +24,10 @@ use crate::split::{Split, SplitKind};
 /// The attributes a dataset can hold, in file order.
 pub const ATTRIBUTES: [&str; 2] = ["temperature", "humidity"];
 
+/// The keys of `meta.json`'s `source` (what the Intel Lab builder and the
+/// synthetic generator record).
+const SOURCE_KEYS: [&str; 4] = ["dataset", "kind", "files", "config"];
+
 /// The most bytes an `.npy` file of a dataset may hold beyond its values
 /// (the format's header).
 const NPY_HEADER_MAX: u64 = 1 << 16;
@@ -360,6 +364,20 @@ impl Meta {
                 "format {:?}: expected {FORMAT:?} (a dataset of another ipp version?)",
                 self.format
             ));
+        }
+        // The provenance record the builders write: an object of known keys
+        // (or null, for datasets made in code).
+        match &self.source {
+            serde_json::Value::Null => {}
+            serde_json::Value::Object(m) => {
+                if let Some(k) = m.keys().find(|k| !SOURCE_KEYS.contains(&k.as_str())) {
+                    return Err(format!(
+                        "source: unknown key {k:?}, expected {}",
+                        SOURCE_KEYS.join(", ")
+                    ));
+                }
+            }
+            _ => return Err("source: expected an object".into()),
         }
         let mut seen = std::collections::BTreeSet::new();
         for a in &self.attributes {

@@ -323,6 +323,11 @@ fn dataset_meta_integrity_is_checked_on_load() {
             Box::new(|m| m["attributes"] = serde_json::json!(["temperature", "temperature"])),
             "listed twice",
         ),
+        (
+            "source",
+            Box::new(|m| m["source"] = serde_json::json!({"dataset": "x", "sneaky": 1})),
+            "unknown key \"sneaky\"",
+        ),
     ];
     for (name, edit, needle) in edits {
         let mut m = good.clone();
