@@ -528,3 +528,45 @@ fn train_with_the_improvement_reward_and_the_extra_scalar() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("lambda"));
 }
+
+/// The checked-configs issue, item 7: a model card records what its policy
+/// was trained on (dataset, meta.json's SHA-256, split, attribute, field
+/// counts); cards without it (the shipped ones) stay readable.
+#[test]
+fn the_card_records_what_the_policy_was_trained_on() {
+    let dir = tmpdir("train-provenance");
+    let cfg = tiny_train_config(&dir, "split = \"blocked\"");
+    let run = dir.join("run");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let r = ipp(&[
+        "train",
+        "--config",
+        &s(&cfg),
+        "--out",
+        &s(&run),
+        "--until",
+        "24",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let card: serde_json::Value = serde_json::from_str(&read(&run.join("model.json"))).unwrap();
+    let t = &card["trained_on"];
+    assert_eq!(t["split"], "blocked", "{card}");
+    assert_eq!(t["attribute"], "temperature");
+    assert_eq!(t["dataset"], "datasets/intel-lab");
+    assert_eq!(t["validation_fields"], 2);
+    assert_eq!(t["train_fields"], 118);
+    let sum = std::process::Command::new("sha256sum")
+        .arg(root().join("datasets/intel-lab/meta.json"))
+        .output()
+        .unwrap();
+    let sum = String::from_utf8_lossy(&sum.stdout);
+    assert_eq!(
+        Some(t["meta_sha256"].as_str().unwrap()),
+        sum.split_whitespace().next()
+    );
+    // The shipped cards hold no provenance and still load.
+    let old: serde_json::Value =
+        serde_json::from_str(&read(&root().join("models/rl21-blocked.json"))).unwrap();
+    assert!(old.get("trained_on").is_none());
+    ipp_experiment::TrainedPolicy::load(&root().join("models/rl21-blocked.bpk"), 15, 0.0).unwrap();
+}

@@ -30,7 +30,7 @@ mod toml_config;
 pub mod train;
 
 pub use error::{ExperimentError, Result, printable};
-pub use policy::{ModelCard, TrainedPolicy};
+pub use policy::{ModelCard, TrainedOn, TrainedPolicy};
 pub use toml_config::{parse_toml, read_toml};
 
 /// The largest budget a config takes (samples per episode).

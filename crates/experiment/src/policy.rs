@@ -38,6 +38,11 @@ pub struct ModelCard {
     /// episodes kriged with a drift; absent: ordinary kriging).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prior_components: Option<usize>,
+    /// What the policy was trained on (the dataset, its checksum, the
+    /// split and attribute); absent in cards written before ipp recorded
+    /// it (they stay readable, their checksums unchanged).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trained_on: Option<TrainedOn>,
     /// SHA-256 (hex) of the weights file the card describes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weights_sha256: Option<String>,
@@ -45,6 +50,28 @@ pub struct ModelCard {
     /// in field order): an edited card (swapped actions) is detected.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub card_sha256: Option<String>,
+}
+
+/// A model card's provenance: the training data, as results folders record
+/// their prior (`prior.json`). The reward and the prior are the card's own
+/// fields.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainedOn {
+    /// The dataset folder, as the train config gave it.
+    pub dataset: String,
+    /// SHA-256 (hex) of its `meta.json`, which holds the checksum of every
+    /// array: it pins the data.
+    pub meta_sha256: String,
+    /// The split whose training fields it learned from (the config's, or
+    /// the dataset's default).
+    pub split: ipp_fields::split::SplitKind,
+    /// The attribute of its fields.
+    pub attribute: String,
+    /// The training fields (the split's, less the validation fields).
+    pub train_fields: usize,
+    /// The validation fields.
+    pub validation_fields: usize,
 }
 
 impl ModelCard {

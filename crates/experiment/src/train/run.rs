@@ -174,6 +174,31 @@ fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
     Ok((ds, train_ids, val_ids))
 }
 
+/// What a run of `plan` trains on, for its model card: the dataset, the
+/// SHA-256 of its `meta.json`, the split (the config's or the dataset's
+/// default), the attribute and the field counts.
+fn trained_on(plan: &TrainPlan) -> Result<crate::TrainedOn> {
+    let cfg = &plan.config;
+    let path = cfg.dataset.join("meta.json");
+    let bytes = ipp_atomic::read_bytes(&path, ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::input(&path, format!("cannot read: {e}")))?;
+    let meta: ipp_fields::dataset::Meta = serde_json::from_slice(&bytes)
+        .map_err(|e| ExperimentError::input(&path, format!("not a dataset's meta.json: {e}")))?;
+    let split = cfg.split.unwrap_or(meta.split);
+    let train = match split {
+        ipp_fields::split::SplitKind::Random => meta.random_split.train.len(),
+        ipp_fields::split::SplitKind::Blocked => meta.blocked_split.train.len(),
+    };
+    Ok(crate::TrainedOn {
+        dataset: cfg.dataset.to_string_lossy().into_owned(),
+        meta_sha256: ipp_fields::dataset::sha256_hex(&bytes),
+        split,
+        attribute: crate::Attribute::Temperature.name().to_string(),
+        train_fields: train.saturating_sub(cfg.validation_fields),
+        validation_fields: cfg.validation_fields,
+    })
+}
+
 /// `ipp train --check`: reads and checks a config and its dataset; trains
 /// and writes nothing.
 pub fn check(config: &Path) -> Result<CheckReport> {
@@ -231,6 +256,7 @@ impl Session {
                 .then_some(self.plan.config.reward.lambda),
             extra_scalars: self.plan.config.extra_scalars,
             prior_components: self.plan.config.prior.map(|p| p.components),
+            trained_on: Some(trained_on(&self.plan)?),
             weights_sha256: None,
             card_sha256: None,
         }
