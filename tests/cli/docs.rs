@@ -126,3 +126,136 @@ fn the_run_and_test_commands_build_dependencies_with_the_same_features() {
         differ.join("\n")
     );
 }
+
+/// The modules of the crate whose sources are under `src` (`a::b` for
+/// `src/a/b.rs` or `src/a/b/mod.rs`, `""` for the crate root), each with
+/// its code before any `#[cfg(test)]` and without comments.
+fn modules(src: &std::path::Path) -> BTreeMap<String, String> {
+    fn walk(dir: &std::path::Path, base: &std::path::Path, out: &mut BTreeMap<String, String>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, base, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let rel = p.strip_prefix(base).unwrap().with_extension("");
+                let mut segs: Vec<String> = rel
+                    .components()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                    .collect();
+                if matches!(
+                    segs.last().map(String::as_str),
+                    Some("mod" | "lib" | "main")
+                ) {
+                    segs.pop();
+                }
+                let text = read(&p);
+                let code: String = text
+                    .split("#[cfg(test)]")
+                    .next()
+                    .unwrap_or("")
+                    .lines()
+                    .filter(|l| !l.trim_start().starts_with("//"))
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                out.insert(segs.join("::"), code);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(src, src, &mut out);
+    out
+}
+
+/// The module paths `code` (in module `m`) names through `crate::` and
+/// `super::`, braces expanded one level (`super::{a::X, b}`).
+fn referenced(m: &str, code: &str) -> Vec<Vec<String>> {
+    let ident = |s: &str| -> Vec<String> {
+        s.split("::")
+            .map(|seg| {
+                seg.chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect::<String>()
+            })
+            .take_while(|seg| !seg.is_empty())
+            .collect()
+    };
+    let mut out = Vec::new();
+    for (prefix, base) in [
+        ("crate::", Vec::new()),
+        ("super::", {
+            let mut p: Vec<String> = m
+                .split("::")
+                .filter(|s| !s.is_empty())
+                .map(String::from)
+                .collect();
+            p.pop();
+            p
+        }),
+    ] {
+        for (at, _) in code.match_indices(prefix) {
+            // Not part of a longer path (`ipp_geostat::crate::` never
+            // occurs; `self::super::` is not used).
+            let rest = &code[at + prefix.len()..];
+            let items: Vec<&str> = if let Some(inner) = rest.strip_prefix('{') {
+                inner.split('}').next().unwrap_or("").split(',').collect()
+            } else {
+                vec![rest]
+            };
+            for item in items {
+                let mut path = base.clone();
+                path.extend(ident(item.trim()));
+                out.push(path);
+            }
+        }
+    }
+    out
+}
+
+/// The checked-configs issue: no module of a crate depends on another that
+/// depends back on it (a parent declaring its children does not count, nor
+/// does a reference through the crate root's re-exports).
+#[test]
+fn no_crate_has_a_module_cycle() {
+    let ws: toml::Table = toml::from_str(&read(&root().join("Cargo.toml"))).unwrap();
+    let mut cycles = Vec::new();
+    for member in ws["workspace"]["members"].as_array().unwrap() {
+        let src = root().join(member.as_str().unwrap()).join("src");
+        let mods = modules(&src);
+        let mut edges: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
+        for (m, code) in &mods {
+            for path in referenced(m, code) {
+                // The longest prefix of the path that is a module.
+                let target = (1..=path.len())
+                    .rev()
+                    .map(|k| path[..k].join("::"))
+                    .find(|t| mods.contains_key(t));
+                let Some(t) = target else { continue };
+                let related = t == *m
+                    || m.starts_with(&format!("{t}::"))
+                    || t.starts_with(&format!("{m}::"))
+                    || m.is_empty();
+                if !related {
+                    let t = mods.get_key_value(&t).unwrap().0.as_str();
+                    edges.entry(m.as_str()).or_default().insert(t);
+                }
+            }
+        }
+        // A cycle: some module reaches itself.
+        for start in edges.keys() {
+            let mut stack = vec![(*start, vec![*start])];
+            let mut seen = BTreeSet::new();
+            while let Some((at, trail)) = stack.pop() {
+                for &next in edges.get(at).into_iter().flatten() {
+                    if next == *start {
+                        cycles.push(format!("{member}: {} -> {start}", trail.join(" -> ")));
+                    } else if seen.insert(next) {
+                        let mut t = trail.clone();
+                        t.push(next);
+                        stack.push((next, t));
+                    }
+                }
+            }
+        }
+    }
+    assert!(cycles.is_empty(), "module cycles:\n{}", cycles.join("\n"));
+}

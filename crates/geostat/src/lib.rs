@@ -59,6 +59,7 @@ pub mod experimental;
 pub mod fit;
 pub mod kriging;
 pub mod local;
+pub mod options;
 mod simd;
 pub mod simulate;
 pub mod statistics;

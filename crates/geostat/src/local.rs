@@ -39,7 +39,7 @@
 use rstar::RTree;
 use rstar::primitives::GeomWithData;
 
-use crate::kriging::EXACT_EPS;
+use crate::options::EXACT_EPS;
 use crate::variogram::Variogram;
 
 type Node = GeomWithData<[f64; 2], usize>;

@@ -5,43 +5,11 @@ use ipp_geostat::{
     UniversalOptions, Variogram,
 };
 
+pub use crate::error::PlanError;
 use crate::prior::SharedPrior;
 
 /// A cell `(x, y)` of the grid.
 pub type Cell = (usize, usize);
-
-/// Errors of an episode or a planner.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PlanError {
-    /// The field's length is not `nx * ny`, or a value is not finite.
-    #[error("ground truth: {0}")]
-    Truth(String),
-    /// A cell outside the grid or already visited.
-    #[error("cell ({x}, {y}): {why}")]
-    Cell {
-        /// x.
-        x: usize,
-        /// y.
-        y: usize,
-        /// Why it cannot be sampled.
-        why: &'static str,
-    },
-    /// Budget or seeds out of range.
-    #[error("episode: {0}")]
-    Config(String),
-    /// Kriging failed.
-    #[error("kriging after {samples} samples: {source}")]
-    Kriging {
-        /// Samples so far.
-        samples: usize,
-        /// The cause.
-        source: ipp_geostat::GeostatError,
-    },
-    /// No unvisited cell is left to choose.
-    #[error("no unvisited cell left")]
-    Exhausted,
-}
 
 /// The largest sensor noise an episode takes (a standard deviation in the
 /// field's units: 100 C is far past any reading the lab's sensors give,

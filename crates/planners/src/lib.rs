@@ -28,6 +28,7 @@
 //! [`stream_seed`] to key streams by (method, field, run).
 
 mod episode;
+mod error;
 mod planners;
 pub mod prior;
 

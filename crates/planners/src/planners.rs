@@ -3,7 +3,8 @@
 use rand::{RngExt, rngs::StdRng};
 use rand_distr::{Distribution, Normal};
 
-use crate::episode::{Cell, Episode, PlanError, VisitOrigin, dist};
+use crate::episode::{Cell, Episode, VisitOrigin, dist};
+use crate::error::PlanError;
 
 /// Chooses the next cell of an episode.
 pub trait Planner: Send {

@@ -15,7 +15,7 @@
 
 use std::sync::Arc;
 
-use crate::episode::PlanError;
+use crate::error::PlanError;
 
 /// The mean map and leading principal components of a set of fields, on
 /// their grid (row-major, `y * nx + x`).

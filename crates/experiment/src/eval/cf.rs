@@ -8,7 +8,7 @@ use ipp_eval::{EpisodeResult, Fields, Method};
 use ipp_planners::EpisodeConfig;
 
 use super::config::CfComparisonConfig;
-use super::plan::file_stem;
+use super::method::file_stem;
 use crate::error::{ExperimentError, Result};
 
 /// One sample of the comparison: the two methods' per-run mean RMSE

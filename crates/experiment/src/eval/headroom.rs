@@ -8,7 +8,7 @@ use ipp_eval::plots::{FrontierPoint, PointStyle};
 use ipp_eval::report::{PerField, Report};
 use ipp_eval::stats::{TTest, mean, p_value, sample_std};
 
-use super::plan::Role;
+use super::method::Role;
 use crate::error::Result;
 
 /// One row of `headroom.csv`.

@@ -11,6 +11,7 @@
 mod cf;
 mod config;
 pub mod headroom;
+mod method;
 mod plan;
 mod shard;
 
@@ -20,7 +21,6 @@ pub use config::{
     Figure1Config, GsTspConfig, HeadroomConfig, HeadroomGroup, LsConfig, MethodConfig, Named,
     OracleConfig, PriorConfig, RlConfig, SolverName, TestKind,
 };
-pub use plan::{
-    EvalPlan, Evaluation, MAX_FRONTIER_POINTS, MAX_METHOD_NAME, MAX_METHODS, MAX_RUNS, Role,
-};
+pub use method::Role;
+pub use plan::{EvalPlan, Evaluation, MAX_FRONTIER_POINTS, MAX_METHOD_NAME, MAX_METHODS, MAX_RUNS};
 pub use shard::{MAX_SHARDS, SHARD_FILE, SHARD_FORMAT, Shard, read_shards};

@@ -11,6 +11,7 @@ use rand::{SeedableRng, rngs::StdRng};
 
 use super::cf::CfReport;
 use super::config::{EvalConfig, FieldSet, MethodConfig};
+use super::method::{Role, file_stem};
 use crate::error::{ExperimentError, Result, as_input};
 use crate::policy::{Prototype, TrainedPolicy, ls_labels};
 
@@ -25,32 +26,6 @@ pub const MAX_METHODS: usize = 2000;
 
 /// The longest method name, in bytes (it names figure files).
 pub const MAX_METHOD_NAME: usize = 100;
-
-/// What a method is to the plan: a baseline, a context-free mixture, a
-/// trained policy (with its LS actions), the context-free baseline of the
-/// policy at an index of the plan's methods, a truth oracle or a
-/// non-learned adaptive selector.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Role {
-    /// A planner of `ipp-planners`.
-    Baseline,
-    /// A context-free mixture with given probabilities.
-    Mixture,
-    /// A truth oracle: a bound, it reads the ground truth.
-    Oracle,
-    /// An adaptive selector that learns nothing (the belief rollout).
-    Adaptive,
-    /// A trained policy over these LS radii.
-    Policy {
-        /// Its LS radii, in action order.
-        actions: Vec<f64>,
-    },
-    /// The context-free baseline of the policy at this method index.
-    ContextFree {
-        /// Index of its policy among the methods.
-        policy: usize,
-    },
-}
 
 /// A checked evaluation: its config, dataset, fields and the methods that
 /// do not depend on another's results (CF baselines are built in
@@ -742,11 +717,6 @@ fn label(m: &Method) -> String {
     } else {
         m.name.clone()
     }
-}
-
-/// A method name as part of a file name: lower case, spaces as `_`.
-pub(crate) fn file_stem(name: &str) -> String {
-    name.to_lowercase().replace(' ', "_")
 }
 
 /// One method of the plan: a config entry, or one point of a
