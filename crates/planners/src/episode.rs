@@ -12,8 +12,9 @@ use crate::prior::SharedPrior;
 pub type Cell = (usize, usize);
 
 /// The largest sensor noise an episode takes (a standard deviation in the
-/// field's units: 100 C is far past any reading the lab's sensors give,
-/// and every episode still runs there).
+/// field's units: 100 C is far past any reading the lab's sensors give;
+/// measured, all 2160 episodes of `configs/baselines.toml` with 3 runs run
+/// there, where 1e6 failed mid-run).
 pub const MAX_SENSOR_NOISE: f64 = 100.0;
 
 /// Budget, seeds and sensor noise. With the `serde` feature it
