@@ -108,16 +108,8 @@ pub(crate) fn load_dataset(
         ds.select(attribute.name())
             .map_err(|e| ExperimentError::input(config, e))?
     };
-    let (train, test) = match split {
-        None => (meta.train, meta.test),
-        Some(ipp_fields::split::SplitKind::Random) => {
-            (meta.random_split.train, meta.random_split.test)
-        }
-        Some(ipp_fields::split::SplitKind::Blocked) => {
-            (meta.blocked_split.train, meta.blocked_split.test)
-        }
-    };
-    Ok((ds, train, test))
+    let (train, test) = meta.split_ids(split);
+    Ok((ds, train.to_vec(), test.to_vec()))
 }
 
 /// The default seed cells of a config: [`ipp_planners::EpisodeConfig`]'s.

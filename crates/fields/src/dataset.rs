@@ -353,6 +353,17 @@ impl Dataset {
 pub const FORMAT: &str = "ipp-fields/1";
 
 impl Meta {
+    /// The train and test instances of the split `kind` (`None`: the
+    /// dataset's default split, `train` and `test`): the one place a split
+    /// is chosen, for configs and Python alike.
+    pub fn split_ids(&self, kind: Option<SplitKind>) -> (&[usize], &[usize]) {
+        match kind {
+            None => (&self.train, &self.test),
+            Some(SplitKind::Random) => (&self.random_split.train, &self.random_split.test),
+            Some(SplitKind::Blocked) => (&self.blocked_split.train, &self.blocked_split.test),
+        }
+    }
+
     /// Checks what serde cannot: the format tag, known attributes (each
     /// once, temperature among them) with a checksum each, and splits of
     /// distinct instance ids below `n_instances` whose train and test do

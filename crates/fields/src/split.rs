@@ -16,6 +16,34 @@ pub enum SplitKind {
     Blocked,
 }
 
+impl SplitKind {
+    /// Its name in configs and `meta.json`: `"random"` or `"blocked"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SplitKind::Random => "random",
+            SplitKind::Blocked => "blocked",
+        }
+    }
+}
+
+impl std::str::FromStr for SplitKind {
+    type Err = String;
+    /// `"random"` or `"blocked"`, as configs and Python name them.
+    ///
+    /// ```
+    /// use ipp_fields::split::SplitKind;
+    /// assert_eq!("blocked".parse::<SplitKind>(), Ok(SplitKind::Blocked));
+    /// assert!("other".parse::<SplitKind>().unwrap_err().contains("'random' or 'blocked'"));
+    /// ```
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "random" => Ok(SplitKind::Random),
+            "blocked" => Ok(SplitKind::Blocked),
+            other => Err(format!("'{other}', expected 'random' or 'blocked'")),
+        }
+    }
+}
+
 /// Sorted train and test instance indices.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Split {

@@ -313,21 +313,14 @@ fn interned(dir: &Path) -> PyResult<(&'static Dataset, Meta)> {
 }
 
 /// The train and test ids of `split_kind` (`None`: the dataset's default).
+/// The split is chosen by `ipp_fields` (`Meta::split_ids`), as for configs.
 fn split_ids(meta: &Meta, split_kind: Option<&str>) -> PyResult<(Vec<usize>, Vec<usize>)> {
-    match split_kind {
-        None => Ok((meta.train.clone(), meta.test.clone())),
-        Some("random") => Ok((
-            meta.random_split.train.clone(),
-            meta.random_split.test.clone(),
-        )),
-        Some("blocked") => Ok((
-            meta.blocked_split.train.clone(),
-            meta.blocked_split.test.clone(),
-        )),
-        Some(other) => Err(value_error(format!(
-            "split_kind: '{other}', expected 'random' or 'blocked'"
-        ))),
-    }
+    let kind = split_kind
+        .map(|k| k.parse::<ipp_fields::split::SplitKind>())
+        .transpose()
+        .map_err(|e| value_error(format!("split_kind: {e}")))?;
+    let (train, test) = meta.split_ids(kind);
+    Ok((train.to_vec(), test.to_vec()))
 }
 
 /// Reads a dataset folder (`meta.json` + `.npy`): a dict with
@@ -350,13 +343,7 @@ fn load_dataset<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDi
     let ids = |v: &[usize]| PyArray1::from_vec(py, v.iter().map(|&k| k as i64).collect());
     d.set_item("train", ids(&meta.train))?;
     d.set_item("test", ids(&meta.test))?;
-    d.set_item(
-        "split",
-        match meta.split {
-            ipp_fields::split::SplitKind::Random => "random",
-            ipp_fields::split::SplitKind::Blocked => "blocked",
-        },
-    )?;
+    d.set_item("split", meta.split.name())?;
     for (name, (train, test)) in [
         (
             "random_split",

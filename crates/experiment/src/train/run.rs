@@ -185,10 +185,7 @@ fn trained_on(plan: &TrainPlan) -> Result<crate::TrainedOn> {
     let meta: ipp_fields::dataset::Meta = serde_json::from_slice(&bytes)
         .map_err(|e| ExperimentError::input(&path, format!("not a dataset's meta.json: {e}")))?;
     let split = cfg.split.unwrap_or(meta.split);
-    let train = match split {
-        ipp_fields::split::SplitKind::Random => meta.random_split.train.len(),
-        ipp_fields::split::SplitKind::Blocked => meta.blocked_split.train.len(),
-    };
+    let train = meta.split_ids(Some(split)).0.len();
     Ok(crate::TrainedOn {
         dataset: cfg.dataset.to_string_lossy().into_owned(),
         meta_sha256: ipp_fields::dataset::sha256_hex(&bytes),
