@@ -12,6 +12,17 @@ pub fn ipp(args: &[&str]) -> Output {
         .expect("run ipp")
 }
 
+/// Runs `ipp` and checks it succeeded (stderr in the message); its stdout.
+pub fn ok(args: &[&str]) -> String {
+    let r = ipp(args);
+    assert!(
+        r.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    String::from_utf8_lossy(&r.stdout).into_owned()
+}
+
 /// The repository root.
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{ipp, root, tmpdir};
+use crate::common::{ipp, ok, root, tmpdir};
 
 /// Runs `ipp` and checks it refused with exit 2 and one line on stderr
 /// holding `want`; returns that line.
@@ -24,16 +24,6 @@ fn refused(args: &[&str], want: &str) -> String {
     assert_eq!(lines.len(), 1, "{args:?}: not one line: {err}");
     assert!(!err.contains("panicked"), "{err}");
     err
-}
-
-fn ok(args: &[&str]) -> String {
-    let r = ipp(args);
-    assert!(
-        r.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&r.stderr)
-    );
-    String::from_utf8_lossy(&r.stdout).into_owned()
 }
 
 fn s(p: &Path) -> &str {
@@ -79,6 +69,32 @@ fn tiny_train(dir: &Path, extra: &str, network: &str) -> PathBuf {
 }
 
 const SMALL_NET: &str = "conv = [2, 2]\nscalar_width = 2\nhidden = 8";
+
+/// Shard `k_of_n` of [`tiny_eval`]'s baselines, in `dir/part`: the folder
+/// and its `shard.json`.
+fn tiny_shard(dir: &Path, k_of_n: &str) -> (PathBuf, PathBuf) {
+    let cfg = tiny_eval(dir, "", TWO);
+    let part = dir.join("part");
+    ok(&[
+        "eval",
+        "--config",
+        s(&cfg),
+        "--shard",
+        k_of_n,
+        "--out",
+        s(&part),
+    ]);
+    let shard = part.join("shard.json");
+    (part, shard)
+}
+
+/// Points the shard's `config` at `/dev/zero`.
+fn shard_config_to_dev_zero(shard: &Path) {
+    let text = std::fs::read_to_string(shard).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let was = doc["config"].as_str().unwrap().to_string();
+    std::fs::write(shard, text.replace(&was, "/dev/zero")).unwrap();
+}
 
 /// The user's look-alike files beside an output folder.
 fn plant_lookalikes(parent: &Path) {
@@ -147,7 +163,7 @@ fn finding_02_train_refuses_a_folder_that_is_not_a_run_folder() {
     }
     refused(
         &["train", "--config", s(&cfg), "--out", s(&user)],
-        "not a run folder",
+        "no .ipp-run",
     );
     refused(&["train", "--resume", s(&user)], "not a run folder");
     for f in ["train.csv", "model.json", "best_model.json", "ckpt-1/data"] {
@@ -323,18 +339,7 @@ fn finding_06_locks_hold_across_pid_namespaces() {
 fn finding_07_huge_counts_are_refused_not_allocated() {
     let dir = tmpdir("r3-counts");
     // eval merge with a shard count of 1e18.
-    let cfg = tiny_eval(&dir, "", TWO);
-    let part = dir.join("part");
-    ok(&[
-        "eval",
-        "--config",
-        s(&cfg),
-        "--shard",
-        "1/2",
-        "--out",
-        s(&part),
-    ]);
-    let shard = part.join("shard.json");
+    let (part, shard) = tiny_shard(&dir, "1/2");
     let text = std::fs::read_to_string(&shard).unwrap();
     for n in ["1000000000000000000", "1000000000"] {
         let edited = text.replace("\"shards\":2", &format!("\"shards\":{n}"));
@@ -433,22 +438,8 @@ fn finding_09_non_regular_inputs_are_refused_before_reading() {
         "not a regular file",
     );
     // A shard whose config is /dev/zero.
-    let cfg = tiny_eval(&dir, "", TWO);
-    let part = dir.join("part");
-    ok(&[
-        "eval",
-        "--config",
-        s(&cfg),
-        "--shard",
-        "1/1",
-        "--out",
-        s(&part),
-    ]);
-    let shard = part.join("shard.json");
-    let text = std::fs::read_to_string(&shard).unwrap();
-    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let was = doc["config"].as_str().unwrap().to_string();
-    std::fs::write(&shard, text.replace(&was, "/dev/zero")).unwrap();
+    let (part, shard) = tiny_shard(&dir, "1/1");
+    shard_config_to_dev_zero(&shard);
     refused(
         &["eval", "merge", "--out", s(&dir.join("m")), s(&part)],
         "not a regular file",
@@ -632,18 +623,7 @@ fn finding_16_small_checks() {
         "p has 200001 points",
     );
     // Off-grid cells and empty episodes in a shard.
-    let cfg = tiny_eval(&dir, "", TWO);
-    let part = dir.join("part");
-    ok(&[
-        "eval",
-        "--config",
-        s(&cfg),
-        "--shard",
-        "1/1",
-        "--out",
-        s(&part),
-    ]);
-    let shard = part.join("shard.json");
+    let (part, shard) = tiny_shard(&dir, "1/1");
     let text = std::fs::read_to_string(&shard).unwrap();
     let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
     doc["episodes"][0]["records"][3][1] = serde_json::json!(1000);
@@ -696,18 +676,7 @@ fn finding_16_small_checks() {
 #[test]
 fn finding_08_extreme_values_plot_and_finish() {
     let dir = tmpdir("r3-plot");
-    let cfg = tiny_eval(&dir, "", TWO);
-    let part = dir.join("part");
-    ok(&[
-        "eval",
-        "--config",
-        s(&cfg),
-        "--shard",
-        "1/1",
-        "--out",
-        s(&part),
-    ]);
-    let shard = part.join("shard.json");
+    let (part, shard) = tiny_shard(&dir, "1/1");
     let mut doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&shard).unwrap()).unwrap();
     for e in doc["episodes"].as_array_mut().unwrap() {
@@ -762,22 +731,8 @@ fn finding_14_messages_are_plain_single_lines() {
     assert_eq!(err.matches("prior:").count(), 1, "{err}");
     assert!(!err.contains("episode:"), "{err}");
     // An I/O error names its file once.
-    let cfg = tiny_eval(&dir, "", TWO);
-    let part = dir.join("part");
-    ok(&[
-        "eval",
-        "--config",
-        s(&cfg),
-        "--shard",
-        "1/1",
-        "--out",
-        s(&part),
-    ]);
-    let shard = part.join("shard.json");
-    let text = std::fs::read_to_string(&shard).unwrap();
-    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let was = doc["config"].as_str().unwrap().to_string();
-    std::fs::write(&shard, text.replace(&was, "/dev/zero")).unwrap();
+    let (part, shard) = tiny_shard(&dir, "1/1");
+    shard_config_to_dev_zero(&shard);
     let err = refused(
         &["eval", "merge", "--out", s(&dir.join("m")), s(&part)],
         "/dev/zero",

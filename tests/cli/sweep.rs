@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{ipp, tmpdir};
+use crate::common::{ipp, ok, tmpdir};
 
 /// The tiny train config of `train.rs` (two 2-filter convolutions, 96
 /// steps, checkpoints every 36) and a sweep over it.
@@ -29,16 +29,6 @@ fn tiny_sweep(dir: &Path) -> PathBuf {
     )
     .unwrap();
     sweep
-}
-
-fn ok(args: &[&str]) -> String {
-    let r = ipp(args);
-    assert!(
-        r.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&r.stderr)
-    );
-    String::from_utf8_lossy(&r.stdout).into_owned()
 }
 
 #[test]

@@ -820,8 +820,9 @@ pub fn check_out_name(dir: &Path) -> Result<(), AtomicError> {
     Ok(())
 }
 
-/// Checks that the folder `dir` may be replaced as a whole ([`replace_dir`])
-/// by a writer whose folders always hold the file `marker`: `dir` is
+/// Checks that the folder `dir` may be written (replaced as a whole by
+/// [`replace_dir`], or written into) by a writer whose folders always hold
+/// the file `marker`: `dir` is
 /// missing, empty (but for a lock file and temporaries), or holds
 /// `marker`. Anything but a folder, or a folder of other files (`--out ~`),
 /// is refused, so that a swap never removes what ipp did not write.
@@ -845,7 +846,7 @@ pub fn check_replaceable(dir: &Path, marker: &str) -> Result<(), AtomicError> {
     }
     if !is_empty_but_ours(dir)? && !dir.join(marker).is_file() {
         return Err(refuse(format!(
-            "holds files but no {marker}, so ipp did not write it; ipp replaces this folder as a whole: give a new or empty folder"
+            "holds files but no {marker}, so ipp did not write it; give a new or empty folder"
         )));
     }
     Ok(())

@@ -153,35 +153,11 @@ impl EvalPlan {
     }
 }
 
-/// A shard folder may be written: missing, empty, or an earlier shard's.
+/// A shard folder may be written: missing, empty, or an earlier shard's
+/// (it holds `shard.json`), as ipp_atomic decides for every output folder.
 fn check_shard_folder(out: &Path) -> Result<()> {
-    ipp_atomic::check_out_name(out).map_err(|e| ExperimentError::Input(format!("--out {e}")))?;
-    if let Ok(m) = std::fs::symlink_metadata(out)
-        && !m.is_dir()
-    {
-        return Err(ExperimentError::input(
-            out,
-            "--out exists and is not a folder; a shard is written as a folder",
-        ));
-    }
-    match std::fs::read_dir(out) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(ExperimentError::io(out, e)),
-        Ok(_) => {
-            if ipp_atomic::is_empty_but_ours(out).map_err(as_input)?
-                || out.join(SHARD_FILE).is_file()
-            {
-                Ok(())
-            } else {
-                Err(ExperimentError::input(
-                    out,
-                    format!(
-                        "exists and is not a shard folder (no {SHARD_FILE}); refusing to write into it"
-                    ),
-                ))
-            }
-        }
-    }
+    ipp_atomic::check_replaceable(out, SHARD_FILE)
+        .map_err(|e| ExperimentError::Input(format!("--out {e}")))
 }
 
 /// One shard's file, read and checked.

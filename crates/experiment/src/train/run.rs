@@ -231,6 +231,8 @@ struct Session {
     best: Option<Best>,
     /// SHA-256 of the run's `config.toml`, kept in every checkpoint.
     config_sha256: String,
+    /// What the run trains on, read once, for every card it writes.
+    trained_on: crate::TrainedOn,
     /// Held while the session runs: a second `ipp train` there is refused.
     _lock: ipp_atomic::FolderLock,
 }
@@ -253,7 +255,7 @@ impl Session {
                 .then_some(self.plan.config.reward.lambda),
             extra_scalars: self.plan.config.extra_scalars,
             prior_components: self.plan.config.prior.map(|p| p.components),
-            trained_on: Some(trained_on(&self.plan)?),
+            trained_on: Some(self.trained_on.clone()),
             weights_sha256: None,
             card_sha256: None,
         }
@@ -343,6 +345,7 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
     ipp_atomic::write(&folder.config(), &text)?;
     let agent = Dqn::new(plan.net.clone(), plan.dqn.clone(), plan.device.clone());
     let s = Session {
+        trained_on: trained_on(&plan)?,
         plan,
         folder,
         agent,
@@ -362,28 +365,14 @@ fn open_new(config: &Path, run_dir: &Path) -> Result<Opened> {
 /// folder, or a folder that holds files but is not a run folder of ipp's
 /// (it would overwrite a user's `train.csv` or `model.json`).
 fn check_run_target(folder: &RunFolder) -> Result<()> {
-    let dir = folder.dir();
-    ipp_atomic::check_out_name(dir).map_err(|e| ExperimentError::Input(format!("--out {e}")))?;
-    match std::fs::symlink_metadata(dir) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(ExperimentError::io(dir, e)),
-        Ok(m) if !m.is_dir() => Err(ExperimentError::input(
-            dir,
-            "--out exists and is not a folder; ipp train writes a run folder there",
-        )),
-        Ok(_) => {
-            if folder.is_ipp_run() || ipp_atomic::is_empty_but_ours(dir)? {
-                Ok(())
-            } else {
-                Err(ExperimentError::input(
-                    dir,
-                    format!(
-                        "--out holds files but is not a run folder of ipp train (no {RUN_MARKER}); give a new or empty folder"
-                    ),
-                ))
-            }
-        }
+    let refuse = |e: ipp_atomic::AtomicError| ExperimentError::Input(format!("--out {e}"));
+    ipp_atomic::check_out_name(folder.dir()).map_err(refuse)?;
+    if folder.is_ipp_run() {
+        return Ok(());
     }
+    // Missing, empty, or marked as a run folder: ipp_atomic's rule for
+    // every output folder.
+    ipp_atomic::check_replaceable(folder.dir(), RUN_MARKER).map_err(refuse)
 }
 
 /// The run in `run_dir`, from its newest checkpoint.
@@ -443,6 +432,7 @@ fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
         ));
     }
     let mut s = Session {
+        trained_on: trained_on(&plan)?,
         plan,
         folder,
         agent,
