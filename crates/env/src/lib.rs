@@ -57,12 +57,8 @@
 
 use std::sync::Arc;
 
-mod lookahead;
-
-pub use lookahead::{BeliefRollout, Lookahead, MAX_ROLLOUT_SAMPLES, Oracle};
-
 use ipp_planners::{
-    Cell, Episode, EpisodeConfig, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv,
+    Cell, CheckedEpisode, Episode, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv,
 };
 use ipp_rl::{Env, EnvError, Observation, Policy, Step};
 use rand::rngs::StdRng as Rng;
@@ -146,21 +142,23 @@ pub const MAX_REWARD: f64 = 1e6;
 impl RewardConfig {
     /// Checks the settings: C finite, beta in (0, 1000], scale in (0,
     /// [`MAX_REWARD`]], lambda in [0, [`MAX_REWARD`]]; and, for the
-    /// normalised hallucination reward with C > 1, that the reward at the
-    /// first decision (RMSE / RMSE after the seeds = 1, so `scale / (C -
-    /// 1)^beta` at most) is finite and at most [`MAX_REWARD`]: a reward the
-    /// network (in f32) can fit, refused before training instead of losses
-    /// of NaN after it.
+    /// normalised hallucination reward, C above 1 (the normalised RMSE at
+    /// the first decision is 1, where `C - rho` must be positive) and the
+    /// reward at the first decision (`scale / (C - 1)^beta` at most)
+    /// finite and at most [`MAX_REWARD`]: a reward the network (in f32)
+    /// can fit, refused before training instead of losses of NaN after it.
+    /// The one check of a reward: train configs and the Python environment
+    /// call it, and [`IppEnvConfig`] holds only its result.
     ///
     /// ```
     /// use ipp_env::RewardConfig;
-    /// assert!(RewardConfig::default().validate().is_ok());
+    /// assert!(RewardConfig::default().check().is_ok());
     /// let huge = RewardConfig { scale: 1e308, ..RewardConfig::default() };
-    /// assert!(huge.validate().is_err());
+    /// assert!(huge.check().is_err());
     /// let steep = RewardConfig { c: 1.2, beta: 1e308, ..RewardConfig::default() };
-    /// assert!(steep.validate().is_err());
+    /// assert!(steep.check().is_err());
     /// ```
-    pub fn validate(&self) -> Result<(), EnvError> {
+    pub fn check(self) -> Result<CheckedReward, EnvError> {
         if !(self.lambda.is_finite() && (0.0..=MAX_REWARD).contains(&self.lambda)) {
             return Err(EnvError::Failed(format!(
                 "reward: lambda = {}, expected a finite price in 0..={MAX_REWARD:e}",
@@ -180,7 +178,13 @@ impl RewardConfig {
                 self.c, self.beta, self.scale
             )));
         }
-        if self.kind == RewardKind::Hallucination && self.normalise && self.c > 1.0 {
+        if self.kind == RewardKind::Hallucination && self.normalise {
+            if self.c <= 1.0 {
+                return Err(EnvError::Failed(format!(
+                    "reward.c = {}: with normalise, C must exceed 1 (the normalised RMSE after the seeds), or the reward is undefined",
+                    self.c
+                )));
+            }
             let first = self.scale / (self.c - 1.0).powf(self.beta);
             if !(first.is_finite() && first <= MAX_REWARD) {
                 return Err(EnvError::Failed(format!(
@@ -189,24 +193,25 @@ impl RewardConfig {
                 )));
             }
         }
-        Ok(())
+        Ok(CheckedReward(self))
     }
 }
 
-/// Checks a list of actions: non-empty, every LS radius R finite and > 0.
-pub fn check_actions(actions: &[f64]) -> Result<(), EnvError> {
-    if actions.is_empty() || actions.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
-        return Err(EnvError::Failed(
-            "actions: expected a non-empty list of LS radii R > 0".into(),
-        ));
+/// A [`RewardConfig`] checked by [`RewardConfig::check`]: the only reward
+/// an [`IppEnvConfig`] holds. Read its settings through `Deref`.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct CheckedReward(RewardConfig);
+
+impl std::ops::Deref for CheckedReward {
+    type Target = RewardConfig;
+    fn deref(&self) -> &RewardConfig {
+        &self.0
     }
-    if let Some(i) = (1..actions.len()).find(|&i| actions[..i].contains(&actions[i])) {
-        return Err(EnvError::Failed(format!(
-            "actions: LS-{} appears twice, expected distinct radii",
-            actions[i]
-        )));
-    }
-    Ok(())
+}
+
+/// [`ipp_planners::check_actions`] as an environment's error.
+fn check_actions(actions: &[f64]) -> Result<(), EnvError> {
+    ipp_planners::check_actions(actions).map_err(|e| EnvError::Failed(e.to_string()))
 }
 
 /// The reward for RMSE `taken` against the alternatives' RMSEs `others`
@@ -249,12 +254,13 @@ pub fn reward(
 /// The environment's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IppEnvConfig {
-    /// Budget and seeds.
-    pub episode: EpisodeConfig,
+    /// Budget, seeds and the grid, checked
+    /// ([`ipp_planners::EpisodeConfig::check`]).
+    pub episode: CheckedEpisode,
     /// The actions, as LS radii R (radius 10 R cells).
     pub actions: Vec<f64>,
-    /// Reward settings.
-    pub reward: RewardConfig,
+    /// Reward settings, checked ([`RewardConfig::check`]).
+    pub reward: CheckedReward,
     /// Add the distance travelled so far to the observation's scalars
     /// (see the crate docs); networks then take 2 scalars. Default off.
     pub extra_scalars: bool,
@@ -303,18 +309,20 @@ pub struct IppEnv<'a> {
 }
 
 impl<'a> IppEnv<'a> {
-    /// An environment over `fields` (row-major, `nx * ny` each).
-    pub fn new(
-        fields: Vec<&'a [f64]>,
-        nx: usize,
-        ny: usize,
-        cfg: IppEnvConfig,
-    ) -> Result<Self, EnvError> {
+    /// An environment over `fields` (row-major, each of the cells of the
+    /// grid the episode config was checked against).
+    pub fn new(fields: Vec<&'a [f64]>, cfg: IppEnvConfig) -> Result<Self, EnvError> {
         if fields.is_empty() {
             return Err(EnvError::Failed("no fields".into()));
         }
+        let (nx, ny) = (cfg.episode.nx(), cfg.episode.ny());
+        if let Some(k) = fields.iter().position(|f| f.len() != nx * ny) {
+            return Err(EnvError::Failed(format!(
+                "field {k} has {} values, the grid {nx} x {ny}",
+                fields[k].len()
+            )));
+        }
         check_actions(&cfg.actions)?;
-        cfg.reward.validate()?;
         Ok(IppEnv {
             planners: cfg.actions.iter().map(|&r| LocalSearch::new(r)).collect(),
             fields,
@@ -404,7 +412,7 @@ impl Env for IppEnv<'_> {
     fn reset(&mut self, seed: u64) -> Result<Observation, EnvError> {
         self.rng = StdRng::seed_from_u64(seed);
         let field = self.rng.random_range(0..self.fields.len());
-        let ep = Episode::new(self.fields[field], self.nx, self.ny, &self.cfg.episode)
+        let ep = Episode::new(self.fields[field], &self.cfg.episode)
             .map_err(|e| EnvError::Failed(e.to_string()))?;
         let rmse0 = ep.records().last().map_or(1.0, |r| r.rmse);
         self.d_seeds = ep.records().last().map_or(0.0, |r| r.distance);
@@ -547,25 +555,18 @@ impl Env for IppEnv<'_> {
 /// planners chooses the next cell (a trained RL-21 acting greedily, or with
 /// probability `epsilon` uniformly at random). It sees the observation the
 /// environment would give, so a policy trained on [`IppEnv`] runs as one
-/// of the baselines.
+/// of the baselines. (The selectors that need no observation, the
+/// context-free baseline, the oracles and the belief rollout, are
+/// `ipp-planners`'.)
 #[derive(Clone)]
 pub struct Selector {
     planners: Vec<LocalSearch>,
     budget: usize,
     /// The observation's extra scalars (as the policy was trained).
     extra_scalars: bool,
-    chooser: Chooser,
+    policy: Arc<dyn Policy>,
+    epsilon: f64,
     chosen: Vec<usize>,
-}
-
-#[derive(Clone)]
-enum Chooser {
-    Policy {
-        policy: Arc<dyn Policy>,
-        epsilon: f64,
-    },
-    /// Context-free: action `a` with probability `p[a]` (cumulative here).
-    Frequencies(Vec<f64>),
 }
 
 impl Selector {
@@ -593,7 +594,8 @@ impl Selector {
         Ok(Selector {
             planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
             budget,
-            chooser: Chooser::Policy { policy, epsilon },
+            policy,
+            epsilon,
             chosen: Vec::new(),
             extra_scalars: false,
         })
@@ -604,49 +606,6 @@ impl Selector {
     pub fn with_extra_scalars(mut self, extra: bool) -> Self {
         self.extra_scalars = extra;
         self
-    }
-
-    /// A context-free selector (the paper's CF baseline): at every sample,
-    /// action `a` with probability `frequencies[a]` (normalised), whatever
-    /// the episode looks like.
-    ///
-    /// ```
-    /// use ipp_env::Selector;
-    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[0.62, 0.38]).is_ok());
-    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[1.0]).is_err());
-    /// assert!(Selector::context_free(&[2.0, 1.0], 15, &[0.0, 0.0]).is_err());
-    /// ```
-    pub fn context_free(
-        actions: &[f64],
-        budget: usize,
-        frequencies: &[f64],
-    ) -> Result<Self, EnvError> {
-        check_actions(actions)?;
-        let total: f64 = frequencies.iter().sum();
-        if frequencies.len() != actions.len()
-            || frequencies.iter().any(|f| !(f.is_finite() && *f >= 0.0))
-            || !(total.is_finite() && total > 0.0)
-        {
-            return Err(EnvError::Failed(format!(
-                "frequencies: expected {} non-negative numbers with a positive sum",
-                actions.len()
-            )));
-        }
-        let mut acc = 0.0;
-        let cumulative = frequencies
-            .iter()
-            .map(|f| {
-                acc += f / total;
-                acc
-            })
-            .collect();
-        Ok(Selector {
-            planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
-            budget,
-            chooser: Chooser::Frequencies(cumulative),
-            chosen: Vec::new(),
-            extra_scalars: false,
-        })
     }
 
     /// The actions chosen so far, in order.
@@ -672,22 +631,13 @@ impl Planner for Selector {
         rng: &mut Rng,
     ) -> Result<(Cell, VisitOrigin), PlanError> {
         use rand::RngExt as _;
-        let a = match &self.chooser {
-            Chooser::Policy { epsilon, .. } if *epsilon > 0.0 && rng.random::<f64>() < *epsilon => {
-                rng.random_range(0..self.planners.len())
-            }
-            Chooser::Policy { policy, .. } => {
-                let obs = observe_with(episode, self.budget, self.extra_scalars);
-                policy
-                    .action(&obs)
-                    .map_err(|e| PlanError::Config(format!("policy: {e}")))?
-            }
-            Chooser::Frequencies(cum) => {
-                let u = rng.random::<f64>();
-                cum.iter()
-                    .position(|&c| u < c)
-                    .unwrap_or(cum.len().saturating_sub(1))
-            }
+        let a = if self.epsilon > 0.0 && rng.random::<f64>() < self.epsilon {
+            rng.random_range(0..self.planners.len())
+        } else {
+            let obs = observe_with(episode, self.budget, self.extra_scalars);
+            self.policy
+                .action(&obs)
+                .map_err(|e| PlanError::Config(format!("policy: {e}")))?
         };
         let n = self.planners.len();
         let planner = self

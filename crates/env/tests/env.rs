@@ -22,12 +22,10 @@ fn fields() -> Vec<Vec<f64>> {
 fn env(fields: &[Vec<f64>], actions: Vec<f64>) -> IppEnv<'_> {
     IppEnv::new(
         fields.iter().map(|f| f.as_slice()).collect(),
-        32,
-        32,
         IppEnvConfig {
-            episode: EpisodeConfig::default(),
+            episode: EpisodeConfig::default().check(32, 32).unwrap(),
             actions,
-            reward: RewardConfig::default(),
+            reward: RewardConfig::default().check().unwrap(),
             extra_scalars: false,
         },
     )
@@ -141,15 +139,13 @@ fn selector_with_a_constant_policy_is_that_planner() {
     use rand::{SeedableRng, rngs::StdRng};
     use std::sync::Arc;
     let f = fields();
-    let cfg = EpisodeConfig::default();
+    let cfg = EpisodeConfig::default().check(32, 32).unwrap();
     for (action, r) in [(0, 2.0), (1, 1.0)] {
         let policy = Arc::new(Always(action, Default::default()));
         let mut sel = ipp_env::Selector::new(&[2.0, 1.0], 15, policy.clone(), 0.0).unwrap();
-        let a = run_episode(&f[0], 32, 32, &cfg, &mut sel, &mut StdRng::seed_from_u64(4)).unwrap();
+        let a = run_episode(&f[0], &cfg, &mut sel, &mut StdRng::seed_from_u64(4)).unwrap();
         let b = run_episode(
             &f[0],
-            32,
-            32,
             &cfg,
             &mut LocalSearch::new(r),
             &mut StdRng::seed_from_u64(4),
@@ -165,31 +161,6 @@ fn selector_with_a_constant_policy_is_that_planner() {
     assert!(ipp_env::Selector::new(&[2.0, 1.0], 15, p, 1.5).is_err());
 }
 
-#[test]
-fn context_free_selector_draws_with_the_frequencies() {
-    use ipp_planners::Planner;
-    use rand::{SeedableRng, rngs::StdRng};
-    let f = fields();
-    let cfg = EpisodeConfig::default();
-    let mut sel = ipp_env::Selector::context_free(&[2.0, 1.0], 15, &[0.62, 0.38]).unwrap();
-    let mut counts = [0usize; 2];
-    for seed in 0..40 {
-        let mut rng = StdRng::seed_from_u64(seed);
-        let mut ep = ipp_planners::Episode::new(&f[1], 32, 32, &cfg).unwrap();
-        sel.reset(&ep, &mut rng).unwrap();
-        while !ep.done() {
-            let (c, o) = sel.next(&ep, &mut rng).unwrap();
-            ep.sample(c, o).unwrap();
-        }
-        for &a in sel.choices() {
-            counts[a] += 1;
-        }
-    }
-    // 480 draws: the share of action 0 within 4.5 sd (sd = 0.022) of 0.62.
-    let share = counts[0] as f64 / 480.0;
-    assert!((share - 0.62).abs() < 0.1, "share {share}");
-}
-
 /// The non-myopic issue, item 1: the `improvement` reward pays each step
 /// the normalised RMSE gain minus the priced travel, so an episode's return
 /// is (RMSE_seeds - RMSE_T) / RMSE_seeds - lambda x travel / diagonal;
@@ -203,17 +174,17 @@ fn improvement_and_final_rewards_pay_the_episode_total() {
     let run = |kind, extra| {
         let mut e = IppEnv::new(
             f.iter().map(|v| v.as_slice()).collect(),
-            32,
-            32,
             IppEnvConfig {
-                episode: EpisodeConfig::default(),
+                episode: EpisodeConfig::default().check(32, 32).unwrap(),
                 actions: vec![2.0, 1.0],
                 reward: RewardConfig {
                     kind,
                     lambda: 0.01,
                     scale: 2.0,
                     ..RewardConfig::default()
-                },
+                }
+                .check()
+                .unwrap(),
                 extra_scalars: extra,
             },
         )
@@ -255,5 +226,10 @@ fn improvement_and_final_rewards_pay_the_episode_total() {
         lambda: -1.0,
         ..RewardConfig::default()
     };
-    assert!(bad.validate().is_err());
+    assert!(bad.check().is_err());
+    let undefined = RewardConfig {
+        c: 1.0,
+        ..RewardConfig::default()
+    };
+    assert!(undefined.check().is_err(), "normalised with C <= 1");
 }

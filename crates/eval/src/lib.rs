@@ -18,7 +18,7 @@ pub mod report;
 pub mod stats;
 
 use ipp_planners::{
-    EpisodeConfig, GlobalSearch, GsTsp, LocalSearch, PlanError, Planner, QueuePolicy, Rand,
+    CheckedEpisode, GlobalSearch, GsTsp, LocalSearch, PlanError, Planner, QueuePolicy, Rand,
     StepRecord,
 };
 use rand::{SeedableRng, rngs::StdRng};
@@ -206,7 +206,7 @@ pub fn run_suite(
     fields: Fields<'_>,
     runs: usize,
     seed: u64,
-    episode: &EpisodeConfig,
+    episode: &CheckedEpisode,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeResult>, EvalError> {
     run_jobs(methods, fields, runs, seed, episode, progress, &|_| true)
@@ -222,10 +222,19 @@ pub fn run_jobs(
     fields: Fields<'_>,
     runs: usize,
     seed: u64,
-    episode: &EpisodeConfig,
+    episode: &CheckedEpisode,
     progress: &(dyn Fn() + Sync),
     keep: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<Vec<EpisodeResult>, EvalError> {
+    if (fields.nx, fields.ny) != (episode.nx(), episode.ny()) {
+        return Err(EvalError::Setting(format!(
+            "the fields are {} x {}, the episode config was checked for {} x {}",
+            fields.nx,
+            fields.ny,
+            episode.nx(),
+            episode.ny()
+        )));
+    }
     let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
         .flat_map(|m| (0..fields.ids.len()).flat_map(move |f| (0..runs).map(move |r| (m, f, r))))
         .enumerate()
@@ -243,20 +252,14 @@ pub fn run_jobs(
             ));
             let mut planner = method.planner();
             let episode = episode.for_episode(noise_seed(seed, fields.ids[f], r));
-            let records = ipp_planners::run_episode(
-                fields.truths[f],
-                fields.nx,
-                fields.ny,
-                &episode,
-                planner.as_mut(),
-                &mut rng,
-            )
-            .map_err(|source| EvalError::Episode {
-                method: method.name.clone(),
-                field: fields.ids[f],
-                run: r,
-                source,
-            })?;
+            let records =
+                ipp_planners::run_episode(fields.truths[f], &episode, planner.as_mut(), &mut rng)
+                    .map_err(|source| EvalError::Episode {
+                    method: method.name.clone(),
+                    field: fields.ids[f],
+                    run: r,
+                    source,
+                })?;
             progress();
             Ok(EpisodeResult {
                 method: m,

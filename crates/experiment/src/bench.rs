@@ -174,13 +174,13 @@ pub fn episode(dataset: &std::path::Path, field: usize, reps: usize) -> Result<V
             "--reps {reps}: expected 1 to {MAX_REPS}"
         )));
     }
-    let cfg = EpisodeConfig::default();
+    let cfg = EpisodeConfig::default().check(ds.nx(), ds.ny())?;
     let mut times = Vec::with_capacity(reps);
     let mut last = 0.0;
     for rep in 0..reps {
         let mut rng = StdRng::seed_from_u64(rep as u64);
         let t = Instant::now();
-        let recs = run_episode(truth, ds.nx(), ds.ny(), &cfg, &mut GlobalSearch, &mut rng)?;
+        let recs = run_episode(truth, &cfg, &mut GlobalSearch, &mut rng)?;
         times.push(t.elapsed().as_secs_f64() * 1e6);
         last = recs[recs.len() - 1].rmse;
     }
@@ -216,23 +216,27 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
         )));
     }
     // A huge C so that no step errors: the RMSEs are what is measured.
-    let cfg = |normalise| IppEnvConfig {
-        episode: ipp_planners::EpisodeConfig::default(),
-        actions: vec![3.0, 2.0, 1.0],
-        reward: RewardConfig {
-            c: 1e9,
-            beta: 1.0,
-            normalise,
-            ..RewardConfig::default()
-        },
-        extra_scalars: false,
+    let episode = ipp_planners::EpisodeConfig::default().check(ds.nx(), ds.ny())?;
+    let cfg = |normalise| -> Result<IppEnvConfig> {
+        Ok(IppEnvConfig {
+            episode: episode.clone(),
+            actions: vec![3.0, 2.0, 1.0],
+            reward: RewardConfig {
+                c: 1e9,
+                beta: 1.0,
+                normalise,
+                ..RewardConfig::default()
+            }
+            .check()?,
+            extra_scalars: false,
+        })
     };
     let mut rows = Vec::new();
     for normalise in [true, false] {
         let mut rho = Vec::new();
         let mut t_frac = Vec::new();
         for (i, f) in fields.iter().enumerate() {
-            let mut env = IppEnv::new(vec![*f], ds.nx(), ds.ny(), cfg(normalise))?;
+            let mut env = IppEnv::new(vec![*f], cfg(normalise)?)?;
             for run in 0..runs {
                 let mut rng =
                     StdRng::seed_from_u64(ipp_planners::stream_seed(0, "ablation", i, run));
@@ -320,12 +324,10 @@ pub fn dqn(
     let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
     let mut env = IppEnv::new(
         fields,
-        ds.nx(),
-        ds.ny(),
         IppEnvConfig {
-            episode: ipp_planners::EpisodeConfig::default(),
+            episode: ipp_planners::EpisodeConfig::default().check(ds.nx(), ds.ny())?,
             actions: vec![2.0, 1.0],
-            reward: RewardConfig::default(),
+            reward: RewardConfig::default().check()?,
             extra_scalars: false,
         },
     )?;

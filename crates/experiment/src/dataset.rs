@@ -451,7 +451,7 @@ pub fn show(dir: &Path, instance: usize, png: Option<&Path>) -> Result<Vec<Strin
         dir.display(),
         meta.split
     ));
-    for attr in &meta.attributes {
+    for attr in ipp_fields::Attribute::ALL {
         if let Some(f) = ds.attribute_field(attr, instance) {
             let s = FieldStats::of(f);
             lines.push(format!(

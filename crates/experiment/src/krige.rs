@@ -327,15 +327,6 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
                 ),
             ));
         }
-        Some(k) if !global && k > ipp_geostat::MAX_NEIGHBORS => {
-            return Err(bad(
-                input,
-                format!(
-                    "field `neighbors`: {k} is above the limit of {} for local kriging",
-                    ipp_geostat::MAX_NEIGHBORS
-                ),
-            ));
-        }
         Some(_) if xs.len() > MAX_LOCAL_POINTS => {
             return Err(bad(
                 input,
@@ -347,6 +338,15 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
         }
         _ => {}
     }
+    // The kriging crate's own check of `neighbors`, before anything is
+    // built (its other options are checked where they are read).
+    let options = ipp_geostat::KrigingOptions {
+        neighbors,
+        ..ipp_geostat::KrigingOptions::default()
+    };
+    options
+        .check(xs.len())
+        .map_err(|e| bad(input, format!("field `neighbors`: {e}")))?;
     if xs.len() != ys.len() || xs.len() != zs.len() {
         return Err(bad(
             input,

@@ -33,63 +33,9 @@ pub use error::{ExperimentError, Result, printable};
 pub use policy::{ModelCard, TrainedOn, TrainedPolicy};
 pub use toml_config::{parse_toml, read_toml};
 
-/// The largest budget a config takes (samples per episode).
-pub const MAX_BUDGET: usize = 256;
-
-/// Checks a config's `budget` and `seeds` against an `nx` x `ny` dataset:
-/// at least one planned sample after distinct seeds on the grid, at most
-/// [`MAX_BUDGET`] samples and no more than the cells. The message names
-/// the key.
-pub fn check_episode(
-    e: &ipp_planners::EpisodeConfig,
-    nx: usize,
-    ny: usize,
-) -> std::result::Result<(), String> {
-    if e.seeds.is_empty() {
-        return Err("seeds: expected at least one cell".into());
-    }
-    if let Some(&(x, y)) = e.seeds.iter().find(|&&(x, y)| x >= nx || y >= ny) {
-        return Err(format!("seeds: [{x}, {y}] is off the {nx} x {ny} grid"));
-    }
-    if let Some(i) = (1..e.seeds.len()).find(|&i| e.seeds[..i].contains(&e.seeds[i])) {
-        let (x, y) = e.seeds[i];
-        return Err(format!("seeds: [{x}, {y}] appears twice"));
-    }
-    let most = MAX_BUDGET.min(nx * ny);
-    if e.budget <= e.seeds.len() || e.budget > most {
-        return Err(format!(
-            "budget = {}, expected more than the {} seeds and at most {most}",
-            e.budget,
-            e.seeds.len()
-        ));
-    }
-    Ok(())
-}
-
 /// The default budget of a config: [`ipp_planners::EpisodeConfig`]'s.
 pub(crate) fn default_budget() -> usize {
     ipp_planners::EpisodeConfig::default().budget
-}
-
-/// `attribute` of an eval config: the field evaluated.
-#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Attribute {
-    /// Temperature (C), the paper's.
-    #[default]
-    Temperature,
-    /// Relative humidity (%).
-    Humidity,
-}
-
-impl Attribute {
-    /// Its name in a dataset (`temperature.npy`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Attribute::Temperature => "temperature",
-            Attribute::Humidity => "humidity",
-        }
-    }
 }
 
 /// The dataset at `dir` with `attribute` as its field, and the train and
@@ -97,17 +43,14 @@ impl Attribute {
 /// are input errors naming `config`.
 pub(crate) fn load_dataset(
     dir: &std::path::Path,
-    attribute: Attribute,
+    attribute: ipp_fields::Attribute,
     split: Option<ipp_fields::split::SplitKind>,
     config: &std::path::Path,
 ) -> Result<(ipp_fields::Dataset, Vec<usize>, Vec<usize>)> {
     let (ds, meta) = ipp_fields::Dataset::load(dir).map_err(error::as_input)?;
-    let ds = if attribute == Attribute::Temperature {
-        ds
-    } else {
-        ds.select(attribute.name())
-            .map_err(|e| ExperimentError::input(config, e))?
-    };
+    let ds = ds
+        .select(attribute)
+        .map_err(|e| ExperimentError::input(config, e))?;
     let (train, test) = meta.split_ids(split);
     Ok((ds, train.to_vec(), test.to_vec()))
 }

@@ -67,7 +67,7 @@ pub struct TrainedOn {
     /// the dataset's default).
     pub split: ipp_fields::split::SplitKind,
     /// The attribute of its fields.
-    pub attribute: String,
+    pub attribute: ipp_fields::Attribute,
     /// The training fields (the split's, less the validation fields).
     pub train_fields: usize,
     /// The validation fields.

@@ -41,13 +41,13 @@ fn episode(ds: &Dataset, train: &[usize], name: &str, reward: RewardConfig, extr
     let seed = 20_261_216u64;
     let actions = [2.0, 1.0];
     let cfg = IppEnvConfig {
-        episode: EpisodeConfig::default(),
+        episode: EpisodeConfig::default().check(ds.nx(), ds.ny()).unwrap(),
         actions: actions.to_vec(),
-        reward,
+        reward: reward.check().unwrap(),
         extra_scalars: extra,
     };
     let fields = train.iter().map(|&k| ds.field(k).unwrap()).collect();
-    let mut env = IppEnv::new(fields, ds.nx(), ds.ny(), cfg).unwrap();
+    let mut env = IppEnv::new(fields, cfg).unwrap();
     let first = env.reset(seed).unwrap();
     let mut steps = Vec::new();
     for t in 0.. {

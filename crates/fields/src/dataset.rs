@@ -21,8 +21,65 @@ use sha2::{Digest, Sha256};
 use crate::error::FieldsError;
 use crate::split::{Split, SplitKind};
 
-/// The attributes a dataset can hold, in file order.
-pub const ATTRIBUTES: [&str; 2] = ["temperature", "humidity"];
+/// The attributes a dataset can hold, in file order (their names).
+pub const ATTRIBUTES: [&str; 2] = [Attribute::Temperature.name(), Attribute::Humidity.name()];
+
+/// An attribute a dataset can hold: the field an evaluation maps. In
+/// configs and `meta.json` its lowercase name (`"temperature"`, the
+/// default, or `"humidity"`).
+///
+/// ```
+/// use ipp_fields::Attribute;
+/// assert_eq!("humidity".parse::<Attribute>().unwrap(), Attribute::Humidity);
+/// assert_eq!(Attribute::default().name(), "temperature");
+/// assert_eq!(
+///     "pressure".parse::<Attribute>().unwrap_err().to_string(),
+///     "attribute = \"pressure\", expected one of temperature, humidity"
+/// );
+/// ```
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Attribute {
+    /// Temperature (C), the paper's.
+    #[default]
+    Temperature,
+    /// Relative humidity (%).
+    Humidity,
+}
+
+impl Attribute {
+    /// Every attribute, in file order.
+    pub const ALL: [Attribute; 2] = [Attribute::Temperature, Attribute::Humidity];
+
+    /// Its name in a dataset (`temperature.npy`, ...) and in configs.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Attribute::Temperature => "temperature",
+            Attribute::Humidity => "humidity",
+        }
+    }
+}
+
+impl std::str::FromStr for Attribute {
+    type Err = FieldsError;
+    fn from_str(s: &str) -> Result<Self, FieldsError> {
+        Attribute::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| {
+                FieldsError::Setting(format!(
+                    "attribute = {s:?}, expected one of {}",
+                    ATTRIBUTES.join(", ")
+                ))
+            })
+    }
+}
+
+impl std::fmt::Display for Attribute {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// The keys of `meta.json`'s `source` (what the Intel Lab builder and the
 /// synthetic generator record).
@@ -182,46 +239,45 @@ impl Dataset {
 
     /// Temperature field `k`, row-major (`y * nx + x`).
     pub fn field(&self, k: usize) -> Option<&[f64]> {
-        self.attribute_field("temperature", k)
+        self.attribute_field(Attribute::Temperature, k)
     }
 
-    /// Field `k` of an attribute (`"temperature"` or `"humidity"`).
-    pub fn attribute_field(&self, attribute: &str, k: usize) -> Option<&[f64]> {
+    /// Field `k` of `attribute` (`None` past the end or where the dataset
+    /// does not hold it).
+    pub fn attribute_field(&self, attribute: Attribute, k: usize) -> Option<&[f64]> {
         let data = match attribute {
-            "temperature" => &self.temperature,
-            "humidity" => self.humidity.as_ref()?,
-            _ => return None,
+            Attribute::Temperature => &self.temperature,
+            Attribute::Humidity => self.humidity.as_ref()?,
         };
         let cells = self.nx * self.ny;
         (k < self.n).then(|| &data[k * cells..(k + 1) * cells])
     }
 
-    /// This dataset with `attribute` (`"temperature"` or `"humidity"`) as
-    /// its only attribute, so that [`Dataset::field`] gives its fields: how
-    /// an evaluation runs on another attribute. An attribute the dataset
-    /// does not have is an error naming it.
+    /// This dataset with `attribute` as its only attribute, so that
+    /// [`Dataset::field`] gives its fields: how an evaluation runs on
+    /// another attribute (temperature: the dataset itself). An attribute
+    /// the dataset does not have is an error naming it.
     ///
     /// ```
-    /// let ds = ipp_fields::Dataset::new(1, 2, 1, vec![20.0, 21.0], Some(vec![40.0, 41.0])).unwrap();
-    /// assert_eq!(ds.select("humidity").unwrap().field(0), Some(&[40.0, 41.0][..]));
-    /// assert!(ds.select("pressure").is_err());
+    /// use ipp_fields::{Attribute, Dataset};
+    /// let ds = Dataset::new(1, 2, 1, vec![20.0, 21.0], Some(vec![40.0, 41.0])).unwrap();
+    /// let humidity = ds.select(Attribute::Humidity).unwrap();
+    /// assert_eq!(humidity.field(0), Some(&[40.0, 41.0][..]));
+    /// let dry = Dataset::new(1, 2, 1, vec![20.0, 21.0], None).unwrap();
+    /// assert!(dry.select(Attribute::Humidity).is_err());
     /// ```
-    pub fn select(&self, attribute: &str) -> Result<Dataset, FieldsError> {
-        let data = match attribute {
-            "temperature" => self.temperature.clone(),
-            "humidity" => self.humidity.clone().ok_or_else(|| {
-                FieldsError::Setting(
-                    "attribute = \"humidity\": the dataset has no humidity.npy".into(),
-                )
-            })?,
-            other => {
-                return Err(FieldsError::Setting(format!(
-                    "attribute = {other:?}, expected one of {}",
-                    ATTRIBUTES.join(", ")
-                )));
+    pub fn select(self, attribute: Attribute) -> Result<Dataset, FieldsError> {
+        match attribute {
+            Attribute::Temperature => Ok(self),
+            Attribute::Humidity => {
+                let data = self.humidity.ok_or_else(|| {
+                    FieldsError::Setting(
+                        "attribute = \"humidity\": the dataset has no humidity.npy".into(),
+                    )
+                })?;
+                Dataset::new(self.n, self.nx, self.ny, data, None)
             }
-        };
-        Dataset::new(self.n, self.nx, self.ny, data, None)
+        }
     }
 
     /// All values of the temperature attribute.

@@ -29,5 +29,5 @@ pub mod intel;
 pub mod split;
 pub mod synth;
 
-pub use dataset::{Dataset, FieldStats, write_atomic};
+pub use dataset::{Attribute, Dataset, FieldStats, write_atomic};
 pub use error::FieldsError;

@@ -28,18 +28,24 @@ impl SplitKind {
 
 impl std::str::FromStr for SplitKind {
     type Err = String;
-    /// `"random"` or `"blocked"`, as configs and Python name them.
+    /// `"random"` or `"blocked"`, as configs and Python name them; any
+    /// other name is refused with the message a config's `split` gets.
     ///
     /// ```
     /// use ipp_fields::split::SplitKind;
     /// assert_eq!("blocked".parse::<SplitKind>(), Ok(SplitKind::Blocked));
-    /// assert!("other".parse::<SplitKind>().unwrap_err().contains("'random' or 'blocked'"));
+    /// assert_eq!(
+    ///     "other".parse::<SplitKind>().unwrap_err(),
+    ///     "unknown variant `other`, expected `random` or `blocked`"
+    /// );
     /// ```
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "random" => Ok(SplitKind::Random),
             "blocked" => Ok(SplitKind::Blocked),
-            other => Err(format!("'{other}', expected 'random' or 'blocked'")),
+            other => Err(format!(
+                "unknown variant `{other}`, expected `random` or `blocked`"
+            )),
         }
     }
 }

@@ -57,11 +57,13 @@
 pub mod error;
 pub mod experimental;
 pub mod fit;
+mod grid;
 pub mod kriging;
 pub mod local;
 pub mod options;
 mod simd;
 pub mod simulate;
+mod solve;
 pub mod statistics;
 mod trf;
 pub mod universal;

@@ -74,6 +74,61 @@ pub struct KrigingOptions {
 /// number of samples; `k >= n` is global kriging).
 pub const MAX_NEIGHBORS: usize = 1000;
 
+impl KrigingOptions {
+    /// Checks these options for a model of `n` samples: an anisotropy
+    /// scaling in `1e-6..=1e6` (beyond it either way the transformed
+    /// coordinates lose the other axis, or overflow) and a finite angle;
+    /// `neighbors` at least 1 and, below `n`, at most [`MAX_NEIGHBORS`].
+    /// Gives the local model's `k` (`None`: global kriging, `k >= n`
+    /// included). The one check of kriging options: every model
+    /// constructor calls it, and `ipp krige` and the Python bindings pass
+    /// their users' values through the constructors.
+    ///
+    /// ```
+    /// use ipp_geostat::KrigingOptions;
+    /// let local = KrigingOptions { neighbors: Some(20), ..KrigingOptions::default() };
+    /// assert_eq!(local.check(100).unwrap(), Some(20));
+    /// assert_eq!(local.check(20).unwrap(), None, "k >= n is global");
+    /// let wide = KrigingOptions { neighbors: Some(5000), ..KrigingOptions::default() };
+    /// assert!(wide.check(10_000).is_err());
+    /// ```
+    pub fn check(&self, n: usize) -> Result<Option<usize>, crate::GeostatError> {
+        use crate::GeostatError;
+        if let Some(a) = self.anisotropy {
+            if !(a.scaling.is_finite() && (1e-6..=1e6).contains(&a.scaling)) {
+                return Err(GeostatError::InvalidParameter {
+                    model: "anisotropy",
+                    param: "scaling",
+                    value: a.scaling,
+                    expected: "a number in 1e-6..=1e6",
+                });
+            }
+            if !a.angle.is_finite() {
+                return Err(GeostatError::InvalidParameter {
+                    model: "anisotropy",
+                    param: "angle",
+                    value: a.angle,
+                    expected: "a finite number of degrees",
+                });
+            }
+        }
+        match self.neighbors {
+            Some(0) => Err(GeostatError::InvalidOption {
+                option: "neighbors",
+                value: "0".into(),
+                expected: "at least 1 (or none, for global kriging)",
+            }),
+            Some(k) if k < n && k > MAX_NEIGHBORS => Err(GeostatError::InvalidOption {
+                option: "neighbors",
+                value: k.to_string(),
+                expected: "at most 1000 (each neighbourhood's system takes (k + 1)^2 values)",
+            }),
+            Some(k) if k < n => Ok(Some(k)),
+            _ => Ok(None),
+        }
+    }
+}
+
 impl Default for KrigingOptions {
     fn default() -> Self {
         KrigingOptions {

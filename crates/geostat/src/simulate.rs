@@ -35,7 +35,8 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::GeostatError;
-use crate::kriging::{Grid, GridPrediction, OrdinaryKriging};
+use crate::grid::Grid;
+use crate::kriging::{GridPrediction, OrdinaryKriging};
 use crate::variogram::Variogram;
 
 /// Draws Gaussian fields on a grid under one variogram (the factorization

@@ -52,7 +52,9 @@ use faer::{Mat, Side};
 use crate::error::GeostatError;
 use crate::experimental::ExperimentalVariogram;
 use crate::fit::{FitReport, fit_variogram};
-use crate::kriging::{EXACT_EPS, Grid, GridPrediction, VariogramSource, VariogramSpec};
+use crate::grid::Grid;
+use crate::kriging::{GridPrediction, VariogramSource, VariogramSpec};
+use crate::options::EXACT_EPS;
 use crate::validate_samples;
 use crate::variogram::Variogram;
 
@@ -211,7 +213,7 @@ impl UniversalKriging {
                 "the {m} drift terms and the constant are linearly dependent at the {n} samples (a term constant, or a combination of the others): drop a term"
             )));
         }
-        let d = crate::kriging::pair_distances(xs, ys).map_err(|(i, j)| {
+        let d = crate::solve::pair_distances(xs, ys).map_err(|(i, j)| {
             GeostatError::DuplicatePoint {
                 first: i,
                 second: j,
@@ -286,7 +288,7 @@ impl UniversalKriging {
                 let scale = a.norm_max();
                 let lblt = a.lblt(Side::Lower);
                 // The ordinary model's pivot test.
-                crate::kriging::invert_b(&lblt, scale).map_err(|pivot| {
+                crate::solve::invert_b(&lblt, scale).map_err(|pivot| {
                     GeostatError::SingularSystem {
                         pivot,
                         size,

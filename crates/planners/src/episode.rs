@@ -58,14 +58,133 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+/// The largest budget an episode takes (samples, seeds included).
+pub const MAX_BUDGET: usize = 256;
+
 impl EpisodeConfig {
+    /// Checks this config against an `nx` x `ny` grid: at least one seed,
+    /// every seed on the grid and distinct, a budget above the seeds and
+    /// at most [`MAX_BUDGET`] and the cells, a sensor noise in
+    /// `0..=`[`MAX_SENSOR_NOISE`], and a prior's maps of the grid's size.
+    /// The one check of an episode's settings: the TOML configs and the
+    /// Python bindings call it, and [`Episode::new`] takes only its result.
+    /// The message names the key.
+    ///
+    /// ```
+    /// use ipp_planners::EpisodeConfig;
+    /// assert!(EpisodeConfig::default().check(32, 32).is_ok());
+    /// let big = EpisodeConfig { budget: 300, ..EpisodeConfig::default() };
+    /// assert_eq!(
+    ///     big.check(32, 32).unwrap_err().to_string(),
+    ///     "budget = 300, expected more than the 3 seeds and at most 256"
+    /// );
+    /// ```
+    pub fn check(self, nx: usize, ny: usize) -> Result<CheckedEpisode, PlanError> {
+        let bad = |m: String| Err(PlanError::Setting(m));
+        if nx == 0 || ny == 0 {
+            return bad(format!("grid: {nx} x {ny}, expected at least one cell"));
+        }
+        if self.seeds.is_empty() {
+            return bad("seeds: expected at least one cell".into());
+        }
+        if let Some(&(x, y)) = self.seeds.iter().find(|&&(x, y)| x >= nx || y >= ny) {
+            return bad(format!("seeds: [{x}, {y}] is off the {nx} x {ny} grid"));
+        }
+        if let Some(i) = (1..self.seeds.len()).find(|&i| self.seeds[..i].contains(&self.seeds[i])) {
+            let (x, y) = self.seeds[i];
+            return bad(format!("seeds: [{x}, {y}] appears twice"));
+        }
+        let most = MAX_BUDGET.min(nx.saturating_mul(ny));
+        if self.budget <= self.seeds.len() || self.budget > most {
+            return bad(format!(
+                "budget = {}, expected more than the {} seeds and at most {most}",
+                self.budget,
+                self.seeds.len()
+            ));
+        }
+        check_noise(self.sensor_noise)?;
+        let checked = CheckedEpisode {
+            config: EpisodeConfig {
+                prior: None,
+                ..self
+            },
+            nx,
+            ny,
+        };
+        match self.prior {
+            Some(p) => checked.with_prior(p),
+            None => Ok(checked),
+        }
+    }
+}
+
+/// Checks a sensor noise: a standard deviation in `0..=`[`MAX_SENSOR_NOISE`]
+/// (what [`EpisodeConfig::check`] asks of `sensor_noise`, for configs that
+/// hold it before they know their grid).
+pub fn check_noise(sd: f64) -> Result<(), PlanError> {
+    if sd.is_finite() && (0.0..=MAX_SENSOR_NOISE).contains(&sd) {
+        Ok(())
+    } else {
+        Err(PlanError::Setting(format!(
+            "sensor_noise = {sd}, expected a standard deviation in 0..={MAX_SENSOR_NOISE}"
+        )))
+    }
+}
+
+/// An [`EpisodeConfig`] checked against its grid by
+/// [`EpisodeConfig::check`]: the only config [`Episode::new`] and the
+/// episode loops take. Read its settings through `Deref`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckedEpisode {
+    config: EpisodeConfig,
+    nx: usize,
+    ny: usize,
+}
+
+impl std::ops::Deref for CheckedEpisode {
+    type Target = EpisodeConfig;
+    fn deref(&self) -> &EpisodeConfig {
+        &self.config
+    }
+}
+
+impl CheckedEpisode {
+    /// The grid's width (cells).
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+
+    /// The grid's height (cells).
+    pub fn ny(&self) -> usize {
+        self.ny
+    }
+
+    /// This config with `prior`, whose maps must have the grid's cells.
+    pub fn with_prior(mut self, prior: SharedPrior) -> Result<Self, PlanError> {
+        let cells = self.nx * self.ny;
+        if prior.mean.len() != cells || prior.components.iter().any(|c| c.len() != cells) {
+            return Err(PlanError::Setting(format!(
+                "prior: its maps have {} cells, the grid {} x {}",
+                prior.mean.len(),
+                self.nx,
+                self.ny
+            )));
+        }
+        self.config.prior = Some(prior);
+        Ok(self)
+    }
+
     /// This config with `noise_seed` set for one episode (a copy only when
     /// there is noise to seed).
-    pub fn for_episode(&self, noise_seed: u64) -> std::borrow::Cow<'_, EpisodeConfig> {
+    pub fn for_episode(&self, noise_seed: u64) -> std::borrow::Cow<'_, CheckedEpisode> {
         if self.sensor_noise > 0.0 {
-            std::borrow::Cow::Owned(EpisodeConfig {
-                noise_seed,
-                ..self.clone()
+            std::borrow::Cow::Owned(CheckedEpisode {
+                config: EpisodeConfig {
+                    noise_seed,
+                    ..self.config.clone()
+                },
+                nx: self.nx,
+                ny: self.ny,
             })
         } else {
             std::borrow::Cow::Borrowed(self)
@@ -177,15 +296,11 @@ pub struct Samples<'e> {
 }
 
 impl<'a> Episode<'a> {
-    /// Starts an episode on `truth` (row-major `y * nx + x`) and samples the
-    /// seeds.
-    pub fn new(
-        truth: &'a [f64],
-        nx: usize,
-        ny: usize,
-        config: &EpisodeConfig,
-    ) -> Result<Self, PlanError> {
-        if nx == 0 || ny == 0 || truth.len() != nx * ny {
+    /// Starts an episode on `truth` (row-major `y * nx + x` on the grid the
+    /// config was checked against) and samples the seeds.
+    pub fn new(truth: &'a [f64], config: &CheckedEpisode) -> Result<Self, PlanError> {
+        let (nx, ny) = (config.nx, config.ny);
+        if truth.len() != nx * ny {
             return Err(PlanError::Truth(format!(
                 "{} values for a {nx} x {ny} grid",
                 truth.len()
@@ -194,31 +309,10 @@ impl<'a> Episode<'a> {
         if truth.iter().any(|v| !v.is_finite()) {
             return Err(PlanError::Truth("a value is not finite".into()));
         }
-        if config.seeds.is_empty() || config.budget < config.seeds.len() || config.budget > nx * ny
-        {
-            return Err(PlanError::Config(format!(
-                "budget {} with {} seeds on {} cells",
-                config.budget,
-                config.seeds.len(),
-                nx * ny
-            )));
-        }
+        let config = &config.config;
         let grid =
             Grid::new(0.0, 1.0, nx, 0.0, 1.0, ny).map_err(|e| PlanError::Config(e.to_string()))?;
         let sd = config.sensor_noise;
-        if !(sd.is_finite() && (0.0..=MAX_SENSOR_NOISE).contains(&sd)) {
-            return Err(PlanError::Config(format!(
-                "sensor_noise = {sd}, expected a standard deviation in 0..={MAX_SENSOR_NOISE}"
-            )));
-        }
-        if let Some(p) = &config.prior
-            && (p.mean.len() != nx * ny || p.components.iter().any(|c| c.len() != nx * ny))
-        {
-            return Err(PlanError::Config(format!(
-                "the prior's maps have {} cells, the grid {nx} x {ny}",
-                p.mean.len()
-            )));
-        }
         let noise = (sd > 0.0).then(|| {
             use rand::{RngExt as _, SeedableRng as _};
             let mut rng = rand::rngs::StdRng::seed_from_u64(config.noise_seed);

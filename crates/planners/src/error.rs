@@ -18,7 +18,12 @@ pub enum PlanError {
         /// Why it cannot be sampled.
         why: &'static str,
     },
-    /// Budget or seeds out of range.
+    /// An episode's setting refused by
+    /// [`EpisodeConfig::check`](crate::EpisodeConfig::check); the message
+    /// names the key.
+    #[error("{0}")]
+    Setting(String),
+    /// A planner or episode cannot go on as configured.
     #[error("episode: {0}")]
     Config(String),
     /// Kriging failed.

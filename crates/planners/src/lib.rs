@@ -29,20 +29,24 @@
 
 mod episode;
 mod error;
+mod lookahead;
 mod planners;
 pub mod prior;
+mod select;
 
 #[cfg(feature = "serde")]
 pub use episode::deserialize_cells;
 pub use episode::{
-    Cell, Episode, EpisodeConfig, MAX_SENSOR_NOISE, PlanError, Samples, StepRecord, VisitOrigin,
-    dist,
+    Cell, CheckedEpisode, Episode, EpisodeConfig, MAX_BUDGET, MAX_SENSOR_NOISE, PlanError, Samples,
+    StepRecord, VisitOrigin, check_noise, dist,
 };
+pub use lookahead::{BeliefRollout, Lookahead, MAX_ROLLOUT_SAMPLES, Oracle};
 pub use planners::{
     GlobalSearch, GsTsp, KV_NOISE_SD, LocalSearch, NOISE_BAND_SD, Planner, QueuePolicy, Rand,
     argmax_scores, noisy_argmax, noisy_kv,
 };
 pub use prior::{Prior, SharedPrior};
+pub use select::{ContextFree, check_actions};
 
 /// A seed for the random stream of (method, field, run), independent of
 /// which other methods run: FNV-1a over the method's name, mixed with the
@@ -76,13 +80,11 @@ fn splitmix(mut z: u64) -> u64 {
 /// Runs one episode of `planner` on `truth` and returns its records.
 pub fn run_episode(
     truth: &[f64],
-    nx: usize,
-    ny: usize,
-    config: &EpisodeConfig,
+    config: &CheckedEpisode,
     planner: &mut dyn Planner,
     rng: &mut rand::rngs::StdRng,
 ) -> Result<Vec<StepRecord>, PlanError> {
-    run_episode_observed(truth, nx, ny, config, planner, rng, &mut |_| {})
+    run_episode_observed(truth, config, planner, rng, &mut |_| {})
 }
 
 /// [`run_episode`], with `observe` seeing the episode after the seeds and
@@ -95,9 +97,9 @@ pub fn run_episode(
 /// use rand::SeedableRng;
 /// let truth: Vec<f64> = (0..64).map(|i| (i % 8) as f64 + 0.1 * (i / 8) as f64).collect();
 /// let mut rng = rand::rngs::StdRng::seed_from_u64(0);
-/// let cfg = EpisodeConfig { budget: 5, ..EpisodeConfig::default() };
+/// let cfg = EpisodeConfig { budget: 5, ..EpisodeConfig::default() }.check(8, 8).unwrap();
 /// let mut seen = Vec::new();
-/// let recs = run_episode_observed(&truth, 8, 8, &cfg, &mut GlobalSearch, &mut rng, &mut |ep| {
+/// let recs = run_episode_observed(&truth, &cfg, &mut GlobalSearch, &mut rng, &mut |ep| {
 ///     seen.push(ep.samples())
 /// })
 /// .unwrap();
@@ -106,14 +108,12 @@ pub fn run_episode(
 /// ```
 pub fn run_episode_observed(
     truth: &[f64],
-    nx: usize,
-    ny: usize,
-    config: &EpisodeConfig,
+    config: &CheckedEpisode,
     planner: &mut dyn Planner,
     rng: &mut rand::rngs::StdRng,
     observe: &mut dyn FnMut(&Episode<'_>),
 ) -> Result<Vec<StepRecord>, PlanError> {
-    let mut ep = Episode::new(truth, nx, ny, config)?;
+    let mut ep = Episode::new(truth, config)?;
     planner.reset(&ep, rng)?;
     observe(&ep);
     while !ep.done() {

@@ -14,12 +14,14 @@ fn field() -> Vec<f64> {
         .collect()
 }
 
+fn checked(c: EpisodeConfig) -> CheckedEpisode {
+    c.check(32, 32).unwrap()
+}
+
 fn run(p: &mut dyn Planner, seed: u64) -> Vec<StepRecord> {
     run_episode(
         &field(),
-        32,
-        32,
-        &EpisodeConfig::default(),
+        &checked(EpisodeConfig::default()),
         p,
         &mut StdRng::seed_from_u64(seed),
     )
@@ -114,13 +116,9 @@ fn gs_tsp_records_where_visits_came_from() {
 #[test]
 fn bad_episodes_are_errors() {
     let truth = field();
-    assert!(Episode::new(&truth[..100], 32, 32, &EpisodeConfig::default()).is_err());
-    let cfg = EpisodeConfig {
-        budget: 2,
-        ..EpisodeConfig::default()
-    };
-    assert!(Episode::new(&truth, 32, 32, &cfg).is_err());
-    let mut ep = Episode::new(&truth, 32, 32, &EpisodeConfig::default()).unwrap();
+    let default = checked(EpisodeConfig::default());
+    assert!(Episode::new(&truth[..100], &default).is_err());
+    let mut ep = Episode::new(&truth, &default).unwrap();
     assert!(ep.sample((1, 1), VisitOrigin::Planned).is_err());
     assert!(ep.sample((40, 1), VisitOrigin::Planned).is_err());
 }
@@ -147,13 +145,15 @@ fn sensor_noise_is_seeded_per_episode_and_rmse_stays_against_the_truth() {
             sensor_noise: 0.3,
             ..EpisodeConfig::default()
         }
+        .check(32, 32)
+        .unwrap()
         .for_episode(seed)
         .into_owned()
     };
-    let a = Episode::new(&truth, 32, 32, &noisy(7)).unwrap();
-    let b = Episode::new(&truth, 32, 32, &noisy(7)).unwrap();
-    let c = Episode::new(&truth, 32, 32, &noisy(8)).unwrap();
-    let exact = Episode::new(&truth, 32, 32, &EpisodeConfig::default()).unwrap();
+    let a = Episode::new(&truth, &noisy(7)).unwrap();
+    let b = Episode::new(&truth, &noisy(7)).unwrap();
+    let c = Episode::new(&truth, &noisy(8)).unwrap();
+    let exact = Episode::new(&truth, &checked(EpisodeConfig::default())).unwrap();
     assert_eq!(a.sampled().zs, b.sampled().zs);
     assert_ne!(a.sampled().zs, c.sampled().zs);
     for (k, &(x, y)) in EpisodeConfig::default().seeds.iter().enumerate() {
@@ -175,7 +175,7 @@ fn sensor_noise_is_seeded_per_episode_and_rmse_stays_against_the_truth() {
         .sqrt();
     assert_eq!(a1.records().last().unwrap().rmse, rmse);
     // Without noise, for_episode borrows the config unchanged.
-    let plain = EpisodeConfig::default();
+    let plain = checked(EpisodeConfig::default());
     assert!(matches!(
         plain.for_episode(3),
         std::borrow::Cow::Borrowed(_)
@@ -184,7 +184,7 @@ fn sensor_noise_is_seeded_per_episode_and_rmse_stays_against_the_truth() {
         sensor_noise: f64::NAN,
         ..EpisodeConfig::default()
     };
-    assert!(Episode::new(&truth, 32, 32, &bad).is_err());
+    assert!(bad.check(32, 32).is_err());
 }
 
 /// The prior issue, items 2 and 3: a prior's mean map and principal
@@ -235,22 +235,20 @@ fn a_prior_learned_from_past_fields_drives_the_kriging() {
         .enumerate()
         .map(|(k, (u, v))| 20.0 - 3.0 * u + 2.5 * v + 0.05 * ((k % 32) as f64 / 4.0).sin())
         .collect();
-    let with = EpisodeConfig {
+    let with = checked(EpisodeConfig {
         prior: Some(std::sync::Arc::new(prior.clone())),
         ..EpisodeConfig::default()
-    };
+    });
     let mut rng = StdRng::seed_from_u64(3);
     let plain = run_episode(
         &truth,
-        32,
-        32,
-        &EpisodeConfig::default(),
+        &checked(EpisodeConfig::default()),
         &mut GlobalSearch,
         &mut rng,
     )
     .unwrap();
     let mut rng = StdRng::seed_from_u64(3);
-    let learned = run_episode(&truth, 32, 32, &with, &mut GlobalSearch, &mut rng).unwrap();
+    let learned = run_episode(&truth, &with, &mut GlobalSearch, &mut rng).unwrap();
     let (p, l) = (plain.last().unwrap().rmse, learned.last().unwrap().rmse);
     assert!(l < 0.3 * p, "prior {l} vs ordinary {p}");
     // Exactly of the family: the drift explains the samples, the map is
@@ -261,10 +259,10 @@ fn a_prior_learned_from_past_fields_drives_the_kriging() {
         .map(|(u, v)| 20.0 - 3.0 * u + 2.5 * v)
         .collect();
     let mut rng = StdRng::seed_from_u64(3);
-    let e = run_episode(&exact, 32, 32, &with, &mut GlobalSearch, &mut rng).unwrap();
+    let e = run_episode(&exact, &with, &mut GlobalSearch, &mut rng).unwrap();
     assert!(e.last().unwrap().rmse < 1e-6, "{}", e.last().unwrap().rmse);
     // The seeds: 1 and 2 samples krige as before; 3 use the mean map.
-    let ep = Episode::new(&truth, 32, 32, &with).unwrap();
+    let ep = Episode::new(&truth, &with).unwrap();
     assert_eq!(ep.drift_maps(), 1);
     let mut ep = ep;
     ep.sample((30, 30), VisitOrigin::Planned).unwrap();
@@ -278,5 +276,79 @@ fn a_prior_learned_from_past_fields_drives_the_kriging() {
         prior: Some(std::sync::Arc::new(small)),
         ..EpisodeConfig::default()
     };
-    assert!(Episode::new(&truth, 32, 32, &bad).is_err());
+    assert!(bad.check(32, 32).is_err());
+}
+
+/// The one check of an episode's settings (the checked-configs issue,
+/// item 1): each rule refuses with a message naming its key.
+#[test]
+fn episode_settings_are_checked_against_the_grid() {
+    type Edit = dyn Fn(&mut EpisodeConfig);
+    let with = |f: &Edit| {
+        let mut c = EpisodeConfig::default();
+        f(&mut c);
+        c.check(32, 32).map(|_| ()).map_err(|e| e.to_string())
+    };
+    assert_eq!(with(&|_| {}), Ok(()));
+    let cases: [(&Edit, &str); 7] = [
+        (&|c| c.seeds.clear(), "seeds: expected at least one cell"),
+        (
+            &|c| c.seeds.push((32, 0)),
+            "seeds: [32, 0] is off the 32 x 32 grid",
+        ),
+        (&|c| c.seeds.push((1, 1)), "seeds: [1, 1] appears twice"),
+        (
+            &|c| c.budget = 3,
+            "budget = 3, expected more than the 3 seeds and at most 256",
+        ),
+        (
+            &|c| c.budget = 257,
+            "budget = 257, expected more than the 3 seeds and at most 256",
+        ),
+        (
+            &|c| c.sensor_noise = -1.0,
+            "sensor_noise = -1, expected a standard deviation in 0..=100",
+        ),
+        (
+            &|c| c.sensor_noise = f64::INFINITY,
+            "sensor_noise = inf, expected a standard deviation in 0..=100",
+        ),
+    ];
+    for (f, msg) in cases {
+        assert_eq!(with(f), Err(msg.to_string()));
+    }
+    // A grid smaller than the budget caps it.
+    let small = EpisodeConfig {
+        budget: 17,
+        ..EpisodeConfig::default()
+    };
+    assert_eq!(
+        small.check(4, 4).unwrap_err().to_string(),
+        "budget = 17, expected more than the 3 seeds and at most 16"
+    );
+    assert!(EpisodeConfig::default().check(3, 3).is_err());
+    assert!(EpisodeConfig::default().check(0, 32).is_err());
+}
+
+#[test]
+fn context_free_selector_draws_with_the_frequencies() {
+    let f = field();
+    let cfg = checked(EpisodeConfig::default());
+    let mut sel = ContextFree::new(&[2.0, 1.0], &[0.62, 0.38]).unwrap();
+    let mut counts = [0usize; 2];
+    for seed in 0..40 {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut ep = Episode::new(&f, &cfg).unwrap();
+        sel.reset(&ep, &mut rng).unwrap();
+        while !ep.done() {
+            let (c, o) = sel.next(&ep, &mut rng).unwrap();
+            ep.sample(c, o).unwrap();
+        }
+        for &a in sel.choices() {
+            counts[a] += 1;
+        }
+    }
+    // 480 draws: the share of action 0 within 4.5 sd (sd = 0.022) of 0.62.
+    let share = counts[0] as f64 / 480.0;
+    assert!((share - 0.62).abs() < 0.1, "share {share}");
 }

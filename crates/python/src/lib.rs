@@ -16,7 +16,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
-use ipp_env::{IppEnv, IppEnvConfig, RewardConfig, RewardKind};
+use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
 use ipp_fields::Dataset;
 use ipp_fields::dataset::Meta;
 use ipp_geostat::{
@@ -426,66 +426,19 @@ impl Env {
                 dataset.display()
             )));
         }
-        let mut r = RewardConfig::default();
-        for (k, v) in reward.iter() {
-            let key: String = k.extract()?;
-            let bad = |e: PyErr| value_error(format!("reward: {key}: {e}"));
-            match key.as_str() {
-                "kind" => {
-                    let s: String = v.extract().map_err(bad)?;
-                    r.kind = match s.as_str() {
-                        "hallucination" => RewardKind::Hallucination,
-                        "improvement" => RewardKind::Improvement,
-                        "final" => RewardKind::Final,
-                        _ => {
-                            return Err(value_error(format!(
-                                "reward: kind '{s}', expected 'hallucination', \
-                                 'improvement' or 'final'"
-                            )));
-                        }
-                    }
-                }
-                "lambda" => r.lambda = v.extract().map_err(bad)?,
-                "scale" => r.scale = v.extract().map_err(bad)?,
-                "c" => r.c = v.extract().map_err(bad)?,
-                "beta" => r.beta = v.extract().map_err(bad)?,
-                "normalise" => r.normalise = v.extract().map_err(bad)?,
-                _ => {
-                    return Err(value_error(format!(
-                        "reward: unknown key '{key}' (expected kind, lambda, scale, c, beta, normalise)"
-                    )));
-                }
-            }
-        }
-        let episode = EpisodeConfig {
-            budget,
-            seeds,
-            ..EpisodeConfig::default()
-        };
-        if episode.seeds.is_empty() || episode.seeds.len() >= budget {
-            return Err(value_error(format!(
-                "budget {budget} with {} seeds: expected at least one seed and fewer seeds than the budget",
-                episode.seeds.len()
-            )));
-        }
-        if let Some(&(x, y)) = episode
-            .seeds
-            .iter()
-            .find(|&&(x, y)| x >= ds.nx() || y >= ds.ny())
-        {
-            return Err(value_error(format!(
-                "seeds: ({x}, {y}) is outside the {} x {} grid",
-                ds.nx(),
-                ds.ny()
-            )));
-        }
         let cfg = IppEnvConfig {
-            episode,
+            episode: EpisodeConfig {
+                budget,
+                seeds,
+                ..EpisodeConfig::default()
+            }
+            .check(ds.nx(), ds.ny())
+            .map_err(value_error)?,
             actions,
-            reward: r,
+            reward: reward_config(reward)?.check().map_err(value_error)?,
             extra_scalars,
         };
-        let inner = IppEnv::new(fields, ds.nx(), ds.ny(), cfg).map_err(value_error)?;
+        let inner = IppEnv::new(fields, cfg).map_err(value_error)?;
         Ok(Env { inner, budget, ids })
     }
 
@@ -543,6 +496,39 @@ impl Env {
         let (planes, scalars) = observation(py, s.observation)?;
         Ok((planes, scalars, s.reward, s.terminated, info))
     }
+}
+
+/// A `[reward]` table given as a dict: its values as TOML values, read by
+/// [`RewardConfig`]'s own deserialiser (the one a train config's `[reward]`
+/// goes through), so that unknown keys, kinds and types are refused with
+/// the same message.
+fn reward_config(reward: &Bound<'_, PyDict>) -> PyResult<RewardConfig> {
+    use serde::Deserialize as _;
+    let mut table = toml::Table::new();
+    for (k, v) in reward.iter() {
+        let key: String = k
+            .extract()
+            .map_err(|_| value_error("reward: expected string keys"))?;
+        let value = if v.is_instance_of::<pyo3::types::PyBool>() {
+            toml::Value::Boolean(v.extract()?)
+        } else if v.is_instance_of::<pyo3::types::PyInt>() {
+            toml::Value::Integer(
+                v.extract()
+                    .map_err(|_| value_error(format!("reward: {key}: out of range")))?,
+            )
+        } else if v.is_instance_of::<pyo3::types::PyFloat>() {
+            toml::Value::Float(v.extract()?)
+        } else if v.is_instance_of::<pyo3::types::PyString>() {
+            toml::Value::String(v.extract()?)
+        } else {
+            return Err(value_error(format!(
+                "reward: {key}: expected a number, a boolean or a string"
+            )));
+        };
+        table.insert(key, value);
+    }
+    RewardConfig::deserialize(toml::Value::Table(table))
+        .map_err(|e| value_error(format!("reward: {}", e.message().trim())))
 }
 
 /// The extension module.

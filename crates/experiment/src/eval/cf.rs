@@ -5,7 +5,7 @@ use std::path::Path;
 use ipp_eval::report::Report;
 use ipp_eval::stats::{TTest, TTestResult, mean, sample_std, welch};
 use ipp_eval::{EpisodeResult, Fields, Method};
-use ipp_planners::EpisodeConfig;
+use ipp_planners::CheckedEpisode;
 
 use super::config::CfComparisonConfig;
 use super::method::file_stem;
@@ -39,7 +39,7 @@ pub struct CfReport<'a> {
     pair: &'a [Method; 2],
     fields: Fields<'a>,
     cfg: &'a CfComparisonConfig,
-    episode: &'a EpisodeConfig,
+    episode: &'a CheckedEpisode,
     results: Vec<EpisodeResult>,
     /// `means[sample][method][run]`: per-run mean RMSE over the fields.
     means: Vec<[Vec<f64>; 2]>,
@@ -54,7 +54,7 @@ impl<'a> CfReport<'a> {
         fields: Fields<'a>,
         cfg: &'a CfComparisonConfig,
         seed: u64,
-        episode: &'a EpisodeConfig,
+        episode: &'a CheckedEpisode,
     ) -> Result<Self> {
         let results = ipp_eval::run_suite(pair, fields, cfg.runs, seed, episode, &|| {})?;
         let per_run = |m: usize, run: usize, s: usize| {

@@ -23,7 +23,7 @@ pub struct EvalConfig {
     /// Trained policies apply unchanged: their observation is standardised
     /// per map (an assumption about transfer, not a guarantee).
     #[serde(default)]
-    pub attribute: crate::Attribute,
+    pub attribute: ipp_fields::Attribute,
     /// Standard deviation of Gaussian sensor noise on every sampled value,
     /// in the attribute's units (default 0: exact readings). The noise of
     /// (field, run) is the same for every method.
@@ -351,7 +351,7 @@ pub struct OracleConfig {
     /// LS radii.
     pub actions: Vec<f64>,
     /// `myopic` or `rollout`.
-    pub lookahead: ipp_env::Lookahead,
+    pub lookahead: ipp_planners::Lookahead,
     /// The LS radius that finishes a rollout (default 2).
     #[serde(default = "default_base")]
     pub base: f64,
@@ -498,7 +498,7 @@ mod tests {
         };
         assert_eq!(
             (o.lookahead, o.base, o.lambda),
-            (ipp_env::Lookahead::Rollout, 2.0, 0.0)
+            (ipp_planners::Lookahead::Rollout, 2.0, 0.0)
         );
         let MethodConfig::BeliefRollout(b) = &c.method[1] else {
             panic!("{:?}", c.method[1]);

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use ipp_dqn::{Backend, CheckedDqnConfig, DqnConfig, NetWidths, QNetConfig};
-use ipp_env::RewardConfig;
+use ipp_env::{CheckedReward, RewardConfig};
 use ipp_planners::{Cell, EpisodeConfig};
 use serde::Deserialize;
 
@@ -101,6 +101,8 @@ pub struct TrainPlan {
     pub net: QNetConfig,
     /// The DQN settings, checked.
     pub dqn: CheckedDqnConfig,
+    /// The reward, checked.
+    pub reward: CheckedReward,
     /// The backend's device.
     pub device: ipp_dqn::Device,
 }
@@ -109,7 +111,7 @@ impl TrainConfig {
     /// Checks the config read from `path` (named in every error).
     pub fn check(self, path: &Path) -> Result<TrainPlan> {
         let bad = |msg: String| ExperimentError::input(path, msg);
-        ipp_env::check_actions(&self.actions).map_err(|e| bad(e.to_string()))?;
+        ipp_planners::check_actions(&self.actions).map_err(|e| bad(e.to_string()))?;
         let device = self
             .backend
             .device()
@@ -128,17 +130,7 @@ impl TrainConfig {
         self.network
             .check(32, 32)
             .map_err(|e| bad(format!("network.{}", trim(&e))))?;
-        self.reward.validate().map_err(|e| bad(e.to_string()))?;
-        if self.reward.kind == ipp_env::RewardKind::Hallucination
-            && self.reward.normalise
-            && self.reward.c <= 1.0
-        {
-            // RMSE / RMSE after the seeds is 1 at the first decision.
-            return Err(bad(format!(
-                "reward.c = {}: with normalise, C must exceed 1 (the normalised RMSE after the seeds), or the reward is undefined",
-                self.reward.c
-            )));
-        }
+        let reward = self.reward.check().map_err(|e| bad(e.to_string()))?;
         let dqn = self
             .dqn
             .clone()
@@ -160,6 +152,7 @@ impl TrainConfig {
             path: path.to_path_buf(),
             net,
             dqn,
+            reward,
             device,
         })
     }

@@ -146,32 +146,56 @@ fn read_plan(path: &Path) -> Result<TrainPlan> {
     cfg.check(path)
 }
 
-/// The dataset, its train fields and the validation fields: the train
-/// split, less a validation subset drawn with the DQN seed.
-fn load_fields(plan: &TrainPlan) -> Result<(Dataset, Vec<usize>, Vec<usize>)> {
+/// What a run trains on: the dataset, its train fields and the validation
+/// fields (the train split, less a validation subset drawn with the DQN
+/// seed), and the episode checked on the dataset's grid (with the prior
+/// learned from the train fields, when configured).
+pub(super) struct Fields {
+    ds: Dataset,
+    train_ids: Vec<usize>,
+    val_ids: Vec<usize>,
+    episode: ipp_planners::CheckedEpisode,
+}
+
+fn load_fields(plan: &TrainPlan) -> Result<Fields> {
     let cfg = &plan.config;
+    let input = |m: String| ExperimentError::input(&plan.path, m);
     let (ds, mut train_ids, _) = crate::load_dataset(
         &cfg.dataset,
-        crate::Attribute::Temperature,
+        ipp_fields::Attribute::Temperature,
         cfg.split,
         &plan.path,
     )?;
-    crate::check_episode(&cfg.episode(), ds.nx(), ds.ny())
-        .map_err(|m| ExperimentError::input(&plan.path, m))?;
+    let episode = cfg
+        .episode()
+        .check(ds.nx(), ds.ny())
+        .map_err(|e| input(e.to_string()))?;
     if cfg.validation_fields >= train_ids.len() {
-        return Err(ExperimentError::input(
-            &plan.path,
-            format!(
-                "validation_fields = {}, but the train split has {} fields",
-                cfg.validation_fields,
-                train_ids.len()
-            ),
-        ));
+        return Err(input(format!(
+            "validation_fields = {}, but the train split has {} fields",
+            cfg.validation_fields,
+            train_ids.len()
+        )));
     }
     train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
     let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
     train_ids.sort_unstable();
-    Ok((ds, train_ids, val_ids))
+    let episode = match cfg.prior {
+        Some(p) => {
+            let fields: Vec<&[f64]> = train_ids.iter().filter_map(|&k| ds.field(k)).collect();
+            let prior = p.learn(&fields).map_err(input)?;
+            episode
+                .with_prior(std::sync::Arc::new(prior))
+                .map_err(|e| input(e.to_string()))?
+        }
+        None => episode,
+    };
+    Ok(Fields {
+        ds,
+        train_ids,
+        val_ids,
+        episode,
+    })
 }
 
 /// What a run of `plan` trains on, for its model card: the dataset, the
@@ -190,7 +214,7 @@ fn trained_on(plan: &TrainPlan) -> Result<crate::TrainedOn> {
         dataset: cfg.dataset.to_string_lossy().into_owned(),
         meta_sha256: ipp_fields::dataset::sha256_hex(&bytes),
         split,
-        attribute: crate::Attribute::Temperature.name().to_string(),
+        attribute: ipp_fields::Attribute::Temperature,
         train_fields: train.saturating_sub(cfg.validation_fields),
         validation_fields: cfg.validation_fields,
     })
@@ -200,17 +224,12 @@ fn trained_on(plan: &TrainPlan) -> Result<crate::TrainedOn> {
 /// and writes nothing.
 pub fn check(config: &Path) -> Result<CheckReport> {
     let plan = read_plan(config)?;
-    let (ds, train, val) = load_fields(&plan)?;
-    // The prior the run would learn, learned here: its errors come now.
-    if let Some(p) = plan.config.prior {
-        let fields: Vec<&[f64]> = train.iter().filter_map(|&k| ds.field(k)).collect();
-        p.learn(&fields)
-            .map_err(|e| ExperimentError::input(&plan.path, e))?;
-    }
+    // The prior the run would learn is learned here: its errors come now.
+    let fields = load_fields(&plan)?;
     Ok(CheckReport {
         plan,
-        train_fields: train.len(),
-        validation_fields: val.len(),
+        train_fields: fields.train_ids.len(),
+        validation_fields: fields.val_ids.len(),
     })
 }
 
@@ -294,8 +313,6 @@ impl Session {
         )?)
     }
 }
-
-type Fields = (Dataset, Vec<usize>, Vec<usize>);
 
 /// What [`open`] gives: the session, the note for the log, the checkpoint
 /// resumed from and (a new run) the fields already loaded.
@@ -505,16 +522,16 @@ pub fn train(start: &Start, until: Option<u64>, obs: &mut dyn TrainObserver) -> 
     {
         return export(&s, u, ckpt);
     }
-    let (ds, train_ids, val_ids) = match fields {
+    let fields = match fields {
         Some(f) => f,
         None => load_fields(&s.plan)?,
     };
-    let mut run = Loop::new(&mut s, &ds, &train_ids, &val_ids)?;
+    let mut run = Loop::new(&mut s, &fields)?;
     run.event(&format!(
         "{note}; {} train fields, {} validation fields {:?}; backend {}, {} rayon threads",
-        train_ids.len(),
-        val_ids.len(),
-        val_ids,
+        fields.train_ids.len(),
+        fields.val_ids.len(),
+        fields.val_ids,
         run.s.plan.config.backend,
         rayon_threads()
     ))?;
@@ -574,33 +591,22 @@ struct Loop<'a> {
 impl<'a> Loop<'a> {
     /// The environments on `ds`'s train and validation fields; the logs
     /// cut to the agent's steps; the validation baselines written.
-    fn new(
-        s: &'a mut Session,
-        ds: &'a Dataset,
-        train_ids: &[usize],
-        val_ids: &[usize],
-    ) -> Result<Self> {
+    fn new(s: &'a mut Session, fields: &'a Fields) -> Result<Self> {
         let cfg = &s.plan.config;
-        let mut episode = cfg.episode();
-        if let Some(p) = cfg.prior {
-            let fields: Vec<&[f64]> = train_ids.iter().filter_map(|&k| ds.field(k)).collect();
-            let prior = p
-                .learn(&fields)
-                .map_err(|e| ExperimentError::input(&s.plan.path, e))?;
-            episode.prior = Some(std::sync::Arc::new(prior));
-        }
+        let ds = &fields.ds;
         let env_cfg = IppEnvConfig {
-            episode,
+            episode: fields.episode.clone(),
             actions: cfg.actions.clone(),
-            reward: cfg.reward,
+            reward: s.plan.reward,
             extra_scalars: cfg.extra_scalars,
         };
-        let fields = train_ids
+        let train = fields
+            .train_ids
             .iter()
             .map(|&k| ds.field(k).unwrap_or_default())
             .collect();
-        let env = IppEnv::new(fields, ds.nx(), ds.ny(), env_cfg.clone())?;
-        let validation = Validation::new(ds, val_ids, cfg.validation_runs, &env_cfg)?;
+        let env = IppEnv::new(train, env_cfg.clone())?;
+        let validation = Validation::new(ds, &fields.val_ids, cfg.validation_runs, &env_cfg)?;
         s.cut_logs()?;
         s.folder.write_rows(
             "validation_baselines.csv",

@@ -27,14 +27,7 @@ impl<'a> Validation<'a> {
     pub fn new(ds: &'a Dataset, ids: &[usize], runs: usize, env: &IppEnvConfig) -> Result<Self> {
         let envs = ids
             .iter()
-            .map(|&k| {
-                IppEnv::new(
-                    vec![ds.field(k).unwrap_or_default()],
-                    ds.nx(),
-                    ds.ny(),
-                    env.clone(),
-                )
-            })
+            .map(|&k| IppEnv::new(vec![ds.field(k).unwrap_or_default()], env.clone()))
             .collect::<std::result::Result<Vec<_>, _>>()?;
         Ok(Validation {
             ids: ids.to_vec(),
@@ -76,8 +69,6 @@ impl<'a> Validation<'a> {
                     let mut rng = StdRng::seed_from_u64(validation_seed(k, run));
                     let recs = ipp_planners::run_episode(
                         ds.field(k).unwrap_or_default(),
-                        ds.nx(),
-                        ds.ny(),
                         &env.episode,
                         &mut ipp_planners::LocalSearch::new(r),
                         &mut rng,

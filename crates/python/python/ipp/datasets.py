@@ -42,7 +42,7 @@ class Dataset:
             raise ValueError(f"split: {split!r}, expected 'train' or 'test'")
         kind = self.split if kind is None else kind
         if kind not in self.splits:
-            raise ValueError(f"kind: {kind!r}, expected 'random' or 'blocked'")
+            raise ValueError(f"kind: unknown variant `{kind}`, expected `random` or `blocked`")
         return self.temperature[self.splits[kind][split]]
 
 

@@ -17,13 +17,10 @@
 //! the episode's fitted variogram), of the rollout's final RMSE against
 //! the simulation, plus `lambda` times its distance.
 
+use crate::{Cell, Episode, LocalSearch, PlanError, Planner, VisitOrigin, check_actions, noisy_kv};
 use ipp_geostat::ConditionalSimulator;
-use ipp_planners::{Cell, Episode, LocalSearch, PlanError, Planner, VisitOrigin, noisy_kv};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
-
-use crate::check_actions;
-use ipp_rl::EnvError;
 
 /// How far an [`Oracle`] looks.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -86,13 +83,15 @@ fn best(scores: &[f64]) -> usize {
     b
 }
 
-fn check(actions: &[f64], base: f64, lambda: f64) -> Result<(), EnvError> {
+fn check(actions: &[f64], base: f64, lambda: f64) -> Result<(), PlanError> {
     check_actions(actions)?;
     if !(base.is_finite() && base > 0.0) {
-        return Err(EnvError::Failed("base: expected an LS radius R > 0".into()));
+        return Err(PlanError::Setting(
+            "base: expected an LS radius R > 0".into(),
+        ));
     }
     if !(lambda.is_finite() && lambda >= 0.0) {
-        return Err(EnvError::Failed(
+        return Err(PlanError::Setting(
             "lambda: expected a finite number >= 0".into(),
         ));
     }
@@ -117,7 +116,7 @@ impl Oracle {
     /// rollouts; `lambda >= 0` weighs distance against RMSE.
     ///
     /// ```
-    /// use ipp_env::{Lookahead, Oracle};
+    /// use ipp_planners::{Lookahead, Oracle};
     /// assert!(Oracle::new(&[2.0, 1.0], Lookahead::Rollout, 2.0, 0.0).is_ok());
     /// assert!(Oracle::new(&[2.0, 1.0], Lookahead::Myopic, 2.0, -1.0).is_err());
     /// ```
@@ -126,7 +125,7 @@ impl Oracle {
         lookahead: Lookahead,
         base: f64,
         lambda: f64,
-    ) -> Result<Self, EnvError> {
+    ) -> Result<Self, PlanError> {
         check(actions, base, lambda)?;
         Ok(Oracle {
             planners: actions.iter().map(|&r| LocalSearch::new(r)).collect(),
@@ -202,15 +201,15 @@ impl BeliefRollout {
     /// weighs distance.
     ///
     /// ```
-    /// use ipp_env::BeliefRollout;
+    /// use ipp_planners::BeliefRollout;
     /// assert!(BeliefRollout::new(&[2.0, 1.0], 16, 2.0, 0.0).is_ok());
     /// assert!(BeliefRollout::new(&[2.0, 1.0], 0, 2.0, 0.0).is_err());
     /// assert!(BeliefRollout::new(&[2.0, 1.0], usize::MAX, 2.0, 0.0).is_err());
     /// ```
-    pub fn new(actions: &[f64], samples: usize, base: f64, lambda: f64) -> Result<Self, EnvError> {
+    pub fn new(actions: &[f64], samples: usize, base: f64, lambda: f64) -> Result<Self, PlanError> {
         check(actions, base, lambda)?;
         if !(1..=MAX_ROLLOUT_SAMPLES).contains(&samples) {
-            return Err(EnvError::Failed(format!(
+            return Err(PlanError::Setting(format!(
                 "samples = {samples}, expected 1 to {MAX_ROLLOUT_SAMPLES}"
             )));
         }

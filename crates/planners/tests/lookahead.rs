@@ -2,8 +2,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use ipp_env::{BeliefRollout, Lookahead, Oracle};
-use ipp_planners::{EpisodeConfig, LocalSearch, Planner, run_episode};
+use ipp_planners::{
+    BeliefRollout, EpisodeConfig, LocalSearch, Lookahead, Oracle, Planner, run_episode,
+};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -20,9 +21,7 @@ fn final_rmse(p: &mut dyn Planner, seed: u64) -> (f64, Vec<usize>) {
     let truth = field();
     let recs = run_episode(
         &truth,
-        32,
-        32,
-        &EpisodeConfig::default(),
+        &EpisodeConfig::default().check(32, 32).unwrap(),
         p,
         &mut StdRng::seed_from_u64(seed),
     )

@@ -1,0 +1,277 @@
+//! The prediction kernels of [`OrdinaryKriging`](crate::OrdinaryKriging):
+//! the factored system ([`Factor`]), the grid buffers kept between calls
+//! ([`Scratch`]), and the per-target solves, blocks of targets fused with
+//! the mean and variance sums (scattered targets, or grid rows whose
+//! right-hand sides come from a table of `gamma` by cell offset).
+
+use crate::options::EXACT_EPS;
+use crate::variogram::Variogram;
+
+/// Number of targets solved per triangular-solve block.
+pub(crate) const BLOCK: usize = 256;
+
+/// Buffers of a grid prediction, kept between calls.
+#[derive(Clone, Default)]
+pub(crate) struct Scratch {
+    pub(crate) dist: Vec<f64>,
+    pub(crate) dist_key: Option<(usize, usize, u64, u64)>,
+    pub(crate) table: Vec<f64>,
+    pub(crate) node_r: Vec<(usize, usize)>,
+    pub(crate) rhs: Vec<f64>,
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Scratch")
+    }
+}
+
+/// The factored kriging system and what each target's solve reads.
+#[derive(Clone)]
+pub(crate) struct Factor {
+    /// The factorization, for whole solves (weights).
+    pub(crate) lblt: faer::linalg::solvers::Lblt<f64>,
+    /// Sample coordinates in pivot order; the row `constraint` is the border.
+    pub(crate) px: Vec<f64>,
+    pub(crate) py: Vec<f64>,
+    pub(crate) constraint: usize,
+    /// Original sample index of each pivot row (`usize::MAX` for the border).
+    pub(crate) orig: Vec<usize>,
+    /// `B^-1` as its diagonal and first superdiagonal.
+    pub(crate) binv_diag: Vec<f64>,
+    pub(crate) binv_off: Vec<f64>,
+    /// `B^-1 L^-1 P [z; 0]`.
+    pub(crate) w: Vec<f64>,
+    /// Strict lower part of `-L`, row-major packed (row `r` at `r (r-1) / 2`).
+    pub(crate) lpack: Vec<f64>,
+}
+
+impl std::fmt::Debug for Factor {
+    /// The size only: the factorization itself is n^2 numbers (102 MB of
+    /// text at n = 2000).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Factor {{ equations: {} }}", self.px.len())
+    }
+}
+
+impl Factor {
+    pub(crate) fn kernel(&self) -> crate::simd::Kernel<'_> {
+        crate::simd::Kernel {
+            lpack: &self.lpack,
+            w: &self.w,
+            bd: &self.binv_diag,
+            bo: &self.binv_off,
+        }
+    }
+}
+
+/// Distances of every pair `i < j` (PyKrige's pdist order); `Err((i, j))`
+/// for the first pair within [`EXACT_EPS`] (a duplicate sample).
+pub(crate) fn pair_distances(xs: &[f64], ys: &[f64]) -> Result<Vec<f64>, (usize, usize)> {
+    let n = xs.len();
+    let mut d = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    for i in 0..n {
+        for j in i + 1..n {
+            let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+            if dij <= EXACT_EPS {
+                return Err((i, j));
+            }
+            d.push(dij);
+        }
+    }
+    Ok(d)
+}
+
+/// `B^-1` of an `LBL^T` factorization as its diagonal and first
+/// superdiagonal; `Err(pivot)` where a 1x1 pivot or a 2x2 block's
+/// determinant is at rounding level of the matrix's largest entry `scale`
+/// (the system is singular there).
+pub(crate) fn invert_b(
+    lblt: &faer::linalg::solvers::Lblt<f64>,
+    scale: f64,
+) -> Result<(Vec<f64>, Vec<f64>), usize> {
+    let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
+    let n1 = diag.dim();
+    let mut binv_diag = vec![0.0; n1];
+    let mut binv_off = vec![0.0; n1];
+    let tol = n1 as f64 * f64::EPSILON * scale;
+    let mut i = 0;
+    while i < n1 {
+        let s = if i + 1 < n1 { sub[i] } else { 0.0 };
+        if s == 0.0 {
+            let di = diag[i];
+            if di.is_nan() || di.abs() <= tol {
+                return Err(i);
+            }
+            binv_diag[i] = 1.0 / di;
+            i += 1;
+        } else {
+            let (d0, d1) = (diag[i], diag[i + 1]);
+            let det = d0 * d1 - s * s;
+            if det.is_nan() || det.abs() <= tol * tol {
+                return Err(i);
+            }
+            binv_diag[i] = d1 / det;
+            binv_diag[i + 1] = d0 / det;
+            binv_off[i] = -s / det;
+            i += 2;
+        }
+    }
+    Ok((binv_diag, binv_off))
+}
+
+/// The permuted right-hand side of the target `(tx, ty)` (in the
+/// factored samples' space) into `col`: `-gamma` of each distance, 0 at a
+/// sample when `exact`, 1 in the constraint row. Two loops keep the
+/// `exact` test out of the inner loop.
+#[inline(always)]
+pub(crate) fn rhs_column(f: &Factor, v: Variogram, exact: bool, tx: f64, ty: f64, col: &mut [f64]) {
+    if exact {
+        for r in 0..col.len() {
+            let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+            col[r] = if d <= EXACT_EPS { 0.0 } else { -v.gamma(d) };
+        }
+    } else {
+        for r in 0..col.len() {
+            let d = ((tx - f.px[r]).powi(2) + (ty - f.py[r]).powi(2)).sqrt();
+            col[r] = -v.gamma(d);
+        }
+    }
+    col[f.constraint] = 1.0;
+}
+
+/// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
+/// permuted right-hand side into `col`; mean and variance come out. With
+/// `parallel`, the blocks are shared out on rayon's pool.
+pub(crate) fn solve_blocks(
+    f: &Factor,
+    m: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+    parallel: bool,
+    fill: impl Fn(usize, &mut [f64]) + Sync,
+) {
+    use rayon::prelude::*;
+    let n1 = f.px.len();
+    let block = BLOCK.min(m.max(1));
+    let ld = crate::simd::stride(block);
+    let kernel = f.kernel();
+    if parallel {
+        mean.par_chunks_mut(BLOCK)
+            .zip(variance.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each_init(
+                || (vec![0.0; ld * n1], vec![0.0; n1]),
+                |(y, col), (b, (mc, vc))| {
+                    solve_block(&kernel, ld, b * BLOCK, mc, vc, y, col, &fill);
+                },
+            );
+    } else {
+        let mut y = vec![0.0; ld * n1];
+        let mut col = vec![0.0; n1];
+        let mut start = 0;
+        while start < m {
+            let cols = BLOCK.min(m - start);
+            let (mc, vc) = (
+                &mut mean[start..start + cols],
+                &mut variance[start..start + cols],
+            );
+            solve_block(&kernel, ld, start, mc, vc, &mut y, &mut col, &fill);
+            start += cols;
+        }
+    }
+}
+
+/// One block of [`solve_blocks`]: targets `start..start + mean.len()`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn solve_block<F: Fn(usize, &mut [f64])>(
+    kernel: &crate::simd::Kernel<'_>,
+    ld: usize,
+    start: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+    y: &mut [f64],
+    col: &mut [f64],
+    fill: &F,
+) {
+    let cols = mean.len();
+    for c in 0..cols {
+        fill(start + c, col);
+        for (r, &v) in col.iter().enumerate() {
+            y[r * ld + c] = v;
+        }
+    }
+    crate::simd::solve_reduce(kernel, y, ld, cols, mean, variance);
+}
+
+/// Grid targets, samples on grid nodes: the right-hand sides are stored
+/// row-major (one row per pivot row, one column per target) so that filling
+/// them is two slice copies per sample and grid row (the table row of the
+/// offset, mirrored about the sample's column), and the mean and variance
+/// are sums over rows of contiguous, vectorisable loops. With `parallel`,
+/// the blocks of grid rows are shared out on rayon's pool.
+pub(crate) fn solve_grid_rows(
+    f: &Factor,
+    nx: usize,
+    ny: usize,
+    sc: &mut Scratch,
+    parallel: bool,
+    mean: &mut [f64],
+    variance: &mut [f64],
+) {
+    use rayon::prelude::*;
+    // A block of targets small enough to stay in L2 and below the size
+    // at which the allocator maps fresh pages.
+    const TARGETS: usize = 256;
+    let Scratch {
+        table, node_r, rhs, ..
+    } = sc;
+    let (table, node_r) = (&*table, &*node_r);
+    let n1 = node_r.len();
+    let rows_per_block = (TARGETS / nx).clamp(1, ny);
+    let cap = rows_per_block * nx;
+    let ld = crate::simd::stride(cap);
+    let kernel = f.kernel();
+    // rhs[r * ld..][..cols] is pivot row r of the right-hand sides of the
+    // block that starts at grid row tj0.
+    let solve = |tj0: usize, mean: &mut [f64], variance: &mut [f64], rhs: &mut [f64]| {
+        let cols = mean.len();
+        for (r, &(i, j)) in node_r.iter().enumerate() {
+            let dst = &mut rhs[r * ld..r * ld + cols];
+            if r == f.constraint {
+                dst.fill(1.0);
+                continue;
+            }
+            for (k, row) in dst.chunks_exact_mut(nx).enumerate() {
+                let dy = (tj0 + k).abs_diff(j);
+                let src = &table[dy * nx..(dy + 1) * nx];
+                row[i..].copy_from_slice(&src[..nx - i]);
+                for (d, s) in row[..i].iter_mut().zip(src[1..=i].iter().rev()) {
+                    *d = *s;
+                }
+            }
+        }
+        crate::simd::solve_reduce(&kernel, rhs, ld, cols, mean, variance);
+    };
+    let len = nx * ny;
+    if parallel {
+        mean[..len]
+            .par_chunks_mut(cap)
+            .zip(variance[..len].par_chunks_mut(cap))
+            .enumerate()
+            .for_each_init(
+                || vec![0.0; ld * n1],
+                |rhs, (b, (mc, vc))| solve(b * rows_per_block, mc, vc, rhs),
+            );
+    } else {
+        rhs.resize(ld * n1, 0.0);
+        for (b, (mc, vc)) in mean[..len]
+            .chunks_mut(cap)
+            .zip(variance[..len].chunks_mut(cap))
+            .enumerate()
+        {
+            solve(b * rows_per_block, mc, vc, rhs);
+        }
+    }
+}
