@@ -259,3 +259,208 @@ fn no_crate_has_a_module_cycle() {
     }
     assert!(cycles.is_empty(), "module cycles:\n{}", cycles.join("\n"));
 }
+
+/// The Rust sources of every workspace crate (`crates/*/src`), by path.
+fn sources() -> Vec<std::path::PathBuf> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(root().join("crates")).unwrap().flatten() {
+        let src = e.path().join("src");
+        if src.is_dir() {
+            walk(&src, &mut out);
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The functions of `text` (before any `#[cfg(test)]`) longer than
+/// `limit` lines, signature to closing brace: `(first line, name, lines,
+/// whether a comment above it says why, "// Long: ...")`. Braces are
+/// counted outside comments, strings and character literals.
+fn long_functions(text: &str, limit: usize) -> Vec<(usize, String, usize, bool)> {
+    let lines: Vec<&str> = text
+        .split("#[cfg(test)]")
+        .next()
+        .unwrap_or("")
+        .lines()
+        .collect();
+    let code = |l: &str| -> String {
+        let l = l.split("//").next().unwrap_or("");
+        let mut out = String::new();
+        let mut chars = l.chars().peekable();
+        let mut in_str = false;
+        while let Some(c) = chars.next() {
+            match c {
+                '\\' if in_str => {
+                    chars.next();
+                }
+                '"' => in_str = !in_str,
+                '\'' if !in_str => {
+                    // A character literal ('{', '\'') or a lifetime ('a).
+                    let rest: String = chars.clone().take(3).collect();
+                    if rest.starts_with('\\') {
+                        chars.nth(2);
+                    } else if rest.chars().nth(1) == Some('\'') {
+                        chars.nth(1);
+                    }
+                }
+                _ if !in_str => out.push(c),
+                _ => {}
+            }
+        }
+        out
+    };
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < lines.len() {
+        let t = lines[i].trim_start();
+        let t = ["pub(crate) ", "pub(super) ", "pub "]
+            .iter()
+            .find_map(|p| t.strip_prefix(p))
+            .unwrap_or(t);
+        let t = t.strip_prefix("const ").unwrap_or(t);
+        let t = t.strip_prefix("unsafe ").unwrap_or(t);
+        let Some(rest) = t.strip_prefix("fn ") else {
+            i += 1;
+            continue;
+        };
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        let (mut depth, mut opened, mut end) = (0i64, false, None);
+        for (j, l) in lines.iter().enumerate().skip(i) {
+            let c = code(l);
+            for ch in c.chars() {
+                match ch {
+                    '{' => {
+                        depth += 1;
+                        opened = true;
+                    }
+                    '}' => depth -= 1,
+                    _ => {}
+                }
+            }
+            if opened && depth == 0 {
+                end = Some(j);
+                break;
+            }
+            if !opened && c.trim_end().ends_with(';') {
+                break;
+            }
+        }
+        if let Some(end) = end {
+            let n = end - i + 1;
+            if n > limit {
+                let why = lines[..i]
+                    .iter()
+                    .rev()
+                    .take_while(|l| {
+                        let l = l.trim_start();
+                        l.starts_with("//") || l.starts_with("#[")
+                    })
+                    .any(|l| l.trim_start().starts_with("// Long: "));
+                out.push((i + 1, name, n, why));
+            }
+        }
+        i += 1;
+    }
+    out
+}
+
+/// The checked-configs issue, item 6: a function over 80 lines only where
+/// a match arm per kind or a numeric kernel needs it, and then with a
+/// one-line `// Long: <reason>` comment above it.
+#[test]
+fn long_functions_say_why() {
+    let fixture = "fn short() {\n    let s = \"}\";\n}\n// Long: a match arm per kind.\nfn long() {\n    a();\n    b();\n}\nfn unexplained() {\n    if x {\n        y();\n    }\n}\n";
+    let found = long_functions(fixture, 3);
+    assert_eq!(
+        found,
+        vec![
+            (5, "long".to_string(), 4, true),
+            (9, "unexplained".to_string(), 5, false)
+        ]
+    );
+    let mut bare = Vec::new();
+    for path in sources() {
+        for (line, name, n, why) in long_functions(&read(&path), 80) {
+            if !why {
+                let rel = path
+                    .strip_prefix(root())
+                    .unwrap_or(&path)
+                    .display()
+                    .to_string();
+                bare.push(format!("{rel}:{line} fn {name}: {n} lines"));
+            }
+        }
+    }
+    assert!(
+        bare.is_empty(),
+        "functions over 80 lines without a `// Long: <reason>` comment (split them, or say which match or kernel needs the length):\n{}",
+        bare.join("\n")
+    );
+}
+
+/// The checked-configs issue, item 5: docs/architecture.md's module table
+/// lists every module of every crate (`a::b` for `src/a/b.rs`), and no
+/// module that is not there.
+#[test]
+fn the_code_map_lists_every_module() {
+    let text = read(&root().join("docs/architecture.md"));
+    let section = text
+        .split("\n## Modules\n")
+        .nth(1)
+        .expect("docs/architecture.md has a ## Modules section");
+    let section = section.split("\n## ").next().unwrap_or(section);
+    let mut documented: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for line in section.lines().filter(|l| l.starts_with("| `crates/")) {
+        let cols: Vec<&str> = line.split('|').map(str::trim).collect();
+        let krate = cols[1].trim_matches('`').to_string();
+        let mods = cols[2]
+            .split(',')
+            .map(|m| m.trim().trim_matches('`').to_string())
+            .filter(|m| !m.is_empty() && m != "-")
+            .collect();
+        documented.insert(krate, mods);
+    }
+    let ws: toml::Table = toml::from_str(&read(&root().join("Cargo.toml"))).unwrap();
+    let mut missing = Vec::new();
+    for member in ws["workspace"]["members"].as_array().unwrap() {
+        let member = member.as_str().unwrap();
+        let src = root().join(member).join("src");
+        let code: BTreeSet<String> = modules(&src)
+            .into_keys()
+            .filter(|m| !m.is_empty())
+            .collect();
+        let key = format!("{member}/src");
+        let doc = documented.remove(&key).unwrap_or_default();
+        if doc != code {
+            missing.push(format!(
+                "{key}: the table lists {:?}, the tree has {:?}",
+                doc.iter().collect::<Vec<_>>(),
+                code.iter().collect::<Vec<_>>()
+            ));
+        }
+    }
+    missing.extend(
+        documented
+            .keys()
+            .map(|k| format!("{k}: not a workspace crate")),
+    );
+    assert!(
+        missing.is_empty(),
+        "docs/architecture.md's ## Modules table:\n{}",
+        missing.join("\n")
+    );
+}

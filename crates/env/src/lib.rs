@@ -404,6 +404,107 @@ pub fn grid_diagonal(nx: usize, ny: usize) -> f64 {
     ((nx.saturating_sub(1) as f64).hypot(ny.saturating_sub(1) as f64)).max(1.0)
 }
 
+impl<'a> IppEnv<'a> {
+    /// Each action of `tried` on a copy of `ep` under the step's one noise
+    /// field: `(action, cell, its episode)` (no copy where an earlier action
+    /// chose the same cell, whose RMSE it shares) and every action's RMSE
+    /// (NaN where not tried).
+    #[allow(clippy::type_complexity)]
+    fn try_actions(
+        &self,
+        ep: &Episode<'a>,
+        tried: &[usize],
+    ) -> Result<(Vec<(usize, Cell, Option<Episode<'a>>)>, Vec<f64>), EnvError> {
+        let n = self.planners.len();
+        let mut outcomes: Vec<(usize, Cell, Option<Episode<'a>>)> = Vec::with_capacity(n);
+        let mut rmse = vec![f64::NAN; n];
+        for &b in tried {
+            let cell = self.planners[b]
+                .choose(ep, &self.kv)
+                .ok_or_else(|| EnvError::Failed("no unvisited cell left".into()))?;
+            if let Some(prev) = outcomes.iter().position(|(_, c, _)| *c == cell) {
+                rmse[b] = rmse[outcomes[prev].0];
+                outcomes.push((b, cell, None));
+                continue;
+            }
+            let mut next = ep.clone();
+            next.sample(cell, VisitOrigin::Planned)
+                .map_err(|e| EnvError::Failed(e.to_string()))?;
+            rmse[b] = next.records().last().map_or(f64::NAN, |r| r.rmse);
+            outcomes.push((b, cell, Some(next)));
+        }
+        Ok((outcomes, rmse))
+    }
+
+    /// What RMSEs are divided by: the RMSE after the seeds `rmse0` where the
+    /// reward normalises (`improvement` and `final` always do), else 1.
+    fn rmse_scale(&self, rmse0: f64) -> f64 {
+        if self.cfg.reward.normalise || self.cfg.reward.kind != RewardKind::Hallucination {
+            rmse0.max(1e-12)
+        } else {
+            1.0
+        }
+    }
+
+    /// The reward of the step to `next` from RMSE and distance `before` to
+    /// `after`, `rmse0` the RMSE after the seeds, `(rho, others)` the taken
+    /// action's normalised RMSE and the other actions' (see the crate docs).
+    fn step_reward(
+        &self,
+        next: &Episode<'_>,
+        (rmse_before, d_before): (f64, f64),
+        (rmse_after, d_after): (f64, f64),
+        rmse0: f64,
+        (rho, others): (f64, &[f64]),
+        field: usize,
+    ) -> Result<f64, EnvError> {
+        let kind = self.cfg.reward.kind;
+        let scale = self.rmse_scale(rmse0);
+        let diag = grid_diagonal(self.nx, self.ny);
+        let lambda = self.cfg.reward.lambda;
+        Ok(match kind {
+            RewardKind::Hallucination => {
+                let t_frac = next.samples() as f64 / self.cfg.episode.budget as f64;
+                reward(t_frac, rho, others, &self.cfg.reward).map_err(|e| {
+                    EnvError::Failed(format!("field {field}, sample {}: {e}", next.samples()))
+                })?
+            }
+            RewardKind::Improvement => {
+                self.cfg.reward.scale
+                    * ((rmse_before - rmse_after) / scale - lambda * (d_after - d_before) / diag)
+            }
+            RewardKind::Final if next.done() => {
+                self.cfg.reward.scale
+                    * ((rmse0 - rmse_after) / scale - lambda * (d_after - self.d_seeds) / diag)
+            }
+            RewardKind::Final => 0.0,
+        })
+    }
+}
+
+/// The taken action's episode among [`IppEnv::try_actions`]' outcomes: its
+/// own copy, or the copy of the first action that chose the same cell.
+fn taken<'a>(
+    mut outcomes: Vec<(usize, Cell, Option<Episode<'a>>)>,
+    action: usize,
+) -> Result<Episode<'a>, EnvError> {
+    // The taken action's episode: its own copy, or the copy of the first
+    // action that chose the same cell.
+    let mine = outcomes
+        .iter()
+        .position(|(b, _, _)| *b == action)
+        .ok_or_else(|| EnvError::Failed("internal: the action was not tried".into()))?;
+    let cell = outcomes[mine].1;
+    let owner = outcomes
+        .iter()
+        .position(|(_, c, e)| *c == cell && e.is_some())
+        .unwrap_or(mine);
+    outcomes
+        .swap_remove(owner)
+        .2
+        .ok_or_else(|| EnvError::Failed("internal: missing episode copy".into()))
+}
+
 impl Env for IppEnv<'_> {
     fn n_actions(&self) -> usize {
         self.planners.len()
@@ -442,11 +543,7 @@ impl Env for IppEnv<'_> {
         // One noise field per step, shared by every hypothetical action.
         noisy_kv(&ep, &mut self.rng, &mut self.kv);
         let kind = self.cfg.reward.kind;
-        let scale = if self.cfg.reward.normalise || kind != RewardKind::Hallucination {
-            rmse0.max(1e-12)
-        } else {
-            1.0
-        };
+        let scale = self.rmse_scale(rmse0);
         // The hallucination reward compares the action with every other;
         // the others need only the action taken.
         let tried: Vec<usize> = if kind == RewardKind::Hallucination {
@@ -454,69 +551,27 @@ impl Env for IppEnv<'_> {
         } else {
             vec![action]
         };
-        let mut outcomes: Vec<(usize, ipp_planners::Cell, Option<Episode<'_>>)> =
-            Vec::with_capacity(n);
-        let mut rmse = vec![f64::NAN; n];
-        for &b in &tried {
-            let cell = self.planners[b]
-                .choose(&ep, &self.kv)
-                .ok_or_else(|| EnvError::Failed("no unvisited cell left".into()))?;
-            if let Some(prev) = outcomes.iter().position(|(_, c, _)| *c == cell) {
-                rmse[b] = rmse[outcomes[prev].0];
-                outcomes.push((b, cell, None));
-                continue;
-            }
-            let mut next = ep.clone();
-            next.sample(cell, VisitOrigin::Planned)
-                .map_err(|e| EnvError::Failed(e.to_string()))?;
-            rmse[b] = next.records().last().map_or(f64::NAN, |r| r.rmse);
-            outcomes.push((b, cell, Some(next)));
-        }
+        let (outcomes, rmse) = self.try_actions(&ep, &tried)?;
         let rho: Vec<f64> = rmse.iter().map(|r| r / scale).collect();
         let others: Vec<f64> = (0..n)
             .filter(|&b| b != action && !rho[b].is_nan())
             .map(|b| rho[b])
             .collect();
-        // The taken action's episode: its own copy, or the copy of the first
-        // action that chose the same cell.
-        let mine = outcomes
-            .iter()
-            .position(|(b, _, _)| *b == action)
-            .ok_or_else(|| EnvError::Failed("internal: the action was not tried".into()))?;
-        let cell = outcomes[mine].1;
-        let owner = outcomes
-            .iter()
-            .position(|(_, c, e)| *c == cell && e.is_some())
-            .unwrap_or(mine);
-        let next = outcomes
-            .swap_remove(owner)
-            .2
-            .ok_or_else(|| EnvError::Failed("internal: missing episode copy".into()))?;
+        let next = taken(outcomes, action)?;
         let at = |e: &Episode<'_>| {
             e.records()
                 .last()
                 .map_or((f64::NAN, 0.0), |r| (r.rmse, r.distance))
         };
         let ((rmse_before, d_before), (rmse_after, d_after)) = (at(&ep), at(&next));
-        let diag = grid_diagonal(self.nx, self.ny);
-        let lambda = self.cfg.reward.lambda;
-        let r = match kind {
-            RewardKind::Hallucination => {
-                let t_frac = next.samples() as f64 / self.cfg.episode.budget as f64;
-                reward(t_frac, rho[action], &others, &self.cfg.reward).map_err(|e| {
-                    EnvError::Failed(format!("field {field}, sample {}: {e}", next.samples()))
-                })?
-            }
-            RewardKind::Improvement => {
-                self.cfg.reward.scale
-                    * ((rmse_before - rmse_after) / scale - lambda * (d_after - d_before) / diag)
-            }
-            RewardKind::Final if next.done() => {
-                self.cfg.reward.scale
-                    * ((rmse0 - rmse_after) / scale - lambda * (d_after - self.d_seeds) / diag)
-            }
-            RewardKind::Final => 0.0,
-        };
+        let r = self.step_reward(
+            &next,
+            (rmse_before, d_before),
+            (rmse_after, d_after),
+            rmse0,
+            (rho[action], &others),
+            field,
+        )?;
         if !r.is_finite() {
             return Err(EnvError::Failed(format!(
                 "field {field}, sample {}: the {} reward is {r}",

@@ -575,25 +575,6 @@ pub fn learning_curve(
     if episodes.is_empty() {
         return Err(err(path, "no episodes to plot"));
     }
-    let rolling = |k: usize| -> Vec<(f64, f64)> {
-        let w = window.max(1);
-        let mut sum = 0.0;
-        let mut out = Vec::with_capacity(episodes.len());
-        for (i, e) in episodes.iter().enumerate() {
-            let v = if k == 0 { e.1 } else { e.2 };
-            sum += v;
-            if i >= w {
-                sum -= if k == 0 {
-                    episodes[i - w].1
-                } else {
-                    episodes[i - w].2
-                };
-            }
-            out.push((e.0, sum / (i + 1).min(w) as f64));
-        }
-        out
-    };
-    let (reward_mean, rmse_mean) = (rolling(0), rolling(1));
     let x1 = episodes.last().map_or(1.0, |e| e.0).max(1.0);
     atomic_png(path, (1200, 480), |root| {
         let (top, body) = root.split_vertically(30);
@@ -603,102 +584,140 @@ pub fn learning_curve(
             ("sans-serif", 18).into_font(),
         ))?;
         let panels = body.split_evenly((1, 2));
-        // Rewards: the grey cloud is clipped to the rolling mean's range
-        // widened 3x, so rare huge rewards do not flatten the curve.
-        let (lo, hi) = bounds(reward_mean.iter().map(|p| p.1));
-        let pad = (hi - lo).max(1e-12);
-        let (lo, hi) = axis(lo - pad, hi + pad);
-        let mut chart = ChartBuilder::on(&panels[0])
-            .caption("Reward per episode", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..x1, lo..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .y_desc("episode reward")
-            .draw()?;
-        chart.draw_series(
-            episodes
-                .iter()
-                .filter(|e| e.1 >= lo && e.1 <= hi)
-                .map(|e| Circle::new((e.0, e.1), 1, RGBColor(190, 190, 190).filled())),
-        )?;
-        chart
-            .draw_series(LineSeries::new(reward_mean, colour(0).stroke_width(2)))?
-            .label(format!("rolling mean ({window} episodes)"))
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour(0).stroke_width(2))
-            });
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()?;
-        let (lo, hi) = bounds(
-            rmse_mean
-                .iter()
-                .map(|p| p.1)
-                .chain(validation.iter().map(|v| v.1))
-                .chain(references.iter().map(|r| r.1)),
-        );
-        let mut chart = ChartBuilder::on(&panels[1])
-            .caption("Final RMSE", ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x1, lo..hi)?;
-        chart
-            .configure_mesh()
-            .x_desc("environment steps")
-            .y_desc("RMSE after the last sample")
-            .draw()?;
-        chart
-            .draw_series(LineSeries::new(rmse_mean, colour(1).stroke_width(2)))?
-            .label(format!("training episodes (rolling mean, {window})"))
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour(1).stroke_width(2))
-            });
-        chart
-            .draw_series(LineSeries::new(
-                validation.iter().copied(),
-                colour(2).stroke_width(2),
-            ))?
-            .label("greedy on the validation fields")
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour(2).stroke_width(2))
-            });
-        chart.draw_series(
-            validation
-                .iter()
-                .map(|v| Circle::new(*v, 3, colour(2).filled())),
-        )?;
-        for (i, (label, v)) in references.iter().enumerate() {
-            let c = colour(3 + i);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(0.0, *v), (x1, *v)],
-                    6,
-                    4,
-                    c.stroke_width(2),
-                ))?
-                .label(label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()?;
-        Ok(())
+        reward_panel(&panels[0], episodes, window, x1)?;
+        rmse_panel(&panels[1], episodes, validation, references, window, x1)
     })
+}
+
+/// The rolling mean over `window` episodes of each episode's reward (`k =
+/// 0`) or final RMSE (`k = 1`), against its timesteps.
+fn rolling(episodes: &[(f64, f64, f64)], window: usize, k: usize) -> Vec<(f64, f64)> {
+    let w = window.max(1);
+    let value = |e: &(f64, f64, f64)| if k == 0 { e.1 } else { e.2 };
+    let mut sum = 0.0;
+    let mut out = Vec::with_capacity(episodes.len());
+    for (i, e) in episodes.iter().enumerate() {
+        sum += value(e);
+        if i >= w {
+            sum -= value(&episodes[i - w]);
+        }
+        out.push((e.0, sum / (i + 1).min(w) as f64));
+    }
+    out
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// The learning curve's left panel: every episode's reward (grey) and its
+/// rolling mean. The grey cloud is clipped to the rolling mean's range
+/// widened 3x, so rare huge rewards do not flatten the curve.
+fn reward_panel(
+    area: &Area<'_>,
+    episodes: &[(f64, f64, f64)],
+    window: usize,
+    x1: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let reward_mean = rolling(episodes, window, 0);
+    let (lo, hi) = bounds(reward_mean.iter().map(|p| p.1));
+    let pad = (hi - lo).max(1e-12);
+    let (lo, hi) = axis(lo - pad, hi + pad);
+    let mut chart = ChartBuilder::on(area)
+        .caption("Reward per episode", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..x1, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .y_desc("episode reward")
+        .draw()?;
+    chart.draw_series(
+        episodes
+            .iter()
+            .filter(|e| e.1 >= lo && e.1 <= hi)
+            .map(|e| Circle::new((e.0, e.1), 1, RGBColor(190, 190, 190).filled())),
+    )?;
+    chart
+        .draw_series(LineSeries::new(reward_mean, colour(0).stroke_width(2)))?
+        .label(format!("rolling mean ({window} episodes)"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour(0).stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
+}
+
+/// The learning curve's right panel: the rolling mean of the training
+/// episodes' final RMSE, the greedy validation's and the references as
+/// dashed lines.
+fn rmse_panel(
+    area: &Area<'_>,
+    episodes: &[(f64, f64, f64)],
+    validation: &[(f64, f64)],
+    references: &[(String, f64)],
+    window: usize,
+    x1: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let rmse_mean = rolling(episodes, window, 1);
+    let (lo, hi) = bounds(
+        rmse_mean
+            .iter()
+            .map(|p| p.1)
+            .chain(validation.iter().map(|v| v.1))
+            .chain(references.iter().map(|r| r.1)),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption("Final RMSE", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x1, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .y_desc("RMSE after the last sample")
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(rmse_mean, colour(1).stroke_width(2)))?
+        .label(format!("training episodes (rolling mean, {window})"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour(1).stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            validation.iter().copied(),
+            colour(2).stroke_width(2),
+        ))?
+        .label("greedy on the validation fields")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour(2).stroke_width(2)));
+    chart.draw_series(
+        validation
+            .iter()
+            .map(|v| Circle::new(*v, 3, colour(2).filled())),
+    )?;
+    for (i, (label, v)) in references.iter().enumerate() {
+        let c = colour(3 + i);
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(0.0, *v), (x1, *v)],
+                6,
+                4,
+                c.stroke_width(2),
+            ))?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    Ok(())
 }
 
 /// The paper's Fig. 1: a field's ground truth, a method's final prediction
@@ -767,28 +786,39 @@ pub fn figure1(
             area.draw(&Text::new(name, (12, 4), ("sans-serif", 14).into_font()))?;
             let shown = &visits[..upto.min(visits.len())];
             map_panel(area, &g, field, (a, b), shown, seeds)?;
-            if !label {
-                continue;
-            }
-            for (k, c) in shown.iter().enumerate().skip(seeds) {
-                let Some(l) = labels.get(k - seeds) else {
-                    continue;
-                };
-                let (x, y) = g.centre(c);
-                // Above-right of the dot, or below / left of it at the
-                // panel's top and right edges.
-                let ty = if y - g.oy < 14 { y + 4 } else { y - 12 };
-                let right = g.ox + (cell * nx as u32) as i32;
-                let tx = if right - x < 34 { x - 32 } else { x + 4 };
-                area.draw(&Text::new(
-                    l.clone(),
-                    (tx, ty),
-                    ("sans-serif", 11).into_font().color(&WHITE),
-                ))?;
+            if label {
+                planner_labels(area, &g, shown, seeds, labels)?;
             }
         }
         Ok(())
     })
+}
+
+/// Beside every planned sample of `shown` (after the `seeds`), the label
+/// of the planner that chose it: above-right of the dot, or below / left
+/// of it at the panel's top and right edges.
+fn planner_labels(
+    area: &Area<'_>,
+    g: &MapGrid,
+    shown: &[Cell],
+    seeds: usize,
+    labels: &[String],
+) -> Result<(), Box<dyn std::error::Error>> {
+    for (k, c) in shown.iter().enumerate().skip(seeds) {
+        let Some(l) = labels.get(k - seeds) else {
+            continue;
+        };
+        let (x, y) = g.centre(c);
+        let ty = if y - g.oy < 14 { y + 4 } else { y - 12 };
+        let right = g.ox + (g.cell * g.nx as u32) as i32;
+        let tx = if right - x < 34 { x - 32 } else { x + 4 };
+        area.draw(&Text::new(
+            l.clone(),
+            (tx, ty),
+            ("sans-serif", 11).into_font().color(&WHITE),
+        ))?;
+    }
+    Ok(())
 }
 
 /// How a point of [`frontier`] is drawn.

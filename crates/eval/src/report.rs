@@ -295,12 +295,19 @@ impl Report<'_> {
     /// Writes every table into `dir`.
     pub fn write_tables(&self, dir: &Path) -> Result<(), EvalError> {
         self.write_choice_tables(dir)?;
+        self.write_steps(dir)?;
         let refs: Vec<String> = self
             .references
             .iter()
             .map(|&r| self.methods[r].name.clone())
             .collect();
-        // steps.csv
+        self.write_summary(dir, &refs)?;
+        self.write_curves(dir, &refs)?;
+        self.write_planner_tables(dir)
+    }
+
+    /// `steps.csv`: every record of every episode.
+    fn write_steps(&self, dir: &Path) -> Result<(), EvalError> {
         let mut s = String::from("method,field,run,step,x,y,rmse,distance\n");
         for r in self.results {
             for rec in &r.records {
@@ -318,8 +325,12 @@ impl Report<'_> {
                 );
             }
         }
-        write(dir, "steps.csv", &s)?;
-        // summary.csv and summary.md
+        write(dir, "steps.csv", &s)
+    }
+
+    /// `summary.csv` and `summary.md`: per method, the means, sds and p
+    /// against each reference (named `refs`).
+    fn write_summary(&self, dir: &Path, refs: &[String]) -> Result<(), EvalError> {
         let rows = self.summary();
         let mut head = vec![
             "method",
@@ -333,7 +344,7 @@ impl Report<'_> {
         .into_iter()
         .map(String::from)
         .collect::<Vec<_>>();
-        for r in &refs {
+        for r in refs {
             head.push(format!("p_rmse_vs_{r}"));
             head.push(format!("p_distance_vs_{r}"));
         }
@@ -389,10 +400,14 @@ impl Report<'_> {
             md += &format!("| {} |\n", cells.join(" | "));
         }
         write(dir, "summary.csv", &csv)?;
-        write(dir, "summary.md", &md)?;
-        // curves.csv
+        write(dir, "summary.md", &md)
+    }
+
+    /// `curves.csv`: per method and sample count, the means and p against
+    /// each reference (named `refs`).
+    fn write_curves(&self, dir: &Path, refs: &[String]) -> Result<(), EvalError> {
         let mut c = String::from("method,samples,rmse_mean,distance_mean");
-        for r in &refs {
+        for r in refs {
             let _ = write!(c, ",p_rmse_vs_{r},p_distance_vs_{r}");
         }
         c.push('\n');
@@ -421,7 +436,11 @@ impl Report<'_> {
                 c.push('\n');
             }
         }
-        write(dir, "curves.csv", &c)?;
+        write(dir, "curves.csv", &c)
+    }
+
+    /// `ls_wins.csv` and `gstsp.csv`: the LS and GS-TSP diagnostics.
+    fn write_planner_tables(&self, dir: &Path) -> Result<(), EvalError> {
         // ls_wins.csv
         let mut w = String::from("method,fields,wins_vs_GS\n");
         for LsWins { method, wins } in self.ls_wins().unwrap_or_default() {

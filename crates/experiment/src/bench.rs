@@ -59,49 +59,65 @@ pub struct KrigeBench {
 /// The largest grid `ipp bench krige` takes (4096 x 4096 nodes).
 pub const MAX_BENCH_GRID: usize = 1 << 24;
 
+impl KrigeBench {
+    /// Checks the settings: the grid (1 to [`MAX_BENCH_GRID`] nodes), the
+    /// points (2 to the nodes, at most the global or local limit of `ipp
+    /// krige`), `neighbors`, the repetitions and threads. Gives the nodes.
+    fn check(&self) -> Result<usize> {
+        let b = self;
+        let (nx, ny) = b.grid;
+        let cells = nx.checked_mul(ny).filter(|&c| c > 0 && c <= MAX_BENCH_GRID);
+        let Some(cells) = cells else {
+            return Err(ExperimentError::Input(format!(
+                "--grid {nx}x{ny}: expected at least 1 and at most {MAX_BENCH_GRID} nodes"
+            )));
+        };
+        let (cap, kind) = match b.neighbors {
+            None => (crate::krige::MAX_POINTS, "global kriging"),
+            Some(_) => (crate::krige::MAX_LOCAL_POINTS, "local kriging"),
+        };
+        let most = cells.min(cap);
+        let points = b.points;
+        if !(2..=most).contains(&points) {
+            let hint = if b.neighbors.is_none() && points > cap {
+                " (more with --neighbors K)"
+            } else {
+                ""
+            };
+            return Err(ExperimentError::Input(format!(
+                "--points: expected 2..={most} (the grid's nodes, at most {cap} for {kind}), got {points}{hint}"
+            )));
+        }
+        // The kriging crate's own check of `neighbors`.
+        let options = KrigingOptions {
+            neighbors: b.neighbors,
+            ..KrigingOptions::default()
+        };
+        options
+            .check(points)
+            .map_err(|e| ExperimentError::Input(format!("--neighbors: {e}")))?;
+        if !(1..=MAX_REPS).contains(&b.reps) {
+            return Err(ExperimentError::Input(format!(
+                "--reps {}: expected 1 to {MAX_REPS}",
+                b.reps
+            )));
+        }
+        if b.threads.is_some_and(|t| !(1..=MAX_THREADS).contains(&t)) {
+            return Err(ExperimentError::Input(format!(
+                "--threads: expected 1 to {MAX_THREADS}"
+            )));
+        }
+        Ok(cells)
+    }
+}
+
 /// Runs the benchmark (fit + predict on the grid, `reps` times) and prints
 /// the median as a JSON last line.
 pub fn krige(b: &KrigeBench, save_points: Option<&std::path::Path>) -> Result<Vec<String>> {
     let mut out = Vec::new();
+    let cells = b.check()?;
     let (nx, ny) = b.grid;
-    let cells = nx.checked_mul(ny).filter(|&c| c > 0 && c <= MAX_BENCH_GRID);
-    let Some(cells) = cells else {
-        return Err(ExperimentError::Input(format!(
-            "--grid {nx}x{ny}: expected at least 1 and at most {MAX_BENCH_GRID} nodes"
-        )));
-    };
-    let (cap, kind) = match b.neighbors {
-        None => (crate::krige::MAX_POINTS, "global kriging"),
-        Some(_) => (crate::krige::MAX_LOCAL_POINTS, "local kriging"),
-    };
-    let most = cells.min(cap);
     let points = b.points;
-    if !(2..=most).contains(&points) {
-        let hint = if b.neighbors.is_none() && points > cap {
-            " (more with --neighbors K)"
-        } else {
-            ""
-        };
-        return Err(ExperimentError::Input(format!(
-            "--points: expected 2..={most} (the grid's nodes, at most {cap} for {kind}), got {points}{hint}"
-        )));
-    }
-    if b.neighbors == Some(0) {
-        return Err(ExperimentError::Input(
-            "--neighbors: expected at least 1".to_string(),
-        ));
-    }
-    if !(1..=MAX_REPS).contains(&b.reps) {
-        return Err(ExperimentError::Input(format!(
-            "--reps {}: expected 1 to {MAX_REPS}",
-            b.reps
-        )));
-    }
-    if b.threads.is_some_and(|t| !(1..=MAX_THREADS).contains(&t)) {
-        return Err(ExperimentError::Input(format!(
-            "--threads: expected 1 to {MAX_THREADS}"
-        )));
-    }
     let reps = b.reps;
     let (mut xs, mut ys, zs) = sample_on(points, nx, ny, b.seed);
     if b.scattered {
@@ -254,11 +270,20 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
         }
         rows.push((normalise, rho, t_frac));
     }
+    out.extend(ablation_lines(&rows, fields.len(), runs));
+    Ok(out)
+}
+
+/// The lines of `ipp bench reward-ablation`: per normalisation, the
+/// decisions' RMSE quantiles and, for each C, the steps where `C - RMSE`
+/// is not positive and the range of the rewards.
+fn ablation_lines(rows: &[(bool, Vec<f64>, Vec<f64>)], fields: usize, runs: usize) -> Vec<String> {
+    let mut out = Vec::new();
     out.push(format!(
         "RMSE after each decision, random LS-3/LS-2/LS-1 actions, {} train fields x {runs} runs:",
-        fields.len()
+        fields
     ));
-    for (normalise, rho, t) in &rows {
+    for (normalise, rho, t) in rows {
         let mut sorted = rho.clone();
         sorted.sort_by(f64::total_cmp);
         let q = |p: f64| sorted[((sorted.len() - 1) as f64 * p) as usize];
@@ -290,7 +315,7 @@ pub fn reward_ablation(dataset: &std::path::Path, runs: usize) -> Result<Vec<Str
             ));
         }
     }
-    Ok(out)
+    out
 }
 
 /// The most repetitions of a timed benchmark.
@@ -310,7 +335,6 @@ pub fn dqn(
     backend: ipp_dqn::Backend,
 ) -> Result<Vec<String>> {
     let mut out = Vec::new();
-    use ipp_env::{IppEnv, IppEnvConfig, RewardConfig};
     use ipp_rl::Env;
     if !(1..=MAX_STEPS).contains(&env_steps) || !(1..=MAX_STEPS).contains(&train_steps) {
         return Err(ExperimentError::Input(format!(
@@ -321,16 +345,7 @@ pub fn dqn(
         .device()
         .map_err(|e| ExperimentError::Input(format!("--backend: {e}")))?;
     let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
-    let fields: Vec<&[f64]> = meta.train.iter().filter_map(|&k| ds.field(k)).collect();
-    let mut env = IppEnv::new(
-        fields,
-        IppEnvConfig {
-            episode: ipp_planners::EpisodeConfig::default().check(ds.nx(), ds.ny())?,
-            actions: vec![2.0, 1.0],
-            reward: RewardConfig::default().check()?,
-            extra_scalars: false,
-        },
-    )?;
+    let mut env = paper_env(&ds, &meta.train)?;
     let net = ipp_dqn::QNetConfig::paper(3, 2);
     let cfg = ipp_dqn::DqnConfig {
         buffer_size: 10_000,
@@ -385,4 +400,19 @@ pub fn dqn(
         serde_json::json!({"env_steps_per_s": 1.0 / env_s, "train_steps_per_s": 1.0 / train_s, "act_us": act_us})
     ));
     Ok(out)
+}
+
+/// The paper's RL-21 environment (default episode and reward) over the
+/// fields `ids` of `ds`.
+fn paper_env<'a>(ds: &'a ipp_fields::Dataset, ids: &[usize]) -> Result<ipp_env::IppEnv<'a>> {
+    let fields: Vec<&[f64]> = ids.iter().filter_map(|&k| ds.field(k)).collect();
+    Ok(ipp_env::IppEnv::new(
+        fields,
+        ipp_env::IppEnvConfig {
+            episode: ipp_planners::EpisodeConfig::default().check(ds.nx(), ds.ny())?,
+            actions: vec![2.0, 1.0],
+            reward: ipp_env::RewardConfig::default().check()?,
+            extra_scalars: false,
+        },
+    )?)
 }

@@ -160,84 +160,106 @@ fn read_source(
     config: &Path,
     locations: &std::collections::BTreeMap<u32, [f64; 2]>,
 ) -> Result<Source> {
-    let missing = |key: &str| {
-        ExperimentError::Input(format!(
-            "{}: [source] {key} is required for kind = {:?}",
-            config.display(),
-            src.kind
-        ))
-    };
-    Ok(match src.kind {
-        SourceKind::Processed => {
-            if src.log.is_some() || src.min_coverage.is_some() {
-                return Err(ExperimentError::Input(format!(
-                    "{}: [source] log and min_coverage apply to kind = \"raw\" only",
-                    config.display()
-                )));
-            }
-            let dir = src.dir.as_ref().ok_or_else(|| missing("dir"))?;
-            let files = ProcessedFiles::in_dir(dir);
-            let (snaps, rows) = intel::read_processed(&files).map_err(input)?;
-            let dropped = src
-                .dropped_motes
-                .clone()
-                .unwrap_or(intel::DEFAULT_DROPPED.to_vec());
-            let mapping = Mapping::in_id_order(
-                locations,
-                &src.mote_locations,
-                &dropped,
-                rows,
-                &files.temperature_train,
-            )
-            .map_err(input)?;
-            let m = json!({
-                "rows": "data row i is the i-th mote id in ascending order, leaving out the dropped motes",
-                "inferred": true,
-                "note": "the source does not record which row is which mote; inferred from spatial consistency (see datasets/intel-lab/raw/PROVENANCE.md)",
-                "dropped_motes": mapping.dropped,
-                "mote_ids": mapping.mote_ids,
-            });
-            let entries = files
-                .all()
-                .iter()
-                .map(|p| file_entry(p))
-                .collect::<Result<Vec<_>>>()?;
-            Source {
-                snapshots: snaps,
-                mapping: m,
-                positions: mapping.positions,
-                files: entries,
-            }
-        }
-        SourceKind::Raw => {
-            if src.dir.is_some() {
-                return Err(ExperimentError::Input(format!(
-                    "{}: [source] dir applies to kind = \"processed\" only",
-                    config.display()
-                )));
-            }
-            let log = src.log.as_ref().ok_or_else(|| missing("log"))?;
-            let dropped = src.dropped_motes.clone().unwrap_or_default();
-            let raw =
-                intel::read_raw_log(log, locations, &dropped, src.min_coverage.unwrap_or(0.5))
-                    .map_err(input)?;
-            let m = json!({
-                "rows": "data row i is the i-th kept mote id in ascending order",
-                "inferred": false,
-                "kept_motes": raw.kept_motes,
-                "dropped_motes": raw.dropped_motes,
-                "skipped_lines": raw.skipped_lines,
-                "windows_seen": raw.windows_seen,
-                "windows_kept": raw.snapshots.labels.len(),
-            });
-            let positions = raw.kept_motes.iter().map(|id| locations[id]).collect();
-            Source {
-                snapshots: raw.snapshots,
-                mapping: m,
-                positions,
-                files: vec![file_entry(log)?],
-            }
-        }
+    match src.kind {
+        SourceKind::Processed => read_processed_source(src, config, locations),
+        SourceKind::Raw => read_raw_source(src, config, locations),
+    }
+}
+
+/// The `[source]` key `key` missing for its kind.
+fn missing(src: &SourceConfig, config: &Path, key: &str) -> ExperimentError {
+    ExperimentError::Input(format!(
+        "{}: [source] {key} is required for kind = {:?}",
+        config.display(),
+        src.kind
+    ))
+}
+
+/// A `kind = "processed"` source: the processed CSVs of `dir`, their rows
+/// mapped to motes by spatial consistency.
+fn read_processed_source(
+    src: &SourceConfig,
+    config: &Path,
+    locations: &std::collections::BTreeMap<u32, [f64; 2]>,
+) -> Result<Source> {
+    if src.log.is_some() || src.min_coverage.is_some() {
+        return Err(ExperimentError::Input(format!(
+            "{}: [source] log and min_coverage apply to kind = \"raw\" only",
+            config.display()
+        )));
+    }
+    let dir = src
+        .dir
+        .as_ref()
+        .ok_or_else(|| missing(src, config, "dir"))?;
+    let files = ProcessedFiles::in_dir(dir);
+    let (snaps, rows) = intel::read_processed(&files).map_err(input)?;
+    let dropped = src
+        .dropped_motes
+        .clone()
+        .unwrap_or(intel::DEFAULT_DROPPED.to_vec());
+    let mapping = Mapping::in_id_order(
+        locations,
+        &src.mote_locations,
+        &dropped,
+        rows,
+        &files.temperature_train,
+    )
+    .map_err(input)?;
+    let m = json!({
+        "rows": "data row i is the i-th mote id in ascending order, leaving out the dropped motes",
+        "inferred": true,
+        "note": "the source does not record which row is which mote; inferred from spatial consistency (see datasets/intel-lab/raw/PROVENANCE.md)",
+        "dropped_motes": mapping.dropped,
+        "mote_ids": mapping.mote_ids,
+    });
+    let entries = files
+        .all()
+        .iter()
+        .map(|p| file_entry(p))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Source {
+        snapshots: snaps,
+        mapping: m,
+        positions: mapping.positions,
+        files: entries,
+    })
+}
+
+/// A `kind = "raw"` source: the raw log, averaged per 30-minute window.
+fn read_raw_source(
+    src: &SourceConfig,
+    config: &Path,
+    locations: &std::collections::BTreeMap<u32, [f64; 2]>,
+) -> Result<Source> {
+    if src.dir.is_some() {
+        return Err(ExperimentError::Input(format!(
+            "{}: [source] dir applies to kind = \"processed\" only",
+            config.display()
+        )));
+    }
+    let log = src
+        .log
+        .as_ref()
+        .ok_or_else(|| missing(src, config, "log"))?;
+    let dropped = src.dropped_motes.clone().unwrap_or_default();
+    let raw = intel::read_raw_log(log, locations, &dropped, src.min_coverage.unwrap_or(0.5))
+        .map_err(input)?;
+    let m = json!({
+        "rows": "data row i is the i-th kept mote id in ascending order",
+        "inferred": false,
+        "kept_motes": raw.kept_motes,
+        "dropped_motes": raw.dropped_motes,
+        "skipped_lines": raw.skipped_lines,
+        "windows_seen": raw.windows_seen,
+        "windows_kept": raw.snapshots.labels.len(),
+    });
+    let positions = raw.kept_motes.iter().map(|id| locations[id]).collect();
+    Ok(Source {
+        snapshots: raw.snapshots,
+        mapping: m,
+        positions,
+        files: vec![file_entry(log)?],
     })
 }
 

@@ -280,6 +280,61 @@ fn grid_dims(input: &Path, obj: &Map<String, Value>) -> Result<(usize, usize)> {
     })
 }
 
+/// `"neighbors"` (`k`, or none for global kriging) for `n` samples: a
+/// positive integer; global kriging (`k >= n` included) up to
+/// [`MAX_POINTS`] samples, local up to [`MAX_LOCAL_POINTS`]; `k` as the
+/// kriging crate's own check takes it.
+fn neighbors_of(input: &Path, obj: &Map<String, Value>, n: usize) -> Result<Option<usize>> {
+    let neighbors = match obj.get("neighbors") {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(
+            v.as_u64()
+                .filter(|&k| k >= 1)
+                .and_then(|k| usize::try_from(k).ok())
+                .ok_or_else(|| {
+                    bad(
+                        input,
+                        format!("field `neighbors`: expected a positive integer (the k nearest samples per node), got {v}"),
+                    )
+                })?,
+        ),
+    };
+    // `k >= n` neighbours is global kriging, under its limit too.
+    let global = neighbors.is_none_or(|k| k >= n);
+    match neighbors {
+        _ if global && n > MAX_POINTS => {
+            return Err(bad(
+                input,
+                format!(
+                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB); set \"neighbors\" (e.g. 20) for local kriging, which takes up to {MAX_LOCAL_POINTS}",
+                    n,
+                    (n + 1) * (n + 1) * 8 / 1_000_000
+                ),
+            ));
+        }
+        Some(_) if n > MAX_LOCAL_POINTS => {
+            return Err(bad(
+                input,
+                format!(
+                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_LOCAL_POINTS} for local kriging (the variogram visits all pairs)",
+                    n
+                ),
+            ));
+        }
+        _ => {}
+    }
+    // The kriging crate's own check of `neighbors`, before anything is
+    // built (its other options are checked where they are read).
+    let options = ipp_geostat::KrigingOptions {
+        neighbors,
+        ..ipp_geostat::KrigingOptions::default()
+    };
+    options
+        .check(n)
+        .map_err(|e| bad(input, format!("field `neighbors`: {e}")))?;
+    Ok(neighbors)
+}
+
 /// `ipp krige`: krigs the samples in the JSON file `input` and writes the
 /// result to `output` (atomically). Every input error names `input` and
 /// the field.
@@ -300,53 +355,7 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     let xs = numbers(input, obj, "xs")?;
     let ys = numbers(input, obj, "ys")?;
     let zs = numbers(input, obj, "zs")?;
-    let neighbors = match obj.get("neighbors") {
-        None | Some(Value::Null) => None,
-        Some(v) => Some(
-            v.as_u64()
-                .filter(|&k| k >= 1)
-                .and_then(|k| usize::try_from(k).ok())
-                .ok_or_else(|| {
-                    bad(
-                        input,
-                        format!("field `neighbors`: expected a positive integer (the k nearest samples per node), got {v}"),
-                    )
-                })?,
-        ),
-    };
-    // `k >= n` neighbours is global kriging, under its limit too.
-    let global = neighbors.is_none_or(|k| k >= xs.len());
-    match neighbors {
-        _ if global && xs.len() > MAX_POINTS => {
-            return Err(bad(
-                input,
-                format!(
-                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_POINTS} for global kriging (its system alone would need {} MB); set \"neighbors\" (e.g. 20) for local kriging, which takes up to {MAX_LOCAL_POINTS}",
-                    xs.len(),
-                    (xs.len() + 1) * (xs.len() + 1) * 8 / 1_000_000
-                ),
-            ));
-        }
-        Some(_) if xs.len() > MAX_LOCAL_POINTS => {
-            return Err(bad(
-                input,
-                format!(
-                    "fields `xs`, `ys`, `zs`: {} points is above the limit of {MAX_LOCAL_POINTS} for local kriging (the variogram visits all pairs)",
-                    xs.len()
-                ),
-            ));
-        }
-        _ => {}
-    }
-    // The kriging crate's own check of `neighbors`, before anything is
-    // built (its other options are checked where they are read).
-    let options = ipp_geostat::KrigingOptions {
-        neighbors,
-        ..ipp_geostat::KrigingOptions::default()
-    };
-    options
-        .check(xs.len())
-        .map_err(|e| bad(input, format!("field `neighbors`: {e}")))?;
+    let neighbors = neighbors_of(input, obj, xs.len())?;
     if xs.len() != ys.len() || xs.len() != zs.len() {
         return Err(bad(
             input,
@@ -372,7 +381,6 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     };
     let spec = variogram_spec(input, obj, kind)?;
     let grid = grid_of(input, obj)?;
-    let (nx, ny) = (grid.nx(), grid.ny());
     let mut opts = options_of(input, obj)?;
     opts.neighbors = neighbors;
     let ok = OrdinaryKriging::with_options(&xs, &ys, &zs, spec, &opts).map_err(|e| {
@@ -387,9 +395,24 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     })?;
     let pred = ok.predict_grid(&grid);
 
+    let out = answer(&ok, kind, &grid, &pred, (&xs, &ys, &zs));
+    let bytes = serde_json::to_vec(&out).map_err(|e| bad(output, e))?;
+    write_output(output, &bytes)
+}
+
+/// The JSON answer of `ipp krige`: the variogram (and where it came from),
+/// the experimental variogram, the grid and the prediction.
+fn answer(
+    ok: &OrdinaryKriging,
+    kind: ModelKind,
+    grid: &Grid,
+    pred: &ipp_geostat::GridPrediction,
+    (xs, ys, zs): (&[f64], &[f64], &[f64]),
+) -> Value {
+    let (nx, ny) = (grid.nx(), grid.ny());
     let ev = match ok.fit_report() {
         Some(f) => Some(f.experimental.clone()),
-        None if xs.len() >= 2 => ExperimentalVariogram::new(&xs, &ys, &zs, DEFAULT_N_LAGS).ok(),
+        None if xs.len() >= 2 => ExperimentalVariogram::new(xs, ys, zs, DEFAULT_N_LAGS).ok(),
         None => None,
     };
     let (lags, sv) = ev.map(|e| (e.lags, e.semivariance)).unwrap_or_default();
@@ -397,7 +420,7 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
     for (p, v) in ok.variogram().named_params() {
         variogram.insert(p.name().to_string(), json!(v));
     }
-    let out = json!({
+    json!({
         "variogram_model": kind.name(),
         "variogram": variogram,
         "variogram_source": ok.variogram_source().name(),
@@ -414,9 +437,7 @@ pub fn run(input: &Path, output: &Path) -> Result<()> {
         },
         "mean": pred.mean,
         "variance": pred.variance,
-    });
-    let bytes = serde_json::to_vec(&out).map_err(|e| bad(output, e))?;
-    write_output(output, &bytes)
+    })
 }
 
 /// Writes `bytes` to a file the user named (atomically); a failure names

@@ -446,24 +446,7 @@ impl Meta {
             }
             _ => return Err("source: expected an object".into()),
         }
-        let mut seen = std::collections::BTreeSet::new();
-        for a in &self.attributes {
-            if !ATTRIBUTES.contains(&a.as_str()) {
-                return Err(format!(
-                    "attributes: {a:?}, expected {}",
-                    ATTRIBUTES.join(" or ")
-                ));
-            }
-            if !seen.insert(a) {
-                return Err(format!("attributes: {a:?} is listed twice"));
-            }
-            if !self.checksums.contains_key(&format!("{a}.npy")) {
-                return Err(format!("checksums: no entry for {a}.npy"));
-            }
-        }
-        if !seen.contains(&"temperature".to_string()) {
-            return Err("attributes: temperature is missing".into());
-        }
+        self.check_attributes()?;
         let n = self.n_instances;
         for (key, train, test) in [
             ("train/test", &self.train, &self.test),
@@ -503,6 +486,30 @@ impl Meta {
                 "train/test differ from the {:?} split that `split` names",
                 self.split
             ));
+        }
+        Ok(())
+    }
+
+    /// The attributes: known, each once with a checksum, temperature
+    /// among them.
+    fn check_attributes(&self) -> Result<(), String> {
+        let mut seen = std::collections::BTreeSet::new();
+        for a in &self.attributes {
+            if !ATTRIBUTES.contains(&a.as_str()) {
+                return Err(format!(
+                    "attributes: {a:?}, expected {}",
+                    ATTRIBUTES.join(" or ")
+                ));
+            }
+            if !seen.insert(a) {
+                return Err(format!("attributes: {a:?} is listed twice"));
+            }
+            if !self.checksums.contains_key(&format!("{a}.npy")) {
+                return Err(format!("checksums: no entry for {a}.npy"));
+            }
+        }
+        if !seen.contains(&"temperature".to_string()) {
+            return Err("attributes: temperature is missing".into());
         }
         Ok(())
     }

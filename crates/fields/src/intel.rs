@@ -392,22 +392,17 @@ fn parse_minutes(date: &str, time: &str) -> Option<f64> {
     Some(days_from_civil(y, m, dd) as f64 * 1440.0 + (h * 60 + mi) as f64 + s / 60.0)
 }
 
-/// Reads a raw Intel Lab log (see the [module docs](self) for the rules).
-/// Motes are those of `locations` less `dropped`.
-pub fn read_raw_log(
+/// Sums of a raw log's readings per (30-minute window, mote): `(sum T,
+/// sum H, count)`, and the lines skipped as known dirt (short lines,
+/// unknown motes, implausible values); readings of `dropped` motes are
+/// left out.
+#[allow(clippy::type_complexity)]
+fn window_sums(
     path: &Path,
+    text: &str,
     locations: &BTreeMap<u32, [f64; 2]>,
     dropped: &[u32],
-    min_coverage: f64,
-) -> Result<RawLog, FieldsError> {
-    if !(0.0..=1.0).contains(&min_coverage) {
-        return Err(FieldsError::Setting(format!(
-            "min_coverage = {min_coverage}, expected a fraction in [0, 1]"
-        )));
-    }
-    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
-        .map_err(|e| FieldsError::io(path, e))?;
-    // (window, mote) -> (sum T, sum H, count)
+) -> Result<(BTreeMap<(i64, u32), (f64, f64, usize)>, usize), FieldsError> {
     let mut acc: BTreeMap<(i64, u32), (f64, f64, usize)> = BTreeMap::new();
     let mut skipped = 0;
     for (i, line) in text.lines().enumerate() {
@@ -458,6 +453,25 @@ pub fn read_raw_log(
         e.1 += hum;
         e.2 += 1;
     }
+    Ok((acc, skipped))
+}
+
+/// Reads a raw Intel Lab log (see the [module docs](self) for the rules).
+/// Motes are those of `locations` less `dropped`.
+pub fn read_raw_log(
+    path: &Path,
+    locations: &BTreeMap<u32, [f64; 2]>,
+    dropped: &[u32],
+    min_coverage: f64,
+) -> Result<RawLog, FieldsError> {
+    if !(0.0..=1.0).contains(&min_coverage) {
+        return Err(FieldsError::Setting(format!(
+            "min_coverage = {min_coverage}, expected a fraction in [0, 1]"
+        )));
+    }
+    let text = ipp_atomic::read_text(path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| FieldsError::io(path, e))?;
+    let (acc, skipped) = window_sums(path, &text, locations, dropped)?;
     let windows: std::collections::BTreeSet<i64> = acc.keys().map(|(w, _)| *w).collect();
     let mut coverage: BTreeMap<u32, usize> = BTreeMap::new();
     for (_, m) in acc.keys() {

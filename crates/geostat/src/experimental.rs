@@ -64,6 +64,7 @@ impl ExperimentalVariogram {
     /// instead of numpy's pairwise ones. Rows of pairs go to rayon's pool
     /// in chunks fixed by `n` alone and are combined in order, so the
     /// result does not depend on the threads.
+    // Long: a numeric kernel, two passes over all pairs (extremes, then compensated bin sums) in fixed chunks.
     pub(crate) fn streamed(xs: &[f64], ys: &[f64], zs: &[f64], n_lags: usize) -> Self {
         use rayon::prelude::*;
         let n = xs.len();

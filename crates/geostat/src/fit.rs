@@ -205,6 +205,7 @@ pub fn soft_l1_cost(variogram: &Variogram, lags: &[f64], semivariance: &[f64]) -
 /// When every semivariance is 0 (all values equal), the result is the
 /// zero-sill model (partial sill, slope or scale 0, nugget 0, range the
 /// largest lag, exponent 1) with `degenerate = true`.
+// Long: a numeric kernel, PyKrige's start point, bounds, fixed parameters, the fit and its restarts, in PyKrige's order.
 pub fn fit_variogram(
     ev: &ExperimentalVariogram,
     opts: &FitOptions,
@@ -443,6 +444,7 @@ fn strictly_feasible(x: &mut [f64; 3], free: &[bool; 3], lo: &[f64; 3], hi: &[f6
 /// psill against nugget when every lag lies beyond the range) this moves the
 /// parameters in proportion to their distances from the bounds, as scipy
 /// does, so it ends where PyKrige ends.
+// Long: a numeric kernel, projected Levenberg-Marquardt with its damping schedule in one loop.
 #[allow(clippy::too_many_arguments)]
 fn levenberg_marquardt(
     kind: ModelKind,

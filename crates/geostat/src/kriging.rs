@@ -101,6 +101,29 @@ struct Transform {
 }
 
 impl Transform {
+    /// The transform of `a` about the centre of the samples' bounding box,
+    /// and the samples transformed.
+    fn of(a: Anisotropy, xs: &[f64], ys: &[f64]) -> (Transform, Vec<f64>, Vec<f64>) {
+        let span = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                    (l.min(x), h.max(x))
+                });
+            (hi + lo) / 2.0
+        };
+        let rad = -a.angle * std::f64::consts::PI / 180.0;
+        let t = Transform {
+            cx: span(xs),
+            cy: span(ys),
+            cos: rad.cos(),
+            sin: rad.sin(),
+            scaling: a.scaling,
+        };
+        let (ax, ay) = xs.iter().zip(ys).map(|(&x, &y)| t.apply(x, y)).unzip();
+        (t, ax, ay)
+    }
+
     /// PyKrige's `_adjust_for_anisotropy` of one point.
     fn apply(&self, x: f64, y: f64) -> (f64, f64) {
         let (x1, y1) = (x - self.cx, y - self.cy);
@@ -343,36 +366,12 @@ impl OrdinaryKriging {
         };
         validate_samples(xs, ys, zs, needed, "kriging")?;
         let local_k = options.check(xs.len())?;
-        let transform = match options.anisotropy {
-            None => None,
-            Some(a) => {
-                let span = |v: &[f64]| {
-                    let (lo, hi) = v
-                        .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                            (l.min(x), h.max(x))
-                        });
-                    (hi + lo) / 2.0
-                };
-                let rad = -a.angle * std::f64::consts::PI / 180.0;
-                let t = Transform {
-                    cx: span(xs),
-                    cy: span(ys),
-                    cos: rad.cos(),
-                    sin: rad.sin(),
-                    scaling: a.scaling,
-                };
-                let (ax, ay): (Vec<f64>, Vec<f64>) =
-                    xs.iter().zip(ys).map(|(&x, &y)| t.apply(x, y)).unzip();
-                Some((t, ax, ay))
-            }
-        };
+        let transform = options.anisotropy.map(|a| Transform::of(a, xs, ys));
         let (oxs, oys) = (xs, ys);
         let (xs, ys) = match &transform {
             Some((_, ax, ay)) => (&ax[..], &ay[..]),
             None => (xs, ys),
         };
-        let n = xs.len();
         let duplicate = |(i, j): (usize, usize)| GeostatError::DuplicatePoint {
             first: i,
             second: j,
@@ -396,29 +395,9 @@ impl OrdinaryKriging {
                 (v, VariogramSource::Given, None)
             }
             VariogramSpec::Fit(opts) => {
-                opts.validate()?;
-                let ev = if local.is_some() {
-                    // All pairs, binned as they are visited: memory of the
-                    // bins only (local kriging is for many samples).
-                    ExperimentalVariogram::streamed(xs, ys, zs, opts.lags())
-                } else {
-                    let mut g = Vec::with_capacity(d.len());
-                    for i in 0..n {
-                        for j in i + 1..n {
-                            g.push(0.5 * (zs[i] - zs[j]).powi(2));
-                        }
-                    }
-                    ExperimentalVariogram::from_pairs(&d, &g, opts.lags())?
-                };
-                let report = fit_variogram(&ev, &opts)?;
+                let report = fit_to(xs, ys, zs, &d, local.is_some(), &opts)?;
                 (report.variogram, VariogramSource::Fitted, Some(report))
             }
-        };
-        let singular = |pivot, variogram| GeostatError::SingularSystem {
-            pivot,
-            size: n + 1,
-            variogram,
-            fitted: source == VariogramSource::Fitted,
         };
         let mut variogram = variogram;
         let mut nugget_raised = None;
@@ -427,24 +406,11 @@ impl OrdinaryKriging {
         } else if let Some(l) = local {
             Solver::Local(Box::new(l))
         } else {
-            match Self::factor(xs, ys, zs, &variogram, &d) {
-                Ok(f) => Solver::Lblt(Box::new(f)),
-                // The opt-in fallback: the same model with its nugget raised
-                // to the floor, which regularises the system.
-                Err(pivot) => match options.nugget_floor {
-                    Some(floor) if floor > variogram.nugget() => {
-                        let (mut p, len) = variogram.params();
-                        p[len - 1] = floor;
-                        let raised = variogram.kind().with_params(&p[..len])?;
-                        let f = Self::factor(xs, ys, zs, &raised, &d)
-                            .map_err(|pivot| singular(pivot, raised))?;
-                        nugget_raised = Some(variogram.nugget());
-                        variogram = raised;
-                        Solver::Lblt(Box::new(f))
-                    }
-                    _ => return Err(singular(pivot, variogram)),
-                },
-            }
+            let fitted = source == VariogramSource::Fitted;
+            let (f, used, raised) =
+                Self::factor_or_raise(xs, ys, zs, variogram, &d, options.nugget_floor, fitted)?;
+            (variogram, nugget_raised) = (used, raised);
+            Solver::Lblt(Box::new(f))
         };
         Ok(OrdinaryKriging {
             xs: oxs.to_vec(),
@@ -459,6 +425,41 @@ impl OrdinaryKriging {
             exact: options.exact_values,
             nugget_raised,
         })
+    }
+
+    /// The system factored with `variogram`; where it is singular and the
+    /// nugget is below `floor`, factored again with the nugget raised to it
+    /// (the opt-in fallback, which regularises the system). Gives the
+    /// factor, the variogram used and the nugget it replaced.
+    fn factor_or_raise(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        variogram: Variogram,
+        d: &[f64],
+        floor: Option<f64>,
+        fitted: bool,
+    ) -> Result<(Factor, Variogram, Option<f64>), GeostatError> {
+        let singular = |pivot, variogram| GeostatError::SingularSystem {
+            pivot,
+            size: xs.len() + 1,
+            variogram,
+            fitted,
+        };
+        match Self::factor(xs, ys, zs, &variogram, d) {
+            Ok(f) => Ok((f, variogram, None)),
+            Err(pivot) => match floor {
+                Some(floor) if floor > variogram.nugget() => {
+                    let (mut p, len) = variogram.params();
+                    p[len - 1] = floor;
+                    let raised = variogram.kind().with_params(&p[..len])?;
+                    let f = Self::factor(xs, ys, zs, &raised, d)
+                        .map_err(|pivot| singular(pivot, raised))?;
+                    Ok((f, raised, Some(variogram.nugget())))
+                }
+                _ => Err(singular(pivot, variogram)),
+            },
+        }
     }
 
     fn factor(
@@ -686,6 +687,7 @@ impl OrdinaryKriging {
     }
 
     /// As [`OrdinaryKriging::predict_grid`], reusing `out`'s buffers.
+    // Long: a numeric kernel, the grid's three solve paths (constant, local, factored: by cell-offset table or by target) share its buffers.
     pub fn predict_grid_into(&self, grid: &Grid, out: &mut GridPrediction) {
         let len = grid.len();
         out.nx = grid.nx;
@@ -861,4 +863,32 @@ impl OrdinaryKriging {
             run(0, mean, variance, &mut LocalScratch::new(l.k(), row));
         }
     }
+}
+
+/// The variogram fitted as `opts` says to the samples' experimental
+/// variogram: from the pair distances `d` (global), or binned as the pairs
+/// are visited, in the memory of the bins only (`streamed`: local kriging,
+/// which is for many samples).
+fn fit_to(
+    xs: &[f64],
+    ys: &[f64],
+    zs: &[f64],
+    d: &[f64],
+    streamed: bool,
+    opts: &FitOptions,
+) -> Result<FitReport, GeostatError> {
+    opts.validate()?;
+    let ev = if streamed {
+        ExperimentalVariogram::streamed(xs, ys, zs, opts.lags())
+    } else {
+        let n = xs.len();
+        let mut g = Vec::with_capacity(d.len());
+        for i in 0..n {
+            for j in i + 1..n {
+                g.push(0.5 * (zs[i] - zs[j]).powi(2));
+            }
+        }
+        ExperimentalVariogram::from_pairs(d, &g, opts.lags())?
+    };
+    fit_variogram(&ev, opts)
 }

@@ -351,6 +351,7 @@ impl Local {
     /// Builds and factors the system of the neighbourhood `s.idx` into the
     /// next slot (made current), taking `-gamma` of the pairs it shares
     /// with `s.gam_set` from `s.gam`.
+    // Long: a numeric kernel, the neighbourhood's system built from reused pairs and factored by a small LU in place.
     #[inline(always)]
     fn factor(&self, v: &Variogram, s: &mut LocalScratch) {
         let k = self.k;

@@ -64,6 +64,7 @@ const V: usize = 8;
 impl WithSimd for Run<'_, '_> {
     type Output = ();
 
+    // Long: a numeric kernel, the forward substitution fused with the mean and variance sums, one body for every vector width.
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
         let Run {

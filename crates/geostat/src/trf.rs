@@ -431,6 +431,7 @@ fn strictly_feasible(x: &mut [f64], lb: &[f64], ub: &[f64], rstep: f64) {
 /// `start` (full parameter vector; fixed entries stay), within `lo`/`hi`.
 /// Returns the full parameter vector and the number of residual
 /// evaluations. `lags.len()` must be at most [`MAX_M`].
+// Long: a numeric kernel, scipy's trust-region reflective loop ported in its own order, so the fit stops where PyKrige's stops.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn trf(
     kind: ModelKind,
@@ -637,6 +638,7 @@ pub(crate) fn trf(
     finish(&x, nfev)
 }
 
+// Long: a numeric kernel, scipy's `select_step` (the reflected and the gradient steps compared) in its own order.
 #[allow(clippy::too_many_arguments)]
 fn select_step(
     x: &[f64; 3],

@@ -169,6 +169,7 @@ impl UniversalKriging {
     /// drift values of the wrong count, length or not finite; fewer samples
     /// than drift terms + 1; drift terms linearly dependent at the samples
     /// (with each other or with the constant); a singular system.
+    // Long: a numeric kernel, the drift's rank test, the residual fit and the (n + m + 1) system share the drift columns and their Gram matrix.
     pub fn new(
         xs: &[f64],
         ys: &[f64],
@@ -414,6 +415,7 @@ impl UniversalKriging {
 
     /// Solves `len` targets in blocks (grid nodes by cell offset when
     /// `offsets` is given).
+    // Long: a numeric kernel, the blocked per-target solves with the drift rows of each right-hand side.
     fn solve(
         &self,
         len: usize,

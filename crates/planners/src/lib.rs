@@ -23,6 +23,17 @@
 //!   max-KV cell; an open TSP path from the robot through the queue is
 //!   solved and its first cell visited.
 //!
+//! Beyond the four, planners that choose which LS planner samples next:
+//! [`ContextFree`] (the paper's CF baseline: fixed probabilities), and the
+//! lookahead selectors [`Oracle`] (on the ground truth: a bound, not a
+//! method) and [`BeliefRollout`] (on conditional simulations of the
+//! field). A trained policy's selector reads the RL observation and lives
+//! in `ipp-env`.
+//!
+//! An episode's settings are checked once, against the grid, by
+//! [`EpisodeConfig::check`]; [`Episode::new`] takes only the
+//! [`CheckedEpisode`] it gives.
+//!
 //! A planner does not know who called it (a script, the evaluation runner
 //! or an RL agent). Every random choice draws from the RNG passed in; use
 //! [`stream_seed`] to key streams by (method, field, run).

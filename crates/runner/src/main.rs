@@ -347,6 +347,7 @@ fn say_all(lines: &[String]) {
     }
 }
 
+// Long: a match arm per subcommand.
 fn run(cli: Cli) -> anyhow::Result<()> {
     use ipp_experiment::{bench, dataset, krige};
     match cli.command {

@@ -8,9 +8,9 @@
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, OnceLock};
 
-/// The environment variable that tells `ipp sweep point` that its
-/// standard input is its sweep's pipe.
-pub const STOP_ON_EOF: &str = "IPP_STOP_ON_STDIN_EOF";
+// The environment variable that tells `ipp sweep point` that its standard
+// input is its sweep's pipe (set by the pool that spawns it).
+use ipp_experiment::sweep::pool::STOP_ON_EOF;
 
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 

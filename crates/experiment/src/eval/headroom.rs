@@ -16,9 +16,8 @@ use crate::error::Result;
 pub struct HeadroomRow {
     /// Method.
     pub method: String,
-    /// `fixed`, `mixture`, `frontier`, `policy`, `adaptive`, `bound` or
-    /// `group` (a `[[headroom.group]]` row).
-    pub kind: &'static str,
+    /// What the row is.
+    pub kind: RowKind,
     /// Mean over fields of the per-field mean final RMSE.
     pub rmse: f64,
     /// Its standard error over fields.
@@ -38,6 +37,55 @@ pub struct HeadroomRow {
     /// A group's members: the standard deviation across them of their mean
     /// RMSE and mean distance, and how many (`None` for a method's row).
     pub spread: Option<Spread>,
+}
+
+/// What a headroom row is; its name is the `kind` column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowKind {
+    /// A fixed planner (a baseline).
+    Fixed,
+    /// A context-free mixture of planners.
+    Mixture,
+    /// A point of the `cf-frontier`.
+    Frontier,
+    /// A trained policy.
+    Policy,
+    /// An adaptive method that needs no training (the belief rollout).
+    Adaptive,
+    /// A bound (an oracle that reads the truth).
+    Bound,
+    /// A `[[headroom.group]]` row.
+    Group,
+}
+
+impl RowKind {
+    /// Its name in the tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            RowKind::Fixed => "fixed",
+            RowKind::Mixture => "mixture",
+            RowKind::Frontier => "frontier",
+            RowKind::Policy => "policy",
+            RowKind::Adaptive => "adaptive",
+            RowKind::Bound => "bound",
+            RowKind::Group => "group",
+        }
+    }
+
+    /// The kind of a method of role `role` (`frontier`: a point of the
+    /// frontier).
+    fn of(role: &Role, frontier: bool) -> RowKind {
+        if frontier {
+            return RowKind::Frontier;
+        }
+        match role {
+            Role::Baseline => RowKind::Fixed,
+            Role::Mixture | Role::ContextFree { .. } => RowKind::Mixture,
+            Role::Policy { .. } => RowKind::Policy,
+            Role::Adaptive => RowKind::Adaptive,
+            Role::Oracle => RowKind::Bound,
+        }
+    }
 }
 
 /// The spread of a group's members (e.g. training seeds) around the group.
@@ -82,7 +130,7 @@ pub fn rows(
         }
     };
     let fields = rmse.first().map_or(0, Vec::len);
-    let row = |method: String, kind: &'static str, r: &[f64], dist: &[f64], spread| {
+    let row = |method: String, kind: RowKind, r: &[f64], dist: &[f64], spread| {
         let d = mean(dist);
         let w = weights(d);
         let f: Vec<f64> = (0..fields)
@@ -106,49 +154,45 @@ pub fn rows(
         .iter()
         .enumerate()
         .map(|(i, m)| {
-            let kind = if frontier.contains(&i) {
-                "frontier"
-            } else {
-                match roles[i] {
-                    Role::Baseline => "fixed",
-                    Role::Mixture | Role::ContextFree { .. } => "mixture",
-                    Role::Policy { .. } => "policy",
-                    Role::Adaptive => "adaptive",
-                    Role::Oracle => "bound",
-                }
-            };
+            let kind = RowKind::of(&roles[i], frontier.contains(&i));
             row(m.name.clone(), kind, &rmse[i], &distance[i], None)
         })
         .collect();
     for (name, members) in groups {
-        let n = members.len().max(1) as f64;
-        let avg = |v: &[Vec<f64>]| -> Vec<f64> {
-            (0..fields)
-                .map(|k| members.iter().map(|&j| v[j][k]).sum::<f64>() / n)
-                .collect()
-        };
-        let sd = |v: &[Vec<f64>]| {
-            let means: Vec<f64> = members.iter().map(|&j| mean(&v[j])).collect();
-            if means.len() < 2 {
-                0.0
-            } else {
-                sample_std(&means)
-            }
-        };
-        let spread = Spread {
-            members: members.len(),
-            rmse_sd: sd(&rmse),
-            distance_sd: sd(&distance),
-        };
-        out.push(row(
-            name.clone(),
-            "group",
-            &avg(&rmse),
-            &avg(&distance),
-            Some(spread),
-        ));
+        let (r, d, spread) = group(members, &rmse, &distance);
+        out.push(row(name.clone(), RowKind::Group, &r, &d, Some(spread)));
     }
     out
+}
+
+/// A group of `members` (method indices): field by field, the mean of the
+/// members' per-field RMSE and distance, and the members' spread.
+fn group(
+    members: &[usize],
+    rmse: &[Vec<f64>],
+    distance: &[Vec<f64>],
+) -> (Vec<f64>, Vec<f64>, Spread) {
+    let fields = rmse.first().map_or(0, Vec::len);
+    let n = members.len().max(1) as f64;
+    let avg = |v: &[Vec<f64>]| -> Vec<f64> {
+        (0..fields)
+            .map(|k| members.iter().map(|&j| v[j][k]).sum::<f64>() / n)
+            .collect()
+    };
+    let sd = |v: &[Vec<f64>]| {
+        let means: Vec<f64> = members.iter().map(|&j| mean(&v[j])).collect();
+        if means.len() < 2 {
+            0.0
+        } else {
+            sample_std(&means)
+        }
+    };
+    let spread = Spread {
+        members: members.len(),
+        rmse_sd: sd(rmse),
+        distance_sd: sd(distance),
+    };
+    (avg(rmse), avg(distance), spread)
 }
 
 /// Writes `headroom.csv`, `headroom.md` and `fig_headroom.png` into `out`;
@@ -187,7 +231,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{},{}{spread_csv}\n",
             r.method,
-            r.kind,
+            r.kind.name(),
             r.rmse,
             r.rmse_se,
             r.distance,
@@ -199,7 +243,7 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
         md.push_str(&format!(
             "| {} | {} | {:.4} ({:.4}) | {:.1} ({:.1}) | {:.3} | {:.4} | {:.3} |{spread_md}\n",
             r.method,
-            r.kind,
+            r.kind.name(),
             r.rmse,
             r.rmse_se,
             r.distance,
@@ -211,9 +255,15 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
     }
     ipp_eval::report::write(out, "headroom.csv", &csv)?;
     ipp_eval::report::write(out, "headroom.md", &md)?;
+    figure(out, rows, hidden)
+}
+
+/// `fig_headroom.png`: the frontier as a line, every row not `hidden` as a
+/// point with its standard errors (bounds open, adaptive filled).
+fn figure(out: &Path, rows: &[HeadroomRow], hidden: &[&str]) -> Result<()> {
     let mut line: Vec<(f64, f64)> = rows
         .iter()
-        .filter(|r| r.kind == "frontier")
+        .filter(|r| r.kind == RowKind::Frontier)
         .map(|r| (r.distance, r.rmse))
         .collect();
     line.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -227,9 +277,9 @@ pub fn write(out: &Path, rows: &[HeadroomRow], reference: &str, hidden: &[&str])
             rmse: r.rmse,
             rmse_se: r.rmse_se,
             style: match r.kind {
-                "bound" => PointStyle::Bound,
-                "policy" | "adaptive" | "group" => PointStyle::Adaptive,
-                _ => PointStyle::Fixed,
+                RowKind::Bound => PointStyle::Bound,
+                RowKind::Policy | RowKind::Adaptive | RowKind::Group => PointStyle::Adaptive,
+                RowKind::Fixed | RowKind::Mixture | RowKind::Frontier => PointStyle::Fixed,
             },
         })
         .collect();

@@ -238,6 +238,61 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
         .iter()
         .map(|d| ShardFile::read(d))
         .collect::<Result<Vec<_>>>()?;
+    let (config, count) = check_parts(&files)?;
+    let plan = EvalPlan::load(&config)?;
+    let names: Vec<String> = plan.phase1().iter().map(|m| m.name.clone()).collect();
+    let (fields, runs) = (plan.field_ids().len(), plan.config().runs);
+    let jobs = names.len() * fields * runs;
+    let mut results: Vec<Option<EpisodeResult>> = (0..jobs).map(|_| None).collect();
+    for f in &files {
+        let theirs: Vec<&str> = f.doc["methods"]
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_str).collect())
+            .unwrap_or_default();
+        if theirs != names || f.uint(&f.doc["jobs"], "jobs")? != jobs {
+            return Err(f.bad("methods", "differ from the config's"));
+        }
+        let k = f.uint(&f.doc["shard"], "shard")?;
+        let episodes = f.doc["episodes"]
+            .as_array()
+            .ok_or_else(|| f.bad("episodes", "expected an array"))?;
+        for e in episodes {
+            let j = f.uint(&e["job"], "episodes[].job")?;
+            if j >= jobs || j % count + 1 != k {
+                return Err(f.bad("episodes[].job", format!("{j} is not one of shard {k}'s")));
+            }
+            if results[j].is_some() {
+                return Err(f.bad("episodes[].job", format!("{j} appears twice")));
+            }
+            let (records, choices) = f.episode(e, j, &plan)?;
+            results[j] = Some(EpisodeResult {
+                method: j / (fields * runs),
+                field: (j / runs) % fields,
+                run: j % runs,
+                records,
+                choices,
+            });
+        }
+    }
+    let results = results
+        .into_iter()
+        .enumerate()
+        .map(|(j, r)| {
+            r.ok_or_else(|| {
+                ExperimentError::Input(format!(
+                    "ipp eval merge: episode {j} (shard {}/{count}) is missing",
+                    j % count + 1
+                ))
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((plan, results))
+}
+
+/// Checks that `files` are the parts of one evaluation: the same config,
+/// unchanged since (its SHA-256), the same count, every part once. Gives
+/// the config's path and the count.
+fn check_parts(files: &[ShardFile]) -> Result<(PathBuf, usize)> {
     let Some(first) = files.first() else {
         return Err(ExperimentError::Input(
             "ipp eval merge: no shard folders given".into(),
@@ -264,7 +319,7 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
         )));
     }
     let mut seen = vec![None; count];
-    for f in &files {
+    for f in files {
         if f.str("config")? != first.str("config")? || f.str("config_sha256")? != sha {
             return Err(f.bad(
                 "config",
@@ -292,92 +347,58 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
             k + 1
         )));
     }
-    let now = sha_of(&config)?;
-    if now != sha {
+    if sha_of(&config)? != sha {
         return Err(ExperimentError::input(
             &config,
             "changed since the shards ran (its SHA-256 differs); run them again",
         ));
     }
-    let plan = EvalPlan::load(&config)?;
-    let names: Vec<String> = plan.phase1().iter().map(|m| m.name.clone()).collect();
-    let (fields, runs) = (plan.field_ids().len(), plan.config().runs);
-    let jobs = names.len() * fields * runs;
-    let mut results: Vec<Option<EpisodeResult>> = (0..jobs).map(|_| None).collect();
-    for f in &files {
-        let theirs: Vec<&str> = f.doc["methods"]
+    Ok((config, count))
+}
+
+impl ShardFile {
+    /// Episode `e` (job `j`) of this shard: its records (one per budget
+    /// step, on the plan's grid) and the planner's choices.
+    fn episode(
+        &self,
+        e: &Value,
+        j: usize,
+        plan: &EvalPlan,
+    ) -> Result<(Vec<StepRecord>, Vec<usize>)> {
+        let records = e["records"]
             .as_array()
-            .map(|a| a.iter().filter_map(Value::as_str).collect())
-            .unwrap_or_default();
-        if theirs != names || f.uint(&f.doc["jobs"], "jobs")? != jobs {
-            return Err(f.bad("methods", "differ from the config's"));
+            .ok_or_else(|| self.bad("episodes[].records", "expected an array"))?
+            .iter()
+            .map(|r| self.record(r))
+            .collect::<Result<Vec<_>>>()?;
+        let (nx, ny) = plan.grid_shape();
+        let budget = plan.config().budget;
+        if records.len() != budget {
+            return Err(self.bad(
+                "episodes[].records",
+                format!(
+                    "job {j}: {} records, expected the budget's {budget}",
+                    records.len()
+                ),
+            ));
         }
-        let k = f.uint(&f.doc["shard"], "shard")?;
-        let episodes = f.doc["episodes"]
+        if let Some(r) = records.iter().find(|r| r.cell.0 >= nx || r.cell.1 >= ny) {
+            return Err(self.bad(
+                "episodes[].records",
+                format!(
+                    "job {j}: cell ({}, {}) is off the {nx} x {ny} grid",
+                    r.cell.0, r.cell.1
+                ),
+            ));
+        }
+        let choices = e["choices"]
             .as_array()
-            .ok_or_else(|| f.bad("episodes", "expected an array"))?;
-        for e in episodes {
-            let j = f.uint(&e["job"], "episodes[].job")?;
-            if j >= jobs || j % count + 1 != k {
-                return Err(f.bad("episodes[].job", format!("{j} is not one of shard {k}'s")));
-            }
-            if results[j].is_some() {
-                return Err(f.bad("episodes[].job", format!("{j} appears twice")));
-            }
-            let records = e["records"]
-                .as_array()
-                .ok_or_else(|| f.bad("episodes[].records", "expected an array"))?
-                .iter()
-                .map(|r| f.record(r))
-                .collect::<Result<Vec<_>>>()?;
-            let (nx, ny) = plan.grid_shape();
-            let budget = plan.config().budget;
-            if records.len() != budget {
-                return Err(f.bad(
-                    "episodes[].records",
-                    format!(
-                        "job {j}: {} records, expected the budget's {budget}",
-                        records.len()
-                    ),
-                ));
-            }
-            if let Some(r) = records.iter().find(|r| r.cell.0 >= nx || r.cell.1 >= ny) {
-                return Err(f.bad(
-                    "episodes[].records",
-                    format!(
-                        "job {j}: cell ({}, {}) is off the {nx} x {ny} grid",
-                        r.cell.0, r.cell.1
-                    ),
-                ));
-            }
-            let choices = e["choices"]
-                .as_array()
-                .ok_or_else(|| f.bad("episodes[].choices", "expected an array"))?
-                .iter()
-                .map(|c| f.uint(c, "episodes[].choices"))
-                .collect::<Result<Vec<_>>>()?;
-            results[j] = Some(EpisodeResult {
-                method: j / (fields * runs),
-                field: (j / runs) % fields,
-                run: j % runs,
-                records,
-                choices,
-            });
-        }
+            .ok_or_else(|| self.bad("episodes[].choices", "expected an array"))?
+            .iter()
+            .map(|c| self.uint(c, "episodes[].choices"))
+            .collect::<Result<Vec<_>>>()?;
+        Ok((records, choices))
     }
-    let results = results
-        .into_iter()
-        .enumerate()
-        .map(|(j, r)| {
-            r.ok_or_else(|| {
-                ExperimentError::Input(format!(
-                    "ipp eval merge: episode {j} (shard {}/{count}) is missing",
-                    j % count + 1
-                ))
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    Ok((plan, results))
 }
 
 impl EvalPlan {

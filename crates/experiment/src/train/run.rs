@@ -393,6 +393,33 @@ fn check_run_target(folder: &RunFolder) -> Result<()> {
 }
 
 /// The run in `run_dir`, from its newest checkpoint.
+/// The run's state kept in the checkpoint `r`, and the SHA-256 of the run's
+/// `config.toml`, refused if it was edited since the checkpoint.
+fn checkpoint_state(folder: &RunFolder, r: &ipp_dqn::Resumed) -> Result<(RunState, String)> {
+    let state: RunState = if r.extra.is_null() {
+        RunState::default()
+    } else {
+        serde_json::from_value(r.extra.clone()).map_err(|e| {
+            ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
+        })?
+    };
+    let now = ipp_atomic::read_bytes(&folder.config(), ipp_atomic::MAX_SMALL_FILE)
+        .map_err(|e| ExperimentError::io(&folder.config(), e))?;
+    let config_sha256 = ipp_fields::dataset::sha256_hex(&now);
+    if let Some(want) = &state.config_sha256
+        && config_sha256 != *want
+    {
+        return Err(ExperimentError::input(
+            &folder.config(),
+            format!(
+                "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
+                r.checkpoint.display()
+            ),
+        ));
+    }
+    Ok((state, config_sha256))
+}
+
 fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
     if !run_dir.is_dir() {
         return Err(ExperimentError::input(run_dir, "no such run folder"));
@@ -427,27 +454,7 @@ fn open_resume(run_dir: &Path, until: Option<u64>) -> Result<Opened> {
             ),
         ));
     }
-    let state: RunState = if r.extra.is_null() {
-        RunState::default()
-    } else {
-        serde_json::from_value(r.extra.clone()).map_err(|e| {
-            ExperimentError::input(&r.checkpoint.join("state.json"), format!("extra: {e}"))
-        })?
-    };
-    let now = ipp_atomic::read_bytes(&folder.config(), ipp_atomic::MAX_SMALL_FILE)
-        .map_err(|e| ExperimentError::io(&folder.config(), e))?;
-    let config_sha256 = ipp_fields::dataset::sha256_hex(&now);
-    if let Some(want) = &state.config_sha256
-        && config_sha256 != *want
-    {
-        return Err(ExperimentError::input(
-            &folder.config(),
-            format!(
-                "edited since the checkpoint {} (its SHA-256 was {want}); restore it, or start a new run with --config",
-                r.checkpoint.display()
-            ),
-        ));
-    }
+    let (state, config_sha256) = checkpoint_state(&folder, &r)?;
     let mut s = Session {
         trained_on: trained_on(&plan)?,
         plan,

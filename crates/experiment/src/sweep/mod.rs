@@ -38,6 +38,8 @@ use serde::Deserialize;
 use crate::error::{ExperimentError, Result, as_input};
 use crate::train::{RunFolder, ValidationRow};
 
+pub mod pool;
+
 /// The most points a sweep expands to.
 pub const MAX_POINTS: usize = 10_000;
 
@@ -172,6 +174,17 @@ pub enum PointState {
     New,
 }
 
+impl PointState {
+    /// Its name in the report (`finished`, `resume`, `new`).
+    pub fn name(self) -> &'static str {
+        match self {
+            PointState::Finished => "finished",
+            PointState::Resume => "resume",
+            PointState::New => "new",
+        }
+    }
+}
+
 /// An expanded sweep.
 #[derive(Clone, Debug)]
 pub struct Sweep {
@@ -232,6 +245,99 @@ fn set_path(
     Ok(())
 }
 
+/// Checks a sweep file's paths, `[slurm]` options and grid (dotted
+/// train-config keys, each with values); gives its number of points, at
+/// most [`MAX_POINTS`].
+fn check_config(path: &Path, config: &SweepConfig) -> Result<usize> {
+    no_control(path, "base", &config.base.to_string_lossy())?;
+    if let Some(out) = &config.out {
+        no_control(path, "out", &out.to_string_lossy())?;
+    }
+    for (k, v) in &config.slurm {
+        check_slurm_option(path, k, v)?;
+    }
+    for k in config.grid.keys() {
+        check_grid_key(path, k)?;
+    }
+    if config.grid.is_empty() {
+        return Err(ExperimentError::input(
+            path,
+            "grid: expected at least one key",
+        ));
+    }
+    let mut n = 1usize;
+    for (k, vs) in &config.grid {
+        if vs.is_empty() {
+            return Err(ExperimentError::input(
+                path,
+                format!("grid.{k:?}: no values"),
+            ));
+        }
+        n = n.saturating_mul(vs.len());
+    }
+    if n > MAX_POINTS {
+        return Err(ExperimentError::input(
+            path,
+            format!("grid: {n} points, at most {MAX_POINTS}"),
+        ));
+    }
+    Ok(n)
+}
+
+/// Point `i` of the grid (keys in order, the last varying fastest): the
+/// base config with its overrides, named by the values of the keys that
+/// vary (`shorts`: each key's name there).
+fn expand_point(
+    path: &Path,
+    config: &SweepConfig,
+    base: &toml::Table,
+    shorts: &[String],
+    i: usize,
+) -> Result<Point> {
+    let keys: Vec<&String> = config.grid.keys().collect();
+    let mut rest = i;
+    let mut picks = vec![0; keys.len()];
+    for (j, k) in keys.iter().enumerate().rev() {
+        let m = config.grid[*k].len();
+        picks[j] = rest % m;
+        rest /= m;
+    }
+    let mut table = base.clone();
+    let mut overrides = Vec::new();
+    let mut name = Vec::new();
+    for (j, k) in keys.iter().enumerate() {
+        let v = config.grid[*k][picks[j]].clone();
+        set_path(&mut table, k, v.clone()).map_err(|e| ExperimentError::input(path, e))?;
+        // Keys with one value are the same for every point: not in names.
+        if config.grid[*k].len() > 1 {
+            name.push(format!("{}-{}", shorts[j], sanitize(&value_text(&v))));
+        }
+        overrides.push(((*k).clone(), v));
+    }
+    let text = toml::to_string(&table).map_err(|e| ExperimentError::input(path, e))?;
+    let header = format!(
+        "# Point {i} of the sweep {} (base {}); overrides: {}\n",
+        path.display(),
+        config.base.display(),
+        overrides
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let name = if name.is_empty() {
+        format!("point-{i}")
+    } else {
+        name.join("_")
+    };
+    check_point_name(path, &name)?;
+    Ok(Point {
+        name,
+        overrides,
+        config: header + &text,
+    })
+}
+
 impl Sweep {
     /// Reads and expands the sweep file at `path`; every point's config is
     /// checked as a train config (its dataset included). Errors name the
@@ -239,43 +345,14 @@ impl Sweep {
     pub fn load(path: &Path) -> Result<Self> {
         no_control(path, "the sweep file's path", &path.to_string_lossy())?;
         let config: SweepConfig = crate::read_toml(path)?;
-        no_control(path, "base", &config.base.to_string_lossy())?;
-        if let Some(out) = &config.out {
-            no_control(path, "out", &out.to_string_lossy())?;
-        }
-        for (k, v) in &config.slurm {
-            check_slurm_option(path, k, v)?;
-        }
-        for k in config.grid.keys() {
-            check_grid_key(path, k)?;
-        }
-        if config.grid.is_empty() {
-            return Err(ExperimentError::input(
-                path,
-                "grid: expected at least one key",
-            ));
-        }
-        let mut n = 1usize;
-        for (k, vs) in &config.grid {
-            if vs.is_empty() {
-                return Err(ExperimentError::input(
-                    path,
-                    format!("grid.{k:?}: no values"),
-                ));
-            }
-            n = n.saturating_mul(vs.len());
-        }
-        if n > MAX_POINTS {
-            return Err(ExperimentError::input(
-                path,
-                format!("grid: {n} points, at most {MAX_POINTS}"),
-            ));
-        }
+        let n = check_config(path, &config)?;
         let base_text =
             ipp_atomic::read_text(&config.base, ipp_atomic::MAX_SMALL_FILE).map_err(|e| {
                 ExperimentError::input(path, format!("base {}: {e}", config.base.display()))
             })?;
         let base: toml::Table = crate::parse_toml(&base_text, &config.base)?;
+        // Each key's name in point names: its last segment, or the whole
+        // dotted path where two keys share one.
         let keys: Vec<&String> = config.grid.keys().collect();
         let short = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
         let shorts: Vec<String> = keys
@@ -289,50 +366,9 @@ impl Sweep {
                 }
             })
             .collect();
-        let mut points = Vec::with_capacity(n);
-        for i in 0..n {
-            let mut rest = i;
-            let mut picks = vec![0; keys.len()];
-            for (j, k) in keys.iter().enumerate().rev() {
-                let m = config.grid[*k].len();
-                picks[j] = rest % m;
-                rest /= m;
-            }
-            let mut table = base.clone();
-            let mut overrides = Vec::new();
-            let mut name = Vec::new();
-            for (j, k) in keys.iter().enumerate() {
-                let v = config.grid[*k][picks[j]].clone();
-                set_path(&mut table, k, v.clone()).map_err(|e| ExperimentError::input(path, e))?;
-                // Keys with one value are the same for every point: not in names.
-                if config.grid[*k].len() > 1 {
-                    name.push(format!("{}-{}", shorts[j], sanitize(&value_text(&v))));
-                }
-                overrides.push(((*k).clone(), v));
-            }
-            let text = toml::to_string(&table).map_err(|e| ExperimentError::input(path, e))?;
-            let header = format!(
-                "# Point {i} of the sweep {} (base {}); overrides: {}\n",
-                path.display(),
-                config.base.display(),
-                overrides
-                    .iter()
-                    .map(|(k, v)| format!("{k} = {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-            let name = if name.is_empty() {
-                format!("point-{i}")
-            } else {
-                name.join("_")
-            };
-            check_point_name(path, &name)?;
-            points.push(Point {
-                name,
-                overrides,
-                config: header + &text,
-            });
-        }
+        let points = (0..n)
+            .map(|i| expand_point(path, &config, &base, &shorts, i))
+            .collect::<Result<Vec<_>>>()?;
         let mut names: Vec<&str> = points.iter().map(|p| p.name.as_str()).collect();
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
@@ -552,17 +588,16 @@ fn read_points(dir: &Path) -> Result<Vec<(String, String)>> {
         .collect())
 }
 
-/// The report of the sweep folder `dir`: each point's last validation (the
-/// final weights', the shipped policies' selection rule), and per setting
-/// (the overrides but the keys ending in `seed`) the mean and standard
-/// deviation (n - 1) across seeds. Writes `dir/report.csv`,
-/// `dir/report_settings.csv`, `dir/report.md` and a learning-curve band
-/// figure per setting (`dir/report_curve_<k>.png`, k in setting order);
-/// returns the Markdown.
-pub fn report(dir: &Path) -> Result<String> {
+/// Validation curves per setting: each point's (timesteps, validation
+/// final RMSE).
+type Curves = BTreeMap<String, Vec<Vec<(f64, f64)>>>;
+
+/// The report's row of every point of the sweep folder `dir` (its state
+/// and last validation), and the validation curves per setting.
+fn report_rows(dir: &Path) -> Result<(Vec<ReportRow>, Curves)> {
     let points = read_points(dir)?;
     let mut rows = Vec::new();
-    let mut curves: BTreeMap<String, Vec<Vec<(f64, f64)>>> = BTreeMap::new();
+    let mut curves = Curves::new();
     for (name, setting) in &points {
         let run = dir.join(name);
         let state = point_state(&run);
@@ -590,13 +625,25 @@ pub fn report(dir: &Path) -> Result<String> {
             final_distance: last.as_ref().map_or(f64::NAN, |r| r.mean_final_distance),
         });
     }
+    Ok((rows, curves))
+}
+
+/// The report of the sweep folder `dir`: each point's last validation (the
+/// final weights', the shipped policies' selection rule), and per setting
+/// (the overrides but the keys ending in `seed`) the mean and standard
+/// deviation (n - 1) across seeds. Writes `dir/report.csv`,
+/// `dir/report_settings.csv`, `dir/report.md` and a learning-curve band
+/// figure per setting (`dir/report_curve_<k>.png`, k in setting order);
+/// returns the Markdown.
+pub fn report(dir: &Path) -> Result<String> {
+    let (rows, curves) = report_rows(dir)?;
     let mut csv = String::from("point,setting,state,timesteps,final_rmse,final_distance\n");
     let mut md = format!(
         "# Sweep {}\n\n| point | state | steps | validation final RMSE | distance |\n| --- | --- | --- | --- | --- |\n",
         dir.display()
     );
     for r in &rows {
-        let state = format!("{:?}", r.state).to_lowercase();
+        let state = r.state.name();
         csv += &format!(
             "{},{},{state},{},{},{}\n",
             r.point,
