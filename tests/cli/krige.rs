@@ -233,6 +233,48 @@ fn bench_prints_json_last_line() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("--runs"));
 }
 
+/// `ipp bench belief` (the belief issue's calibration table) on the
+/// shipped dataset: a row per belief with its RMSE and calibration, the
+/// same numbers for the same seed, and bad settings refused.
+#[test]
+fn bench_belief_reports_each_beliefs_calibration() {
+    let args = ["bench", "belief", "--split", "blocked", "--all-random"];
+    let r = ipp(&args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let text = String::from_utf8_lossy(&r.stdout).to_string();
+    let rows: serde_json::Value =
+        serde_json::from_str(text.trim_end().lines().last().unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    for row in rows {
+        for key in [
+            "rmse",
+            "rmse_se",
+            "z2_mean",
+            "z2_median",
+            "coverage90",
+            "corr_sd_error",
+        ] {
+            assert!(row[key].as_f64().unwrap().is_finite(), "{row}");
+        }
+        let c = row["coverage90"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&c));
+    }
+    // The learned belief maps the fields better than ordinary kriging.
+    assert!(rows[2]["rmse"].as_f64().unwrap() < rows[0]["rmse"].as_f64().unwrap());
+    let again = ipp(&args);
+    assert_eq!(
+        String::from_utf8_lossy(&again.stdout),
+        text,
+        "a seed repeats it"
+    );
+    let r = ipp(&["bench", "belief", "--split", "weekly"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--split"));
+    let r = ipp(&["bench", "belief", "--designs", "0"]);
+    assert_eq!(r.status.code(), Some(2));
+}
+
 /// Outputs replace only regular files: `--output /dev/null` (and `dataset
 /// show --png /dev/null`) are refused, and /dev/null stays a device.
 #[cfg(unix)]

@@ -158,6 +158,10 @@ pub enum GeostatError {
     /// A number of lag bins below 1.
     #[error("n_lags = {0}, expected at least 1")]
     InvalidLags(usize),
+    /// A learned model's inputs (its training fields, locations or
+    /// readings) that it cannot take.
+    #[error("learned model: {0}")]
+    Learned(String),
     /// A Gaussian simulation cannot be set up (an unbounded variogram, a
     /// covariance that is not positive definite).
     #[error("simulation: {0}")]

@@ -59,6 +59,7 @@ pub mod experimental;
 pub mod fit;
 mod grid;
 pub mod kriging;
+pub mod learned;
 pub mod local;
 pub mod options;
 mod simd;
@@ -76,6 +77,7 @@ pub use kriging::{
     Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, MAX_NEIGHBORS, OrdinaryKriging,
     Parallelism, Prediction, VariogramSource, VariogramSpec, Weights,
 };
+pub use learned::{Belief, LearnedGp, LearnedOptions, Selection};
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;
 pub use universal::{UniversalKriging, UniversalOptions};

@@ -159,9 +159,6 @@ impl OrdinaryKriging {
             slice(&y, "y")?.to_vec(),
             slice(&z, "z")?.to_vec(),
         );
-        if nlags == 0 {
-            return Err(value_error("nlags: expected at least 1"));
-        }
         let spec = match params {
             Some(p) => VariogramSpec::Given(
                 kind.with_params(&p)

@@ -279,6 +279,30 @@ enum BenchCommand {
         #[arg(long, default_value_t = 2, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
         runs: usize,
     },
+    /// The beliefs' calibration on a split's test fields: ordinary
+    /// kriging, the drift prior and the learned Gaussian process, each
+    /// mapping random 15-cell designs (the 3 seeds + 12): RMSE, z^2, 90%
+    /// coverage, corr(sd, |error|).
+    Belief {
+        /// Dataset folder.
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// `random` or `blocked` (default: the dataset's default split).
+        #[arg(long)]
+        split: Option<String>,
+        /// Principal components of the drift prior.
+        #[arg(long, default_value_t = 1)]
+        components: usize,
+        /// Random designs per test field (1 to 100).
+        #[arg(long, default_value_t = 1)]
+        designs: usize,
+        /// Designs of 15 random cells (default: the paper's 3 seeds + 12).
+        #[arg(long)]
+        all_random: bool,
+        /// Seed of the designs and of the learned model's selection.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// One GS episode (3 seeds + 12 GS samples, OK refitted after each) on
     /// a dataset field, timed.
     Episode {
@@ -434,6 +458,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench {
             what: BenchCommand::RewardAblation { dataset, runs },
         } => say_all(&bench::reward_ablation(&dataset, runs)?),
+        Command::Bench {
+            what:
+                BenchCommand::Belief {
+                    dataset,
+                    split,
+                    components,
+                    designs,
+                    all_random,
+                    seed,
+                },
+        } => say_all(&bench::belief(
+            &dataset,
+            split.as_deref(),
+            components,
+            designs,
+            all_random,
+            seed,
+        )?),
         Command::Bench {
             what:
                 BenchCommand::Episode {

@@ -1,5 +1,6 @@
 //! The measurements behind `ipp bench`: kriging, a GS episode, the
-//! reward's C ablation and DQN speed. Each returns the lines to print,
+//! reward's C ablation, DQN speed and the beliefs' calibration
+//! ([`belief()`]). Each returns the lines to print,
 //! the last one JSON where a script reads it.
 
 use std::time::Instant;
@@ -8,6 +9,10 @@ use ipp_geostat::{FitOptions, Grid, KrigingOptions, ModelKind, OrdinaryKriging};
 use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
 
 use crate::error::{ExperimentError, Result, as_input};
+
+mod belief;
+
+pub use belief::belief;
 
 /// The smooth synthetic field the benchmark samples (about 17..23, like the
 /// lab's temperatures).

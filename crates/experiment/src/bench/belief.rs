@@ -1,0 +1,304 @@
+//! `ipp bench belief`: how well each belief's uncertainty matches its
+//! error on a dataset's test fields (the belief issue's first table).
+//!
+//! Per test field, `designs` random designs of the paper's three seeds
+//! plus 12 random cells (15 readings); each belief maps the field from
+//! them: ordinary kriging (the spherical model fitted as PyKrige fits it,
+//! what every planner steers by today), the drift prior (the training
+//! fields' mean map and first P principal components as external drift)
+//! and the learned Gaussian process (`ipp_geostat::LearnedGp`, its settings
+//! chosen on held-back training fields, [`LearnedGp::select`]). Reported:
+//! the final RMSE over every cell (mean over fields and its SE), and, pooled
+//! over the unread cells of every episode, `z^2 = error^2 / variance`
+//! (mean and median: 1 and 0.455 when calibrated), the share inside the
+//! 90% interval and the correlation of the predicted sd with the absolute
+//! error.
+
+use std::path::Path;
+
+use ipp_fields::split::SplitKind;
+use ipp_geostat::{LearnedGp, LearnedOptions, Selection};
+use ipp_planners::{Cell, Episode, EpisodeConfig, VisitOrigin};
+use rand::rngs::StdRng;
+use rand::{SeedableRng, seq::SliceRandom};
+
+use crate::error::{ExperimentError, Result, as_input};
+
+/// What one belief's maps came to.
+#[derive(Default)]
+struct Tally {
+    /// Per field, the mean over its designs of the final RMSE.
+    rmse: Vec<f64>,
+    /// Pooled over unread cells: z^2, and (sd, |error|).
+    z2: Vec<f64>,
+    sd_err: Vec<(f64, f64)>,
+}
+
+impl Tally {
+    fn add(&mut self, truth: &[f64], mean: &[f64], var: &[f64], read: &[usize]) -> f64 {
+        let n = truth.len();
+        let se: f64 = truth.iter().zip(mean).map(|(t, m)| (t - m).powi(2)).sum();
+        for i in (0..n).filter(|i| !read.contains(i)) {
+            let e = truth[i] - mean[i];
+            let v = var[i].max(1e-300);
+            self.z2.push(e * e / v);
+            self.sd_err.push((v.sqrt(), e.abs()));
+        }
+        (se / n as f64).sqrt()
+    }
+
+    fn row(&self, name: &str) -> (String, serde_json::Value) {
+        let f = self.rmse.len() as f64;
+        let rmse = self.rmse.iter().sum::<f64>() / f;
+        let sd =
+            (self.rmse.iter().map(|r| (r - rmse).powi(2)).sum::<f64>() / (f - 1.0).max(1.0)).sqrt();
+        let se = sd / f.sqrt();
+        let mut z2 = self.z2.clone();
+        z2.sort_by(f64::total_cmp);
+        let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
+        let median = z2[z2.len() / 2];
+        let cover = z2.iter().filter(|&&z| z <= 1.6449f64.powi(2)).count() as f64 / z2.len() as f64;
+        let corr = pearson(&self.sd_err);
+        (
+            format!(
+                "| {name} | {rmse:.3} ({se:.3}) | {mean_z2:.2} | {median:.3} | {cover:.2} | {corr:.2} |"
+            ),
+            serde_json::json!({"belief": name, "rmse": rmse, "rmse_se": se, "z2_mean": mean_z2,
+                "z2_median": median, "coverage90": cover, "corr_sd_error": corr}),
+        )
+    }
+}
+
+fn pearson(p: &[(f64, f64)]) -> f64 {
+    let n = p.len() as f64;
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (x, y) in p {
+        sxy += (x - mx) * (y - my);
+        sxx += (x - mx).powi(2);
+        syy += (y - my).powi(2);
+    }
+    sxy / (sxx * syy).sqrt().max(1e-300)
+}
+
+/// The learned model's candidate settings, relative to the training fields'
+/// mean variance `v`: a stationary part of 0 to 3 v (ranges 4 to 50
+/// cells) and a nugget of 1e-4 v to 0.1 v.
+fn candidates(v: f64) -> Vec<LearnedOptions> {
+    let mut out = Vec::new();
+    for psill in [0.0, 0.03, 0.1, 0.3, 1.0, 3.0] {
+        for range in [4.0, 10.0, 25.0, 50.0] {
+            if psill == 0.0 && range > 4.0 {
+                continue;
+            }
+            for nugget in [1e-4, 1e-3, 1e-2, 1e-1] {
+                out.push(LearnedOptions {
+                    psill: psill * v,
+                    range,
+                    nugget: nugget * v,
+                    shrinkage: 0.0,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// `ipp bench belief`: the calibration table of the ordinary, drift
+/// (`components` principal components) and learned beliefs on the test
+/// fields of `split` (`random` or `blocked`; `None`: the dataset's default), `designs` random designs per field from `seed`.
+pub fn belief(
+    dataset: &Path,
+    split: Option<&str>,
+    components: usize,
+    designs: usize,
+    all_random: bool,
+    seed: u64,
+) -> Result<Vec<String>> {
+    let split = split
+        .map(str::parse::<SplitKind>)
+        .transpose()
+        .map_err(|e| ExperimentError::Input(format!("--split: {e}")))?;
+    if !(1..=100).contains(&designs) {
+        return Err(ExperimentError::Input(format!(
+            "--designs {designs}: expected 1 to 100"
+        )));
+    }
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
+    let (train, test) = meta.split_ids(split);
+    let (nx, ny) = (ds.nx(), ds.ny());
+    let fields =
+        |ids: &[usize]| -> Vec<&[f64]> { ids.iter().filter_map(|&k| ds.field(k)).collect() };
+    let (train_f, test_f) = (fields(train), fields(test));
+    let locations: Vec<(f64, f64)> = (0..nx * ny)
+        .map(|k| ((k % nx) as f64, (k / nx) as f64))
+        .collect();
+    let learned = Learned::choose(&train_f, &locations, seed)?;
+    let gp = LearnedGp::new(&train_f, &locations, &learned.chosen)?;
+    let prior = std::sync::Arc::new(
+        crate::eval::PriorConfig { components }
+            .learn(&train_f)
+            .map_err(ExperimentError::Input)?,
+    );
+    let ordinary = EpisodeConfig {
+        budget: 15,
+        ..EpisodeConfig::default()
+    }
+    .check(nx, ny)?;
+    let mut tallies: [Tally; 3] = Default::default();
+    for (&k, truth) in test.iter().zip(&test_f) {
+        let mut per = [0.0; 3];
+        for d in 0..designs {
+            let stream = ipp_planners::stream_seed(seed, "belief design", k, d);
+            let cells = design(&ordinary, (nx, ny), all_random, stream);
+            let rmse = map_design(truth, &cells, (nx, ny), &prior, &gp, &mut tallies)?;
+            for (p, r) in per.iter_mut().zip(rmse) {
+                *p += r;
+            }
+        }
+        for (t, p) in tallies.iter_mut().zip(per) {
+            t.rmse.push(p / designs as f64);
+        }
+    }
+    let what = format!(
+        "{} test fields of {} ({} split), {designs} random design(s) of {} each",
+        test.len(),
+        dataset.display(),
+        split.map_or("default", SplitKind::name),
+        if all_random {
+            "15 random cells"
+        } else {
+            "the 3 seeds + 12 random cells"
+        },
+    );
+    Ok(table(&what, &learned, components, &tallies))
+}
+
+/// The lines of `ipp bench belief`: what was measured, the learned
+/// model's choice, a Markdown row per belief, and the rows as JSON.
+fn table(what: &str, learned: &Learned, components: usize, tallies: &[Tally; 3]) -> Vec<String> {
+    let names = [
+        "ordinary kriging (fitted spherical)".to_string(),
+        format!("drift prior, mean + {components} PC"),
+        "learned GP".to_string(),
+    ];
+    let mut out = vec![
+        format!(
+            "{what}; learned GP settings chosen on {} held-back training fields from {} candidates: psill {:.4}, range {}, nugget {:.5} (held-back RMSE {:.4}; worst candidate {:.4})",
+            learned.selection.held_back,
+            learned.candidates,
+            learned.chosen.psill,
+            learned.chosen.range,
+            learned.chosen.nugget,
+            learned.scores.iter().copied().fold(f64::INFINITY, f64::min),
+            learned.scores.iter().copied().fold(0.0, f64::max),
+        ),
+        "| belief | RMSE (SE) | mean z^2 (calibrated: 1) | median z^2 (0.455) | 90% coverage | corr(sd, abs error) |".into(),
+        "| --- | --- | --- | --- | --- | --- |".into(),
+    ];
+    let mut json = Vec::new();
+    for (t, name) in tallies.iter().zip(&names) {
+        let (line, j) = t.row(name);
+        out.push(line);
+        json.push(j);
+    }
+    out.push(serde_json::Value::Array(json).to_string());
+    out
+}
+
+/// The learned model's settings as chosen, and how.
+struct Learned {
+    chosen: LearnedOptions,
+    scores: Vec<f64>,
+    selection: Selection,
+    candidates: usize,
+}
+
+impl Learned {
+    /// The settings among [`candidates`] that [`LearnedGp::select`] picks
+    /// on the last tenth of the training fields (3 random 15-cell designs
+    /// each, from `seed`).
+    fn choose(train: &[&[f64]], locations: &[(f64, f64)], seed: u64) -> Result<Learned> {
+        let v = {
+            let all = LearnedGp::new(train, locations, &LearnedOptions::default())?;
+            (0..all.len()).map(|i| all.prior_cov(i, i)).sum::<f64>() / all.len() as f64
+        };
+        let cands = candidates(v);
+        let selection = Selection {
+            held_back: (train.len() / 10).max(1),
+            readings: 15,
+            designs: 3,
+        };
+        let mut rng = StdRng::seed_from_u64(seed);
+        let (chosen, scores) = LearnedGp::select(train, locations, &cands, &selection, &mut rng)?;
+        Ok(Learned {
+            chosen,
+            scores,
+            selection,
+            candidates: cands.len(),
+        })
+    }
+}
+
+/// Maps `truth` from the readings at `cells` with each belief (ordinary
+/// kriging and the drift `prior` through an episode whose seeds are the
+/// first three cells; the learned `gp`), tallied; gives each one's RMSE.
+fn map_design(
+    truth: &[f64],
+    cells: &[Cell],
+    (nx, ny): (usize, usize),
+    prior: &ipp_planners::SharedPrior,
+    gp: &LearnedGp,
+    tallies: &mut [Tally; 3],
+) -> Result<[f64; 3]> {
+    let read: Vec<usize> = cells.iter().map(|&(x, y)| y * nx + x).collect();
+    let base = EpisodeConfig {
+        budget: cells.len(),
+        seeds: cells[..3].to_vec(),
+        ..EpisodeConfig::default()
+    }
+    .check(nx, ny)?;
+    let mut rmse = [0.0; 3];
+    for (b, prior) in [None, Some(prior)].into_iter().enumerate() {
+        let cfg = match prior {
+            Some(p) => base.clone().with_prior(p.clone())?,
+            None => base.clone(),
+        };
+        let mut ep = Episode::new(truth, &cfg)?;
+        for &c in &cells[3..] {
+            ep.sample(c, VisitOrigin::Planned)?;
+        }
+        rmse[b] = tallies[b].add(truth, ep.mean(), ep.variance(), &read);
+    }
+    let mut belief = gp.belief();
+    for &j in &read {
+        belief.sample(j, truth[j])?;
+    }
+    rmse[2] = tallies[2].add(truth, &belief.mean(), &belief.variance(), &read);
+    Ok(rmse)
+}
+
+/// The paper's seeds (or, `all_random`, none), then distinct random other
+/// cells from `seed` up to the budget.
+fn design(
+    episode: &ipp_planners::CheckedEpisode,
+    (nx, ny): (usize, usize),
+    all_random: bool,
+    seed: u64,
+) -> Vec<Cell> {
+    let mut cells = if all_random {
+        Vec::new()
+    } else {
+        episode.seeds.clone()
+    };
+    let mut rest: Vec<Cell> = (0..nx * ny)
+        .map(|k| (k % nx, k / nx))
+        .filter(|c| !cells.contains(c))
+        .collect();
+    rest.shuffle(&mut StdRng::seed_from_u64(seed));
+    cells.extend_from_slice(&rest[..episode.budget - cells.len()]);
+    cells
+}

@@ -1,0 +1,541 @@
+//! A Gaussian process learned from past fields on a fixed, finite set of
+//! locations (the cells of a grid, say): the *learned belief* of the
+//! belief issue.
+//!
+//! From `m` training fields `F` (each a value per location) the prior is
+//!
+//! ```text
+//! mean   mu = the fields' mean
+//! C      = (1 - lambda) S + lambda diag(S) + K + t2 I
+//! S      = (F - mu)^T (F - mu) / (m - 1)        the sample covariance
+//! K_ij   = psill - gamma(|p_i - p_j|)           a stationary part (a bounded variogram)
+//! ```
+//!
+//! with `lambda` a shrinkage of `S` towards its diagonal and `t2` a nugget
+//! ([`LearnedOptions`]). An episode conditions it on exact readings at
+//! some locations ([`Belief`]); its covariance is `alpha C` with one scale
+//! `alpha` per episode, fitted to the readings by maximum likelihood
+//! (`alpha = r^T C_ss^-1 r / k` for the `k` residuals `r = z - mu_s`), so
+//! the variance follows the episode's field while the shape of the
+//! covariance is the training fields'.
+//!
+//! Sampling is an update, never a refit: with `L` the Cholesky factor of
+//! `C_ss`, a new location `j` adds a row to `L` (`l = L^-1 C_sj`, `d =
+//! sqrt(C_jj - l.l)`) and a row to `W = L^-1 C_s*` (`(C_j* - l^T W) / d`),
+//! from which the mean is `mu + W^T v` (`v = L^-1 r`, one more entry) and
+//! the unscaled variance `diag C - sum_rows W^2`. The covariance is dense
+//! (`n x n` for `n` locations): 8 MB at 32 x 32 cells.
+
+use faer::{Mat, Side};
+use rand::Rng;
+
+use crate::error::GeostatError;
+use crate::variogram::Variogram;
+
+/// A learned model's settings: the stationary part, the nugget and the
+/// shrinkage of the sample covariance.
+#[derive(Copy, Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct LearnedOptions {
+    /// The stationary part's partial sill (`s2`, in the values' units
+    /// squared; 0: none).
+    pub psill: f64,
+    /// Its spherical range (in the locations' units).
+    pub range: f64,
+    /// The nugget `t2` added to every location's variance (> 0: it keeps
+    /// `C` positive definite, since `S` has rank below the fields).
+    pub nugget: f64,
+    /// `lambda` in `[0, 1]`: the sample covariance shrunk towards its
+    /// diagonal (0: not at all).
+    pub shrinkage: f64,
+}
+
+impl Default for LearnedOptions {
+    /// No stationary part, a nugget of 1e-4 and no shrinkage.
+    fn default() -> Self {
+        LearnedOptions {
+            psill: 0.0,
+            range: 1.0,
+            nugget: 1e-4,
+            shrinkage: 0.0,
+        }
+    }
+}
+
+impl LearnedOptions {
+    /// Checks the settings: `psill >= 0` and finite, `range > 0`, `nugget
+    /// > 0` (finite), `shrinkage` in `[0, 1]`.
+    pub fn check(&self) -> Result<(), GeostatError> {
+        let bad = |param, value, expected| GeostatError::InvalidParameter {
+            model: "learned",
+            param,
+            value,
+            expected,
+        };
+        if !(self.psill.is_finite() && self.psill >= 0.0) {
+            return Err(bad("psill", self.psill, "a finite number >= 0"));
+        }
+        if !(self.range.is_finite() && self.range > 0.0) {
+            return Err(bad("range", self.range, "a finite number > 0"));
+        }
+        if !(self.nugget.is_finite() && self.nugget > 0.0) {
+            return Err(bad(
+                "nugget",
+                self.nugget,
+                "a finite number > 0 (it keeps the covariance positive definite)",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.shrinkage) {
+            return Err(bad("shrinkage", self.shrinkage, "a number in [0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+/// How [`LearnedGp::select`] scores candidate settings: `designs` random
+/// sets of `readings` locations on each of the last `held_back` training
+/// fields.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Selection {
+    /// Training fields held back from learning, to score on.
+    pub held_back: usize,
+    /// Readings per design.
+    pub readings: usize,
+    /// Random designs per held-back field.
+    pub designs: usize,
+}
+
+/// The largest number of locations a learned model takes (its covariance
+/// is dense: 8 n^2 bytes, 512 MB here).
+pub const MAX_LOCATIONS: usize = 8192;
+
+/// The prior learned from training fields (see the [module docs](self)).
+#[derive(Clone, Debug)]
+pub struct LearnedGp {
+    locations: Vec<(f64, f64)>,
+    mean: Vec<f64>,
+    /// `C`, row-major `n x n`.
+    cov: Vec<f64>,
+    options: LearnedOptions,
+    fields: usize,
+}
+
+impl LearnedGp {
+    /// The model of the `fields` (each one value per location of
+    /// `locations`, at least two fields).
+    ///
+    /// ```
+    /// use ipp_geostat::{LearnedGp, LearnedOptions};
+    /// let locations = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)];
+    /// let fields: [&[f64]; 3] = [&[1.0, 2.0, 3.0], &[2.0, 3.0, 4.5], &[0.0, 1.0, 1.5]];
+    /// let gp = LearnedGp::new(&fields, &locations, &LearnedOptions::default())?;
+    /// let mut belief = gp.belief();
+    /// belief.sample(0, 1.5)?;
+    /// // A field of the family: the rest follow the reading.
+    /// assert!((belief.mean()[1] - 2.5).abs() < 0.1);
+    /// assert!(belief.variance()[0].abs() < 1e-12);
+    /// # Ok::<(), ipp_geostat::GeostatError>(())
+    /// ```
+    pub fn new(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        options: &LearnedOptions,
+    ) -> Result<Self, GeostatError> {
+        options.check()?;
+        let n = locations.len();
+        if n == 0 || n > MAX_LOCATIONS {
+            return Err(GeostatError::Learned(format!(
+                "{n} locations, expected 1 to {MAX_LOCATIONS}"
+            )));
+        }
+        if fields.len() < 2 {
+            return Err(GeostatError::Learned(format!(
+                "{} training fields, expected at least 2",
+                fields.len()
+            )));
+        }
+        if let Some(k) = fields.iter().position(|f| f.len() != n) {
+            return Err(GeostatError::Learned(format!(
+                "training field {k} has {} values, expected one per location ({n})",
+                fields[k].len()
+            )));
+        }
+        if let Some(k) = fields.iter().position(|f| f.iter().any(|v| !v.is_finite())) {
+            return Err(GeostatError::Learned(format!(
+                "training field {k} holds a value that is not finite"
+            )));
+        }
+        if locations
+            .iter()
+            .any(|(x, y)| !(x.is_finite() && y.is_finite()))
+        {
+            return Err(GeostatError::Learned(
+                "a location is not finite".to_string(),
+            ));
+        }
+        let m = fields.len() as f64;
+        let mut mean = vec![0.0; n];
+        for f in fields {
+            for (a, v) in mean.iter_mut().zip(f.iter()) {
+                *a += v;
+            }
+        }
+        mean.iter_mut().for_each(|a| *a /= m);
+        // S by a product of the centred fields (fields x n).
+        let centred = Mat::<f64>::from_fn(fields.len(), n, |k, i| fields[k][i] - mean[i]);
+        let s = centred.transpose() * &centred;
+        let stationary = Variogram::Spherical {
+            psill: options.psill,
+            range: options.range,
+            nugget: 0.0,
+        };
+        let lambda = options.shrinkage;
+        let mut cov = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let sij = s[(i, j)] / (m - 1.0);
+                let shrunk = if i == j { sij } else { (1.0 - lambda) * sij };
+                let (xi, yi) = locations[i];
+                let (xj, yj) = locations[j];
+                let h = (xi - xj).hypot(yi - yj);
+                let k = options.psill - stationary.gamma(h);
+                let t = if i == j { options.nugget } else { 0.0 };
+                cov[i * n + j] = shrunk + k + t;
+            }
+        }
+        Ok(LearnedGp {
+            locations: locations.to_vec(),
+            mean,
+            cov,
+            options: *options,
+            fields: fields.len(),
+        })
+    }
+
+    /// Number of locations.
+    pub fn len(&self) -> usize {
+        self.locations.len()
+    }
+
+    /// Whether it has no locations (never: [`LearnedGp::new`] refuses it).
+    pub fn is_empty(&self) -> bool {
+        self.locations.is_empty()
+    }
+
+    /// The prior mean, one value per location.
+    pub fn prior_mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// The prior covariance `C(i, j)` (before an episode's scale).
+    pub fn prior_cov(&self, i: usize, j: usize) -> f64 {
+        let n = self.len();
+        self.cov[i * n + j]
+    }
+
+    /// The settings it was built with.
+    pub fn options(&self) -> &LearnedOptions {
+        &self.options
+    }
+
+    /// Number of training fields it was learned from.
+    pub fn fields(&self) -> usize {
+        self.fields
+    }
+
+    /// Chooses the settings among `candidates` from the training fields
+    /// alone: each candidate's model is learned from all fields but the
+    /// last `held_back`, and scored by the RMSE (over every location) of
+    /// its posterior mean on each held-back field after `designs` random
+    /// sets of `readings` locations (drawn from `rng`, the same sets for
+    /// every candidate). The lowest mean RMSE wins; every candidate's score
+    /// comes back, in order.
+    ///
+    /// Why held-back fields and not the marginal likelihood: the sample
+    /// covariance has rank below the fields, so the likelihood of the fields
+    /// it was learned from rewards the smallest nugget without bound, while
+    /// the error of maps from a few readings of fields it has not seen is
+    /// what a planner pays for.
+    pub fn select(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        candidates: &[LearnedOptions],
+        selection: &Selection,
+        rng: &mut impl Rng,
+    ) -> Result<(LearnedOptions, Vec<f64>), GeostatError> {
+        let Selection {
+            held_back,
+            readings,
+            designs,
+        } = *selection;
+        let n = locations.len();
+        if candidates.is_empty() {
+            return Err(GeostatError::Learned("no candidate settings".into()));
+        }
+        if held_back == 0 || held_back + 2 > fields.len() {
+            return Err(GeostatError::Learned(format!(
+                "held_back = {held_back}: expected 1 to {} (two fields left to learn from)",
+                fields.len().saturating_sub(2)
+            )));
+        }
+        if readings == 0 || readings >= n || designs == 0 {
+            return Err(GeostatError::Learned(format!(
+                "readings = {readings}, designs = {designs}: expected 1 to {} readings and at least one design",
+                n.saturating_sub(1)
+            )));
+        }
+        let (learn, held) = fields.split_at(fields.len() - held_back);
+        let sets: Vec<Vec<usize>> = (0..designs)
+            .map(|_| rand::seq::index::sample(rng, n, readings).into_vec())
+            .collect();
+        let mut scores = Vec::with_capacity(candidates.len());
+        for c in candidates {
+            let gp = LearnedGp::new(learn, locations, c)?;
+            let mut total = 0.0;
+            for truth in held {
+                if truth.len() != n {
+                    return Err(GeostatError::Learned(format!(
+                        "a held-back field has {} values, expected {n}",
+                        truth.len()
+                    )));
+                }
+                for set in &sets {
+                    let mut b = gp.belief();
+                    for &j in set {
+                        b.sample(j, truth[j])?;
+                    }
+                    let se: f64 = b
+                        .mean()
+                        .iter()
+                        .zip(truth.iter())
+                        .map(|(m, t)| (m - t).powi(2))
+                        .sum();
+                    total += (se / n as f64).sqrt();
+                }
+            }
+            scores.push(total / (held.len() * sets.len()) as f64);
+        }
+        let best = (0..scores.len())
+            .min_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+            .unwrap_or(0);
+        Ok((candidates[best], scores))
+    }
+
+    /// The model before any reading: an episode's belief.
+    pub fn belief(&self) -> Belief<'_> {
+        let n = self.len();
+        Belief {
+            gp: self,
+            sampled: Vec::new(),
+            values: Vec::new(),
+            l: Vec::new(),
+            w: Vec::new(),
+            v: Vec::new(),
+            explained: vec![0.0; n],
+            shift: vec![0.0; n],
+        }
+    }
+}
+
+/// A learned model conditioned on exact readings (see the [module
+/// docs](self)): each [`Belief::sample`] updates the factorization.
+#[derive(Clone, Debug)]
+pub struct Belief<'m> {
+    gp: &'m LearnedGp,
+    sampled: Vec<usize>,
+    values: Vec<f64>,
+    /// `L`, packed rows: row `r` holds `r + 1` entries.
+    l: Vec<Vec<f64>>,
+    /// `W = L^-1 C_s*`, one row of `n` per reading.
+    w: Vec<Vec<f64>>,
+    /// `v = L^-1 (z - mu_s)`.
+    v: Vec<f64>,
+    /// `sum_rows W^2` per location: the prior variance explained.
+    explained: Vec<f64>,
+    /// `W^T v` per location: the mean's shift from the prior.
+    shift: Vec<f64>,
+}
+
+impl Belief<'_> {
+    /// Adds an exact reading `value` at location `j`: one more row of the
+    /// factorization. A location already read, outside the model, a value
+    /// that is not finite, or a reading the model holds to be already known
+    /// (its variance at rounding level) are errors.
+    pub fn sample(&mut self, j: usize, value: f64) -> Result<(), GeostatError> {
+        let gp = self.gp;
+        let n = gp.len();
+        if j >= n {
+            return Err(GeostatError::Learned(format!(
+                "location {j}, expected below {n}"
+            )));
+        }
+        if !value.is_finite() {
+            return Err(GeostatError::Learned(format!(
+                "the reading at {j} is {value}, expected a finite number"
+            )));
+        }
+        if self.sampled.contains(&j) {
+            return Err(GeostatError::Learned(format!("location {j} is read twice")));
+        }
+        // l = L^-1 C_sj, by forward substitution on the packed rows.
+        let k = self.sampled.len();
+        let mut l = Vec::with_capacity(k + 1);
+        for r in 0..k {
+            let c = gp.cov[self.sampled[r] * n + j];
+            let dot: f64 = self.l[r][..r].iter().zip(&l).map(|(a, b)| a * b).sum();
+            l.push((c - dot) / self.l[r][r]);
+        }
+        let d2 = gp.cov[j * n + j] - l.iter().map(|a| a * a).sum::<f64>();
+        if d2.is_nan() || d2 <= 1e-12 * gp.cov[j * n + j] {
+            return Err(GeostatError::Learned(format!(
+                "location {j}: its variance given the readings is {d2:e}, at rounding level (the readings already determine it)"
+            )));
+        }
+        let d = d2.sqrt();
+        // The new row of W, v's new entry, and the running sums.
+        let row_c = &gp.cov[j * n..(j + 1) * n];
+        let mut row = row_c.to_vec();
+        for (r, lr) in l.iter().enumerate() {
+            for (x, wr) in row.iter_mut().zip(&self.w[r]) {
+                *x -= lr * wr;
+            }
+        }
+        row.iter_mut().for_each(|x| *x /= d);
+        let resid = value - gp.mean[j];
+        let vnew = (resid - l.iter().zip(&self.v).map(|(a, b)| a * b).sum::<f64>()) / d;
+        for i in 0..n {
+            self.explained[i] += row[i] * row[i];
+            self.shift[i] += row[i] * vnew;
+        }
+        l.push(d);
+        self.l.push(l);
+        self.w.push(row);
+        self.v.push(vnew);
+        self.sampled.push(j);
+        self.values.push(value);
+        Ok(())
+    }
+
+    /// The locations read, in order.
+    pub fn sampled(&self) -> &[usize] {
+        &self.sampled
+    }
+
+    /// The episode's scale `alpha` by maximum likelihood, `|v|^2 / k`
+    /// (`r^T C_ss^-1 r / k`); 1 before any reading.
+    pub fn scale(&self) -> f64 {
+        if self.v.is_empty() {
+            return 1.0;
+        }
+        self.v.iter().map(|x| x * x).sum::<f64>() / self.v.len() as f64
+    }
+
+    /// The posterior mean at every location (exact at the readings).
+    pub fn mean(&self) -> Vec<f64> {
+        let mut m: Vec<f64> = self
+            .gp
+            .mean
+            .iter()
+            .zip(&self.shift)
+            .map(|(a, s)| a + s)
+            .collect();
+        for (&j, &z) in self.sampled.iter().zip(&self.values) {
+            m[j] = z;
+        }
+        m
+    }
+
+    /// The posterior variance at every location, scaled by
+    /// [`Belief::scale`] (0 at the readings).
+    pub fn variance(&self) -> Vec<f64> {
+        let n = self.gp.len();
+        let alpha = self.scale();
+        let mut var: Vec<f64> = (0..n)
+            .map(|i| alpha * (self.gp.cov[i * n + i] - self.explained[i]).max(0.0))
+            .collect();
+        for &j in &self.sampled {
+            var[j] = 0.0;
+        }
+        var
+    }
+
+    /// The unscaled posterior covariance `C - W^T W`, `n x n`.
+    fn posterior_cov(&self) -> Mat<f64> {
+        let n = self.gp.len();
+        let c = Mat::<f64>::from_fn(n, n, |i, j| self.gp.cov[i * n + j]);
+        if self.w.is_empty() {
+            return c;
+        }
+        let w = Mat::<f64>::from_fn(self.w.len(), n, |r, i| self.w[r][i]);
+        c - w.transpose() * &w
+    }
+
+    /// For every location, the total posterior variance (summed over all
+    /// locations, scaled by [`Belief::scale`]) that an exact reading there
+    /// would remove: `alpha sum_i P_ij^2 / P_jj` with `P` the posterior
+    /// covariance; 0 at the readings. Under a Gaussian belief it does not
+    /// depend on the value read, so a plan can be made before the readings.
+    pub fn variance_reduction(&self) -> Vec<f64> {
+        let n = self.gp.len();
+        let alpha = self.scale();
+        let p = self.posterior_cov();
+        (0..n)
+            .map(|j| {
+                let pjj = p[(j, j)];
+                if self.sampled.contains(&j) || pjj <= 1e-12 * self.gp.cov[j * n + j] {
+                    return 0.0;
+                }
+                let col: f64 = (0..n).map(|i| p[(i, j)] * p[(i, j)]).sum();
+                alpha * col / pjj
+            })
+            .collect()
+    }
+
+    /// `count` draws of the field from the posterior (the readings
+    /// honoured; scale [`Belief::scale`]), each one value per location, from
+    /// `rng`: an unconditional draw of the prior (by the Cholesky factor of
+    /// `C`), conditioned by the update of its residuals at the readings.
+    pub fn simulate(
+        &self,
+        count: usize,
+        rng: &mut impl Rng,
+    ) -> Result<Vec<Vec<f64>>, GeostatError> {
+        use rand_distr::{Distribution, StandardNormal};
+        let gp = self.gp;
+        let n = gp.len();
+        let c = Mat::<f64>::from_fn(n, n, |i, j| gp.cov[i * n + j]);
+        let llt = c
+            .llt(Side::Lower)
+            .map_err(|e| GeostatError::Learned(format!("the prior covariance: {e}")))?;
+        let l = llt.L();
+        let sd = self.scale().sqrt();
+        let mean = self.mean();
+        let mut out = Vec::with_capacity(count);
+        for _ in 0..count {
+            let e: Vec<f64> = (0..n).map(|_| StandardNormal.sample(rng)).collect();
+            // x = L e, a draw of the prior's deviation from its mean.
+            let x: Vec<f64> = (0..n)
+                .map(|i| (0..=i).map(|k| l[(i, k)] * e[k]).sum::<f64>())
+                .collect();
+            // Conditioned: x - W^T L_s^-1 x_s (the draw's own kriging at the
+            // readings), plus the posterior mean.
+            let mut u = Vec::with_capacity(self.sampled.len());
+            for (r, &s) in self.sampled.iter().enumerate() {
+                let dot: f64 = self.l[r][..r].iter().zip(&u).map(|(a, b)| a * b).sum();
+                u.push((x[s] - dot) / self.l[r][r]);
+            }
+            let mut f: Vec<f64> = (0..n)
+                .map(|i| {
+                    let k: f64 = self.w.iter().zip(&u).map(|(w, ur)| w[i] * ur).sum();
+                    mean[i] + sd * (x[i] - k)
+                })
+                .collect();
+            for (&j, &z) in self.sampled.iter().zip(&self.values) {
+                f[j] = z;
+            }
+            out.push(f);
+        }
+        Ok(out)
+    }
+}
