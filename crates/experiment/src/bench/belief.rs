@@ -55,8 +55,9 @@ impl Tally {
         let se = sd / f.sqrt();
         let mut z2 = self.z2.clone();
         z2.sort_by(f64::total_cmp);
+        // NaN where no cell was left unread (a grid of 15 cells).
         let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
-        let median = z2[z2.len() / 2];
+        let median = z2.get(z2.len() / 2).copied().unwrap_or(f64::NAN);
         let cover = z2.iter().filter(|&&z| z <= 1.6449f64.powi(2)).count() as f64 / z2.len() as f64;
         let corr = pearson(&self.sd_err);
         (
