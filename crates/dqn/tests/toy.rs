@@ -121,7 +121,7 @@ fn weights_round_trip() {
         .unwrap(),
         Device::flex(),
     );
-    let dir = std::env::temp_dir().join(format!("ipp-dqn-{}", std::process::id()));
+    let dir = tmp_dir("weights");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("q.bpk");
     a.save_weights(&path).unwrap();
@@ -185,10 +185,32 @@ fn bits(logs: &[ipp_dqn::EpisodeLog]) -> Vec<(u64, u64, u64, u64, u64)> {
         .collect()
 }
 
-fn tmp_dir(name: &str) -> std::path::PathBuf {
+/// A scratch folder removed when dropped (also when the test fails).
+struct Scratch(std::path::PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+fn tmp_dir(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("ipp-dqn-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
-    d
+    Scratch(d)
 }
 
 #[test]

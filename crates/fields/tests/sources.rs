@@ -2,8 +2,6 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
-
 use ipp_fields::dataset::{Meta, RandomSplit};
 use ipp_fields::intel::{self, Mapping};
 use ipp_fields::split::{Split, SplitKind};
@@ -11,11 +9,33 @@ use ipp_fields::synth::{SynthSpec, generate};
 use ipp_fields::{Dataset, FieldStats, FieldsError};
 use ipp_geostat::Variogram;
 
-fn tmp(name: &str) -> PathBuf {
+/// A scratch folder removed when dropped (also when the test fails).
+struct Scratch(std::path::PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+fn tmp(name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("ipp-fields-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 const LOCS: &str = "1 0.5 1\n2 10.5 1\n3 0.5 11\n4 10.5 11\n";
