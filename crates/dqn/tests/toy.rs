@@ -121,8 +121,9 @@ fn weights_round_trip() {
         .unwrap(),
         Device::flex(),
     );
-    let dir = tmp_dir("weights");
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_guard = tmp_dir("weights");
+    let dir = dir_guard.path();
+    std::fs::create_dir_all(dir).unwrap();
     let path = dir.join("q.bpk");
     a.save_weights(&path).unwrap();
     let mut b = Dqn::new(
@@ -185,37 +186,19 @@ fn bits(logs: &[ipp_dqn::EpisodeLog]) -> Vec<(u64, u64, u64, u64, u64)> {
         .collect()
 }
 
-/// A scratch folder removed when dropped (also when the test fails).
-struct Scratch(std::path::PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-impl std::ops::Deref for Scratch {
-    type Target = std::path::Path;
-    fn deref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl AsRef<std::path::Path> for Scratch {
-    fn as_ref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-fn tmp_dir(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("ipp-dqn-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    Scratch(d)
+/// A scratch folder `ipp-dqn-<name>-*` in the temp folder, removed when
+/// dropped (also when the test fails).
+fn tmp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("ipp-dqn-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
 fn resume_with_replay_is_bit_identical() {
-    let dir = tmp_dir("resume");
+    let dir_guard = tmp_dir("resume");
+    let dir = dir_guard.path();
     let probe = Corridor::new(6).reset(7).unwrap();
     // Reference: one uninterrupted run, checkpointed half way.
     let (mut a, mut env) = toy_agent(11);
@@ -223,13 +206,13 @@ fn resume_with_replay_is_bit_identical() {
         a.train_episode(&mut env).unwrap();
     }
     let at = a.timesteps();
-    a.save_checkpoint(&dir, true).unwrap();
+    a.save_checkpoint(dir, true).unwrap();
     let mut rest_a = Vec::new();
     a.learn(&mut env, |l| rest_a.push(l.clone())).unwrap();
     // The buffer was full and wrapping (capacity 400) when saved.
     assert!(a.replay().len() == 400);
 
-    let (mut b, resumed) = Dqn::resume(&dir, Device::flex()).unwrap();
+    let (mut b, resumed) = Dqn::resume(dir, Device::flex()).unwrap();
     assert!(resumed.replay_restored);
     assert_eq!(b.timesteps(), at);
     let mut env = Corridor::new(6);
@@ -242,34 +225,35 @@ fn resume_with_replay_is_bit_identical() {
     assert_eq!(a.replay(), b.replay());
 
     // A second checkpoint replaces the first; `latest` names it.
-    b.save_checkpoint(&dir, false).unwrap();
+    b.save_checkpoint(dir, false).unwrap();
     let latest = std::fs::read_to_string(dir.join("latest")).unwrap();
-    let ckpts: Vec<_> = std::fs::read_dir(&dir)
+    let ckpts: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().starts_with("ckpt-"))
         .collect();
     assert_eq!(ckpts.len(), 1);
     assert_eq!(ckpts[0].file_name().to_string_lossy(), latest.trim());
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn resume_without_replay_starts_empty_and_continues() {
-    let dir = tmp_dir("noreplay");
+    let dir_guard = tmp_dir("noreplay");
+    let dir = dir_guard.path();
     let probe = Corridor::new(6).reset(7).unwrap();
     let (mut a, mut env) = toy_agent(12);
     while a.timesteps() < 300 {
         a.train_episode(&mut env).unwrap();
     }
-    a.save_checkpoint(&dir, false).unwrap();
+    a.save_checkpoint(dir, false).unwrap();
     assert!(
-        !std::fs::read_dir(&dir)
+        !std::fs::read_dir(dir)
             .unwrap()
             .flatten()
             .any(|e| e.path().join("replay.bin").exists())
     );
-    let (mut b, resumed) = Dqn::resume(&dir, Device::flex()).unwrap();
+    let (mut b, resumed) = Dqn::resume(dir, Device::flex()).unwrap();
     assert!(!resumed.replay_restored);
     assert!(b.replay().is_empty());
     // Same weights and counters, so the same greedy values.
@@ -279,29 +263,30 @@ fn resume_without_replay_starts_empty_and_continues() {
     b.learn(&mut env, |_| {}).unwrap();
     assert!(b.finished());
     assert!(b.replay().len() > 32);
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn bad_checkpoints_are_errors() {
-    let dir = tmp_dir("bad");
-    assert!(Dqn::resume(&dir, Device::flex()).is_err());
+    let dir_guard = tmp_dir("bad");
+    let dir = dir_guard.path();
+    assert!(Dqn::resume(dir, Device::flex()).is_err());
     let (a, _) = toy_agent(13);
-    let ck = a.save_checkpoint(&dir, true).unwrap();
+    let ck = a.save_checkpoint(dir, true).unwrap();
     // A truncated replay buffer and a corrupt state file are errors.
     let rp = ck.join("replay.bin");
     let bytes = std::fs::read(&rp).unwrap();
     std::fs::write(&rp, &bytes[..bytes.len() / 2]).unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(e.contains("replay.bin") && e.contains("manifest"), "{e}");
     std::fs::write(&rp, &bytes).unwrap();
-    assert!(Dqn::resume(&dir, Device::flex()).is_ok());
+    assert!(Dqn::resume(dir, Device::flex()).is_ok());
     std::fs::write(ck.join("state.json"), "{").unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(e.contains("state.json"), "{e}");
     std::fs::write(dir.join("latest"), "../x").unwrap();
-    assert!(Dqn::resume(&dir, Device::flex()).is_err());
-    let _ = std::fs::remove_dir_all(&dir);
+    assert!(Dqn::resume(dir, Device::flex()).is_err());
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Reliability, resume trusts edited files: a `state.json` edited into
@@ -310,16 +295,17 @@ fn bad_checkpoints_are_errors() {
 /// by the checkpoint's manifest, naming the file.
 #[test]
 fn tampered_checkpoints_are_refused_by_their_manifest() {
-    let dir = tmp_dir("tamper");
+    let dir_guard = tmp_dir("tamper");
+    let dir = dir_guard.path();
     let (a, _) = toy_agent(13);
-    let ck = a.save_checkpoint(&dir, false).unwrap();
+    let ck = a.save_checkpoint(dir, false).unwrap();
     assert!(ck.join(ipp_dqn::MANIFEST).is_file());
     let sp = ck.join("state.json");
     let state = std::fs::read_to_string(&sp).unwrap();
     let edited = state.replacen("\"episodes\": ", "\"episodes\": 1", 1);
     assert_ne!(edited, state);
     std::fs::write(&sp, &edited).unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(
         e.contains("state.json") && e.contains("does not match the manifest"),
         "{e}"
@@ -330,19 +316,19 @@ fn tampered_checkpoints_are_refused_by_their_manifest() {
     let mid = w.len() / 2;
     w[mid] ^= 1;
     std::fs::write(&wp, &w).unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(e.contains("online.bpk"), "{e}");
     w[mid] ^= 1;
     std::fs::write(&wp, &w).unwrap();
     std::fs::write(ck.join("extra.txt"), "x").unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(
         e.contains("extra.txt") && e.contains("not in the checkpoint's manifest"),
         "{e}"
     );
     std::fs::remove_file(ck.join("extra.txt")).unwrap();
     std::fs::remove_file(ck.join("target.bpk")).unwrap();
-    let e = Dqn::resume(&dir, Device::flex()).err().unwrap().to_string();
+    let e = Dqn::resume(dir, Device::flex()).err().unwrap().to_string();
     assert!(e.contains("target.bpk") && e.contains("missing"), "{e}");
-    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(dir);
 }

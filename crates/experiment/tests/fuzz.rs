@@ -31,32 +31,13 @@ fn config() -> Config {
     }
 }
 
-/// A scratch folder removed when dropped (also when the test fails).
-struct Scratch(std::path::PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-impl std::ops::Deref for Scratch {
-    type Target = std::path::Path;
-    fn deref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl AsRef<std::path::Path> for Scratch {
-    fn as_ref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-fn scratch(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("ipp-fuzz-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    Scratch(d)
+/// A scratch folder `ipp-fuzz-<name>-*` in the temp folder, removed when
+/// dropped (also when the test fails).
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("ipp-fuzz-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// Bytes the edits insert: what breaks parsers most.
@@ -104,7 +85,8 @@ fn one_line<T, E: std::fmt::Display>(r: Result<T, E>) -> Result<(), TestCaseErro
 #[test]
 fn krige_json() {
     let base = std::fs::read(root().join("datasets/examples/episode15.json")).unwrap();
-    let dir = scratch("krige");
+    let dir_guard = scratch("krige");
+    let dir = dir_guard.path();
     proptest!(config(), |(e in edits())| {
         let input = dir.join("in.json");
         std::fs::write(&input, mutate(&base, &e, usize::MAX)).unwrap();
@@ -120,7 +102,8 @@ fn eval_config() {
             "\"datasets/intel-lab\"",
             &format!("\"{}\"", root().join("datasets/intel-lab").display()),
         );
-    let dir = scratch("eval");
+    let dir_guard = scratch("eval");
+    let dir = dir_guard.path();
     proptest!(config(), |(e in edits())| {
         let path = dir.join("eval.toml");
         std::fs::write(&path, mutate(text.as_bytes(), &e, usize::MAX)).unwrap();
@@ -136,7 +119,8 @@ fn train_config() {
             "\"datasets/intel-lab\"",
             &format!("\"{}\"", root().join("datasets/intel-lab").display()),
         );
-    let dir = scratch("train");
+    let dir_guard = scratch("train");
+    let dir = dir_guard.path();
     proptest!(config(), |(e in edits())| {
         let path = dir.join("train.toml");
         std::fs::write(&path, mutate(text.as_bytes(), &e, usize::MAX)).unwrap();
@@ -147,7 +131,8 @@ fn train_config() {
 #[test]
 fn model_card() {
     let base = std::fs::read(root().join("models/rl21.json")).unwrap();
-    let dir = scratch("card");
+    let dir_guard = scratch("card");
+    let dir = dir_guard.path();
     let weights = dir.join("m.bpk");
     if !weights.exists() {
         std::fs::copy(root().join("models/rl21.bpk"), &weights).unwrap();
@@ -178,11 +163,13 @@ fn small_dataset(dir: &Path) {
 
 #[test]
 fn dataset_meta_and_npy() {
-    let good = scratch("dataset-good");
-    small_dataset(&good);
+    let good_guard = scratch("dataset-good");
+    let good = good_guard.path();
+    small_dataset(good);
     let meta = std::fs::read(good.join("meta.json")).unwrap();
     let npy = std::fs::read(good.join("temperature.npy")).unwrap();
-    let dir = scratch("dataset");
+    let dir_guard = scratch("dataset");
+    let dir = dir_guard.path();
     proptest!(config(), |(e in edits(), which in 0u8..2)| {
         let (m, t) = if which == 0 {
             (mutate(&meta, &e, usize::MAX), npy.clone())
@@ -192,13 +179,14 @@ fn dataset_meta_and_npy() {
         };
         std::fs::write(dir.join("meta.json"), m).unwrap();
         std::fs::write(dir.join("temperature.npy"), t).unwrap();
-        one_line(ipp_fields::Dataset::load(&dir).map(|_| ()))?;
+        one_line(ipp_fields::Dataset::load(dir).map(|_| ()))?;
     });
 }
 
 #[test]
 fn checkpoint_state() {
-    let run = scratch("ckpt");
+    let run_guard = scratch("ckpt");
+    let run = run_guard.path();
     let net = ipp_dqn::QNetConfig {
         channels: 1,
         height: 1,
@@ -212,7 +200,7 @@ fn checkpoint_state() {
     let cfg = ipp_dqn::DqnConfig::default().check().unwrap();
     let device = ipp_dqn::Backend::Flex.device().unwrap();
     let agent = ipp_dqn::Dqn::new(net, cfg, device.clone());
-    let ckpt = agent.save_checkpoint(&run, false).unwrap();
+    let ckpt = agent.save_checkpoint(run, false).unwrap();
     let state = std::fs::read(ckpt.join("state.json")).unwrap();
     let latest = std::fs::read(run.join("latest")).unwrap();
     proptest!(config(), |(e in edits(), which in 0u8..2)| {
@@ -223,7 +211,7 @@ fn checkpoint_state() {
         };
         std::fs::write(ckpt.join("state.json"), s).unwrap();
         std::fs::write(run.join("latest"), l).unwrap();
-        one_line(ipp_dqn::Dqn::resume(&run, device.clone()).map(|_| ()))?;
+        one_line(ipp_dqn::Dqn::resume(run, device.clone()).map(|_| ()))?;
     });
 }
 
@@ -244,7 +232,8 @@ fn raw_log_and_processed_csvs() {
         }
     }
     let csv = std::fs::read(raw.join("intelTemperatureTrain.csv")).unwrap();
-    let dir = scratch("raw");
+    let dir_guard = scratch("raw");
+    let dir = dir_guard.path();
     for f in [
         "intelTemperatureTest.csv",
         "intelHumidityTrain.csv",
@@ -257,7 +246,7 @@ fn raw_log_and_processed_csvs() {
         std::fs::write(&path, mutate(log.as_bytes(), &e, usize::MAX)).unwrap();
         one_line(ipp_fields::intel::read_raw_log(&path, &locations, &[], 0.5).map(|_| ()))?;
         std::fs::write(dir.join("intelTemperatureTrain.csv"), mutate(&csv, &e, 4000)).unwrap();
-        let files = ipp_fields::intel::ProcessedFiles::in_dir(&dir);
+        let files = ipp_fields::intel::ProcessedFiles::in_dir(dir);
         one_line(ipp_fields::intel::read_processed(&files).map(|_| ()))?;
     });
 }
@@ -265,12 +254,13 @@ fn raw_log_and_processed_csvs() {
 #[test]
 fn run_folder_csv_logs() {
     use ipp_experiment::train::{RunFolder, TrainRow, ValidationRow};
-    let dir = scratch("rows");
+    let dir_guard = scratch("rows");
+    let dir = dir_guard.path();
     let base = format!(
         "{}\n0,12,0.5,0.6,100.5,1,NaN\n1,24,0.25,0.55,101,0.9,0.01\n",
         <TrainRow as ipp_experiment::train::CsvRow>::HEADER
     );
-    let folder = RunFolder::new(&dir);
+    let folder = RunFolder::new(dir);
     proptest!(config(), |(e in edits())| {
         let text = mutate(base.as_bytes(), &e, usize::MAX);
         std::fs::write(dir.join("train.csv"), &text).unwrap();
@@ -301,8 +291,9 @@ fn small_shard(dir: &Path) -> PathBuf {
 
 #[test]
 fn shard_file() {
-    let dir = scratch("shard");
-    let part = small_shard(&dir);
+    let dir_guard = scratch("shard");
+    let dir = dir_guard.path();
+    let part = small_shard(dir);
     let base = std::fs::read(part.join("shard.json")).unwrap();
     let fuzzed = dir.join("fuzzed");
     std::fs::create_dir_all(&fuzzed).unwrap();
@@ -314,7 +305,8 @@ fn shard_file() {
 
 #[test]
 fn sweep_file() {
-    let dir = scratch("sweep");
+    let dir_guard = scratch("sweep");
+    let dir = dir_guard.path();
     let base = dir.join("base.toml");
     std::fs::write(
         &base,
@@ -335,14 +327,15 @@ fn sweep_file() {
         let path = dir.join("sweep.toml");
         std::fs::write(&path, mutate(text.as_bytes(), &e, usize::MAX)).unwrap();
         one_line(ipp_experiment::sweep::Sweep::load(&path).map(|s| {
-            let _ = s.slurm_script(&dir.join("out"), Path::new("/bin/ipp"), &dir);
+            let _ = s.slurm_script(&dir.join("out"), Path::new("/bin/ipp"), dir);
         }))?;
     });
 }
 
 #[test]
 fn dataset_config() {
-    let dir = scratch("synthcfg");
+    let dir_guard = scratch("synthcfg");
+    let dir = dir_guard.path();
     let text = "n = 3\nmean = 20.0\nseed = 1\n[grid]\nnx = 6\nny = 5\n[variogram]\nmodel = \"spherical\"\n\
                 psill = 1.0\nrange = 3.0\nnugget = 0.0\n[split]\ndefault = \"random\"\nseed = 1\nn_train = 2\n";
     proptest!(config(), |(e in edits())| {

@@ -9,33 +9,13 @@ use ipp_fields::synth::{SynthSpec, generate};
 use ipp_fields::{Dataset, FieldStats, FieldsError};
 use ipp_geostat::Variogram;
 
-/// A scratch folder removed when dropped (also when the test fails).
-struct Scratch(std::path::PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-impl std::ops::Deref for Scratch {
-    type Target = std::path::Path;
-    fn deref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-impl AsRef<std::path::Path> for Scratch {
-    fn as_ref(&self) -> &std::path::Path {
-        &self.0
-    }
-}
-
-fn tmp(name: &str) -> Scratch {
-    let d = std::env::temp_dir().join(format!("ipp-fields-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    Scratch(d)
+/// A scratch folder `ipp-fields-<name>-*` in the temp folder, removed when
+/// dropped (also when the test fails).
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("ipp-fields-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 const LOCS: &str = "1 0.5 1\n2 10.5 1\n3 0.5 11\n4 10.5 11\n";
@@ -75,7 +55,8 @@ fn raw_log() -> String {
 
 #[test]
 fn raw_log_is_cleaned_averaged_and_windowed() {
-    let dir = tmp("raw");
+    let dir_guard = tmp("raw");
+    let dir = dir_guard.path();
     std::fs::write(dir.join("mote_locs.txt"), LOCS).unwrap();
     std::fs::write(dir.join("data.txt"), raw_log()).unwrap();
     let locs = intel::read_mote_locations(&dir.join("mote_locs.txt")).unwrap();
@@ -100,7 +81,8 @@ fn raw_log_is_cleaned_averaged_and_windowed() {
 
 #[test]
 fn malformed_inputs_name_file_and_line() {
-    let dir = tmp("bad");
+    let dir_guard = tmp("bad");
+    let dir = dir_guard.path();
     let locs_path = dir.join("mote_locs.txt");
     std::fs::write(&locs_path, LOCS).unwrap();
     let locs = intel::read_mote_locations(&locs_path).unwrap();
@@ -171,7 +153,8 @@ fn malformed_inputs_name_file_and_line() {
 
 #[test]
 fn dataset_round_trips_and_detects_tampering() {
-    let dir = tmp("ds");
+    let dir_guard = tmp("ds");
+    let dir = dir_guard.path();
     let n = 5;
     let t: Vec<f64> = (0..n * 12).map(|i| 20.0 + i as f64 * 0.01).collect();
     let h: Vec<f64> = (0..n * 12).map(|i| 40.0 - i as f64 * 0.01).collect();
@@ -186,8 +169,8 @@ fn dataset_round_trips_and_detects_tampering() {
         },
         Split::blocked(n, 3).unwrap(),
     );
-    ds.save(&dir, &mut meta).unwrap();
-    let (back, meta2) = Dataset::load(&dir).unwrap();
+    ds.save(dir, &mut meta).unwrap();
+    let (back, meta2) = Dataset::load(dir).unwrap();
     assert_eq!(back, ds);
     assert_eq!(meta2, meta);
     assert_eq!(meta2.train, vec![0, 1, 2]);
@@ -201,7 +184,7 @@ fn dataset_round_trips_and_detects_tampering() {
     );
     assert!(header.contains("'shape': (5, 3, 4"), "{header}");
     // No temporary files left behind.
-    let names: Vec<String> = std::fs::read_dir(&dir)
+    let names: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
@@ -212,7 +195,7 @@ fn dataset_round_trips_and_detects_tampering() {
     bad[last] ^= 1;
     std::fs::write(dir.join("temperature.npy"), bad).unwrap();
     assert!(
-        Dataset::load(&dir)
+        Dataset::load(dir)
             .unwrap_err()
             .to_string()
             .contains("SHA-256")
@@ -293,9 +276,10 @@ fn small_dataset(humidity: bool) -> (Dataset, Meta) {
 /// attribute without its checksum: each refused naming the key.
 #[test]
 fn dataset_meta_integrity_is_checked_on_load() {
-    let dir = tmp("metacheck");
+    let dir_guard = tmp("metacheck");
+    let dir = dir_guard.path();
     let (ds, mut meta) = small_dataset(true);
-    ds.save(&dir, &mut meta).unwrap();
+    ds.save(dir, &mut meta).unwrap();
     let good: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("meta.json")).unwrap()).unwrap();
     type Edit = Box<dyn Fn(&mut serde_json::Value)>;
@@ -353,7 +337,7 @@ fn dataset_meta_integrity_is_checked_on_load() {
         let mut m = good.clone();
         edit(&mut m);
         std::fs::write(dir.join("meta.json"), m.to_string()).unwrap();
-        let e = Dataset::load(&dir).unwrap_err().to_string();
+        let e = Dataset::load(dir).unwrap_err().to_string();
         assert!(e.contains("meta.json") && e.contains(needle), "{name}: {e}");
     }
 }
@@ -364,7 +348,8 @@ fn dataset_meta_integrity_is_checked_on_load() {
 /// killed save left, and refuses a folder that holds no dataset.
 #[test]
 fn dataset_saves_replace_the_folder_whole() {
-    let root = tmp("swap");
+    let root_guard = tmp("swap");
+    let root = root_guard.path();
     let dir = root.join("ds");
     let (ds, mut meta) = small_dataset(true);
     ds.save(&dir, &mut meta).unwrap();
@@ -396,7 +381,7 @@ fn dataset_saves_replace_the_folder_whole() {
         std::fs::read_to_string(dir.join("raw/source.csv")).unwrap(),
         "1,2\n"
     );
-    let names: Vec<String> = std::fs::read_dir(&root)
+    let names: Vec<String> = std::fs::read_dir(root)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
@@ -419,7 +404,8 @@ fn dataset_saves_replace_the_folder_whole() {
 /// line and column; the raw log skips them as dirt.
 #[test]
 fn implausible_sensor_values_are_refused_or_skipped() {
-    let dir = tmp("plausible");
+    let dir_guard = tmp("plausible");
+    let dir = dir_guard.path();
     for (name, text, needle) in [
         (
             "hot.csv",
