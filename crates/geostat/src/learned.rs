@@ -111,7 +111,8 @@ pub struct Selection {
 pub const MAX_LOCATIONS: usize = 8192;
 
 /// The prior learned from training fields (see the [module docs](self)).
-#[derive(Clone, Debug)]
+/// Its `Debug` shows the sizes and settings, not the covariance.
+#[derive(Clone)]
 pub struct LearnedGp {
     locations: Vec<(f64, f64)>,
     mean: Vec<f64>,
@@ -119,6 +120,86 @@ pub struct LearnedGp {
     cov: Vec<f64>,
     options: LearnedOptions,
     fields: usize,
+    /// The lower Cholesky factor of `C`, made on the first draw.
+    chol: std::sync::OnceLock<Result<Mat<f64>, String>>,
+}
+
+impl std::fmt::Debug for LearnedGp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LearnedGp")
+            .field("locations", &self.locations.len())
+            .field("fields", &self.fields)
+            .field("options", &self.options)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The part of a learned model that does not depend on its settings: the
+/// training fields' mean and sample covariance (row-major `n x n`).
+struct Moments {
+    mean: Vec<f64>,
+    s: Vec<f64>,
+    fields: usize,
+}
+
+impl Moments {
+    /// The moments of `fields` (at least two, each one finite value per
+    /// location of `locations`).
+    fn of(fields: &[&[f64]], locations: &[(f64, f64)]) -> Result<Moments, GeostatError> {
+        let n = locations.len();
+        if n == 0 || n > MAX_LOCATIONS {
+            return Err(GeostatError::Learned(format!(
+                "{n} locations, expected 1 to {MAX_LOCATIONS}"
+            )));
+        }
+        if locations
+            .iter()
+            .any(|(x, y)| !(x.is_finite() && y.is_finite()))
+        {
+            return Err(GeostatError::Learned(
+                "a location is not finite".to_string(),
+            ));
+        }
+        if fields.len() < 2 {
+            return Err(GeostatError::Learned(format!(
+                "{} training fields, expected at least 2",
+                fields.len()
+            )));
+        }
+        if let Some(k) = fields.iter().position(|f| f.len() != n) {
+            return Err(GeostatError::Learned(format!(
+                "training field {k} has {} values, expected one per location ({n})",
+                fields[k].len()
+            )));
+        }
+        if let Some(k) = fields.iter().position(|f| f.iter().any(|v| !v.is_finite())) {
+            return Err(GeostatError::Learned(format!(
+                "training field {k} holds a value that is not finite"
+            )));
+        }
+        let m = fields.len() as f64;
+        let mut mean = vec![0.0; n];
+        for f in fields {
+            for (a, v) in mean.iter_mut().zip(f.iter()) {
+                *a += v;
+            }
+        }
+        mean.iter_mut().for_each(|a| *a /= m);
+        // S by a product of the centred fields (fields x n).
+        let centred = Mat::<f64>::from_fn(fields.len(), n, |k, i| fields[k][i] - mean[i]);
+        let s = centred.transpose() * &centred;
+        let mut out = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                out[i * n + j] = s[(i, j)] / (m - 1.0);
+            }
+        }
+        Ok(Moments {
+            mean,
+            s: out,
+            fields: fields.len(),
+        })
+    }
 }
 
 impl LearnedGp {
@@ -143,48 +224,14 @@ impl LearnedGp {
         options: &LearnedOptions,
     ) -> Result<Self, GeostatError> {
         options.check()?;
+        let moments = Moments::of(fields, locations)?;
+        Ok(Self::assemble(&moments, locations, options))
+    }
+
+    /// The model of `moments` with `options` (checked):
+    /// `C = (1 - lambda) S + lambda diag(S) + K + t2 I`.
+    fn assemble(m: &Moments, locations: &[(f64, f64)], options: &LearnedOptions) -> Self {
         let n = locations.len();
-        if n == 0 || n > MAX_LOCATIONS {
-            return Err(GeostatError::Learned(format!(
-                "{n} locations, expected 1 to {MAX_LOCATIONS}"
-            )));
-        }
-        if fields.len() < 2 {
-            return Err(GeostatError::Learned(format!(
-                "{} training fields, expected at least 2",
-                fields.len()
-            )));
-        }
-        if let Some(k) = fields.iter().position(|f| f.len() != n) {
-            return Err(GeostatError::Learned(format!(
-                "training field {k} has {} values, expected one per location ({n})",
-                fields[k].len()
-            )));
-        }
-        if let Some(k) = fields.iter().position(|f| f.iter().any(|v| !v.is_finite())) {
-            return Err(GeostatError::Learned(format!(
-                "training field {k} holds a value that is not finite"
-            )));
-        }
-        if locations
-            .iter()
-            .any(|(x, y)| !(x.is_finite() && y.is_finite()))
-        {
-            return Err(GeostatError::Learned(
-                "a location is not finite".to_string(),
-            ));
-        }
-        let m = fields.len() as f64;
-        let mut mean = vec![0.0; n];
-        for f in fields {
-            for (a, v) in mean.iter_mut().zip(f.iter()) {
-                *a += v;
-            }
-        }
-        mean.iter_mut().for_each(|a| *a /= m);
-        // S by a product of the centred fields (fields x n).
-        let centred = Mat::<f64>::from_fn(fields.len(), n, |k, i| fields[k][i] - mean[i]);
-        let s = centred.transpose() * &centred;
         let stationary = Variogram::Spherical {
             psill: options.psill,
             range: options.range,
@@ -193,10 +240,10 @@ impl LearnedGp {
         let lambda = options.shrinkage;
         let mut cov = vec![0.0; n * n];
         for i in 0..n {
+            let (xi, yi) = locations[i];
             for j in 0..n {
-                let sij = s[(i, j)] / (m - 1.0);
+                let sij = m.s[i * n + j];
                 let shrunk = if i == j { sij } else { (1.0 - lambda) * sij };
-                let (xi, yi) = locations[i];
                 let (xj, yj) = locations[j];
                 let h = (xi - xj).hypot(yi - yj);
                 let k = options.psill - stationary.gamma(h);
@@ -204,13 +251,25 @@ impl LearnedGp {
                 cov[i * n + j] = shrunk + k + t;
             }
         }
-        Ok(LearnedGp {
+        LearnedGp {
             locations: locations.to_vec(),
-            mean,
+            mean: m.mean.clone(),
             cov,
             options: *options,
-            fields: fields.len(),
-        })
+            fields: m.fields,
+            chol: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The mean over locations of the training fields' sample variance (the
+    /// diagonal of `S`): the scale candidate settings are set against.
+    pub fn mean_sample_variance(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+    ) -> Result<f64, GeostatError> {
+        let n = locations.len();
+        let m = Moments::of(fields, locations)?;
+        Ok((0..n).map(|i| m.s[i * n + i]).sum::<f64>() / n as f64)
     }
 
     /// Number of locations.
@@ -286,12 +345,17 @@ impl LearnedGp {
             )));
         }
         let (learn, held) = fields.split_at(fields.len() - held_back);
+        for c in candidates {
+            c.check()?;
+        }
+        // The moments do not depend on the settings: computed once.
+        let moments = Moments::of(learn, locations)?;
         let sets: Vec<Vec<usize>> = (0..designs)
             .map(|_| rand::seq::index::sample(rng, n, readings).into_vec())
             .collect();
         let mut scores = Vec::with_capacity(candidates.len());
         for c in candidates {
-            let gp = LearnedGp::new(learn, locations, c)?;
+            let gp = LearnedGp::assemble(&moments, locations, c);
             let mut total = 0.0;
             for truth in held {
                 if truth.len() != n {
@@ -504,11 +568,16 @@ impl Belief<'_> {
         use rand_distr::{Distribution, StandardNormal};
         let gp = self.gp;
         let n = gp.len();
-        let c = Mat::<f64>::from_fn(n, n, |i, j| gp.cov[i * n + j]);
-        let llt = c
-            .llt(Side::Lower)
-            .map_err(|e| GeostatError::Learned(format!("the prior covariance: {e}")))?;
-        let l = llt.L();
+        let l = gp
+            .chol
+            .get_or_init(|| {
+                let c = Mat::<f64>::from_fn(n, n, |i, j| gp.cov[i * n + j]);
+                c.llt(Side::Lower)
+                    .map(|llt| llt.L().to_owned())
+                    .map_err(|e| format!("the prior covariance: {e}"))
+            })
+            .as_ref()
+            .map_err(|e| GeostatError::Learned(e.clone()))?;
         let sd = self.scale().sqrt();
         let mean = self.mean();
         let mut out = Vec::with_capacity(count);

@@ -223,10 +223,7 @@ impl Learned {
     /// on the last tenth of the training fields (3 random 15-cell designs
     /// each, from `seed`).
     fn choose(train: &[&[f64]], locations: &[(f64, f64)], seed: u64) -> Result<Learned> {
-        let v = {
-            let all = LearnedGp::new(train, locations, &LearnedOptions::default())?;
-            (0..all.len()).map(|i| all.prior_cov(i, i)).sum::<f64>() / all.len() as f64
-        };
+        let v = LearnedGp::mean_sample_variance(train, locations)?;
         let cands = candidates(v);
         let selection = Selection {
             held_back: (train.len() / 10).max(1),
