@@ -129,12 +129,9 @@ impl Method {
 pub struct Fields<'a> {
     /// Instance ids (for tables).
     pub ids: &'a [usize],
-    /// The ground truths, row-major, each `nx * ny`.
+    /// The ground truths, row-major, each of the cells of the grid the
+    /// episode config was checked against.
     pub truths: &'a [&'a [f64]],
-    /// Cells along x.
-    pub nx: usize,
-    /// Cells along y.
-    pub ny: usize,
 }
 
 /// One episode's outcome.
@@ -226,15 +223,6 @@ pub fn run_jobs(
     progress: &(dyn Fn() + Sync),
     keep: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<Vec<EpisodeResult>, EvalError> {
-    if (fields.nx, fields.ny) != (episode.nx(), episode.ny()) {
-        return Err(EvalError::Setting(format!(
-            "the fields are {} x {}, the episode config was checked for {} x {}",
-            fields.nx,
-            fields.ny,
-            episode.nx(),
-            episode.ny()
-        )));
-    }
     let jobs: Vec<(usize, usize, usize)> = (0..methods.len())
         .flat_map(|m| (0..fields.ids.len()).flat_map(move |f| (0..runs).map(move |r| (m, f, r))))
         .enumerate()

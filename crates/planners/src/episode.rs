@@ -118,10 +118,8 @@ impl EpisodeConfig {
     }
 }
 
-/// Checks a sensor noise: a standard deviation in `0..=`[`MAX_SENSOR_NOISE`]
-/// (what [`EpisodeConfig::check`] asks of `sensor_noise`, for configs that
-/// hold it before they know their grid).
-pub fn check_noise(sd: f64) -> Result<(), PlanError> {
+/// Checks a sensor noise: a standard deviation in `0..=`[`MAX_SENSOR_NOISE`].
+fn check_noise(sd: f64) -> Result<(), PlanError> {
     if sd.is_finite() && (0.0..=MAX_SENSOR_NOISE).contains(&sd) {
         Ok(())
     } else {

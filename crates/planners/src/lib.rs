@@ -49,7 +49,7 @@ mod select;
 pub use episode::deserialize_cells;
 pub use episode::{
     Cell, CheckedEpisode, Episode, EpisodeConfig, MAX_BUDGET, MAX_SENSOR_NOISE, PlanError, Samples,
-    StepRecord, VisitOrigin, check_noise, dist,
+    StepRecord, VisitOrigin, dist,
 };
 pub use lookahead::{BeliefRollout, Lookahead, MAX_ROLLOUT_SAMPLES, Oracle};
 pub use planners::{

@@ -78,7 +78,6 @@ impl EvalPlan {
                     .ok_or_else(|| bad(format!("references: no method named {r:?}")))
             })
             .collect::<Result<Vec<_>>>()?;
-        ipp_planners::check_noise(cfg.sensor_noise).map_err(|e| bad(e.to_string()))?;
         let (dataset, train, test) =
             crate::load_dataset(&cfg.dataset, cfg.attribute, cfg.split, path)?;
         let episode = EpisodeConfig {

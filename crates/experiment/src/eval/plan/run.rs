@@ -129,8 +129,6 @@ impl EvalPlan {
         Fields {
             ids: &self.ids,
             truths,
-            nx: self.dataset.nx(),
-            ny: self.dataset.ny(),
         }
     }
 
