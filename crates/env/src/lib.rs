@@ -296,8 +296,6 @@ struct Running<'a> {
 /// The planner-selection environment over a set of fields.
 pub struct IppEnv<'a> {
     fields: Vec<&'a [f64]>,
-    nx: usize,
-    ny: usize,
     cfg: IppEnvConfig,
     planners: Vec<LocalSearch>,
     state: Option<Running<'a>>,
@@ -326,8 +324,6 @@ impl<'a> IppEnv<'a> {
         Ok(IppEnv {
             planners: cfg.actions.iter().map(|&r| LocalSearch::new(r)).collect(),
             fields,
-            nx,
-            ny,
             cfg,
             state: None,
             rng: StdRng::seed_from_u64(0),
@@ -460,7 +456,7 @@ impl<'a> IppEnv<'a> {
     ) -> Result<f64, EnvError> {
         let kind = self.cfg.reward.kind;
         let scale = self.rmse_scale(rmse0);
-        let diag = grid_diagonal(self.nx, self.ny);
+        let diag = grid_diagonal(self.cfg.episode.nx(), self.cfg.episode.ny());
         let lambda = self.cfg.reward.lambda;
         Ok(match kind {
             RewardKind::Hallucination => {
