@@ -148,6 +148,66 @@ pub struct EpisodeResult {
     /// The planner's choices (see [`Planner::choices`]; empty for the
     /// baselines).
     pub choices: Vec<usize>,
+    /// How the final belief's variance matched its error (`None` for
+    /// episodes read back from shard files, which do not keep it).
+    pub calibration: Option<Calibration>,
+}
+
+/// How an episode's final belief matched its error at the cells it did not
+/// sample: `z^2 = (truth - mean)^2 / variance` per cell (a variance below
+/// 1e-300 counts as 1e-300), and the sums of the pooled correlation of the
+/// predicted sd with the absolute error. Pooled over episodes by
+/// [`Calibration::merge`]; summarised by [`report::CalibrationRow`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Calibration {
+    /// `z^2` per unsampled cell, in cell order (single precision: it feeds
+    /// the median; the mean comes from `z2_sum`).
+    pub z2: Vec<f32>,
+    /// The sum of `z^2` in double precision.
+    pub z2_sum: f64,
+    /// Cells with `z^2 <= 1.6449^2` (inside the central 90% interval).
+    pub inside90: usize,
+    /// `[n, sum sd, sum e, sum sd^2, sum e^2, sum sd e]` over the cells,
+    /// `e = |truth - mean|`.
+    pub sums: [f64; 6],
+}
+
+/// The 95% quantile of the standard normal: the half-width of the central
+/// 90% interval in standard deviations.
+pub const Z90: f64 = 1.644_853_626_951_472_2;
+
+impl Calibration {
+    /// The calibration of `episode`'s current belief against its truth.
+    pub fn of(episode: &ipp_planners::Episode<'_>) -> Self {
+        let mut c = Calibration::default();
+        let (truth, mean, var) = (episode.truth(), episode.mean(), episode.variance());
+        for (k, &seen) in episode.visited().iter().enumerate() {
+            if seen {
+                continue;
+            }
+            let e = truth[k] - mean[k];
+            let v = var[k].max(1e-300);
+            let z2 = e * e / v;
+            c.z2.push(z2 as f32);
+            c.z2_sum += z2;
+            c.inside90 += usize::from(z2 <= Z90 * Z90);
+            let (sd, a) = (v.sqrt(), e.abs());
+            for (s, x) in c.sums.iter_mut().zip([1.0, sd, a, sd * sd, a * a, sd * a]) {
+                *s += x;
+            }
+        }
+        c
+    }
+
+    /// `other`'s cells added to these.
+    pub fn merge(&mut self, other: &Calibration) {
+        self.z2.extend_from_slice(&other.z2);
+        self.z2_sum += other.z2_sum;
+        self.inside90 += other.inside90;
+        for (s, o) in self.sums.iter_mut().zip(other.sums) {
+            *s += o;
+        }
+    }
 }
 
 /// Errors of the evaluation.
@@ -240,14 +300,24 @@ pub fn run_jobs(
             ));
             let mut planner = method.planner();
             let episode = episode.for_episode(noise_seed(seed, fields.ids[f], r));
-            let records =
-                ipp_planners::run_episode(fields.truths[f], &episode, planner.as_mut(), &mut rng)
-                    .map_err(|source| EvalError::Episode {
-                    method: method.name.clone(),
-                    field: fields.ids[f],
-                    run: r,
-                    source,
-                })?;
+            let mut calibration = None;
+            let records = ipp_planners::run_episode_observed(
+                fields.truths[f],
+                &episode,
+                planner.as_mut(),
+                &mut rng,
+                &mut |ep| {
+                    if ep.done() {
+                        calibration = Some(Calibration::of(ep));
+                    }
+                },
+            )
+            .map_err(|source| EvalError::Episode {
+                method: method.name.clone(),
+                field: fields.ids[f],
+                run: r,
+                source,
+            })?;
             progress();
             Ok(EpisodeResult {
                 method: m,
@@ -255,6 +325,7 @@ pub fn run_jobs(
                 run: r,
                 records,
                 choices: planner.choices().to_vec(),
+                calibration,
             })
         })
         .collect()

@@ -1,7 +1,8 @@
 //! Tables: `steps.csv`, `summary.csv`, `summary.md`, `curves.csv`,
 //! `ls_wins.csv`, `gstsp.csv`, and for methods that report choices (RL
 //! selectors, CF baselines) `choices.csv`, `actions.csv` (the paper's
-//! Fig. 5 data) and `first_decision.csv`.
+//! Fig. 5 data) and `first_decision.csv`; `calibration.csv` and
+//! `calibration.md` (how each method's final belief matched its error).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -9,7 +10,56 @@ use std::path::Path;
 use ipp_planners::VisitOrigin;
 
 use crate::stats::{TTest, mean, p_value, per_field_means, sample_std};
-use crate::{EpisodeResult, EvalError, Method};
+use crate::{Calibration, EpisodeResult, EvalError, Method};
+
+/// One method's calibration, pooled over the unsampled cells of its
+/// episodes at their end: `z2_mean` (calibrated: 1), `z2_median` (0.455),
+/// `coverage90` (the share of cells inside the central 90% interval;
+/// 0.90) and `corr_sd_error` (the correlation of the predicted sd with the
+/// absolute error).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationRow {
+    /// Method name.
+    pub method: String,
+    /// Episodes pooled.
+    pub episodes: usize,
+    /// Cells pooled.
+    pub cells: usize,
+    /// Mean of `z^2`.
+    pub z2_mean: f64,
+    /// Median of `z^2`.
+    pub z2_median: f64,
+    /// Share of cells inside the 90% interval.
+    pub coverage90: f64,
+    /// Pearson correlation of sd and absolute error.
+    pub corr_sd_error: f64,
+}
+
+impl CalibrationRow {
+    /// The row of `method` from its pooled calibration over `episodes`.
+    pub fn of(method: &str, episodes: usize, c: &Calibration) -> Self {
+        let n = c.z2.len();
+        let mut z: Vec<f32> = c.z2.clone();
+        z.sort_by(f32::total_cmp);
+        let median = match n {
+            0 => f64::NAN,
+            _ if n % 2 == 1 => f64::from(z[n / 2]),
+            _ => (f64::from(z[n / 2 - 1]) + f64::from(z[n / 2])) / 2.0,
+        };
+        let [k, sx, sy, sxx, syy, sxy] = c.sums;
+        let cov = sxy - sx * sy / k;
+        let (vx, vy) = (sxx - sx * sx / k, syy - sy * sy / k);
+        CalibrationRow {
+            method: method.to_string(),
+            episodes,
+            cells: n,
+            z2_mean: c.z2_sum / n as f64,
+            z2_median: median,
+            coverage90: c.inside90 as f64 / n as f64,
+            corr_sd_error: cov / (vx * vy).sqrt(),
+        }
+    }
+}
 
 /// One row of the summary.
 #[derive(Clone, Debug, PartialEq)]
@@ -303,7 +353,65 @@ impl Report<'_> {
             .collect();
         self.write_summary(dir, &refs)?;
         self.write_curves(dir, &refs)?;
-        self.write_planner_tables(dir)
+        self.write_planner_tables(dir)?;
+        self.write_calibration(dir)
+    }
+
+    /// Per method, its calibration pooled over its episodes ([`None`] when
+    /// an episode did not keep it: results read back from shards).
+    pub fn calibration(&self) -> Option<Vec<CalibrationRow>> {
+        let mut pooled = vec![(0usize, Calibration::default()); self.methods.len()];
+        for r in self.results {
+            let c = r.calibration.as_ref()?;
+            pooled[r.method].0 += 1;
+            pooled[r.method].1.merge(c);
+        }
+        Some(
+            self.methods
+                .iter()
+                .zip(&pooled)
+                .map(|(m, (e, c))| CalibrationRow::of(&m.name, *e, c))
+                .collect(),
+        )
+    }
+
+    /// `calibration.csv` and `calibration.md` (when every episode kept its
+    /// calibration).
+    fn write_calibration(&self, dir: &Path) -> Result<(), EvalError> {
+        let Some(rows) = self.calibration() else {
+            return Ok(());
+        };
+        let mut csv =
+            String::from("method,episodes,cells,z2_mean,z2_median,coverage90,corr_sd_error\n");
+        let mut md = String::from(
+            "| method | episodes | cells | mean z^2 (calibrated: 1) | median z^2 (0.455) | 90% coverage (0.90) | corr(sd, abs error) |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+        );
+        for r in &rows {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{}",
+                r.method,
+                r.episodes,
+                r.cells,
+                r.z2_mean,
+                r.z2_median,
+                r.coverage90,
+                r.corr_sd_error
+            );
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                r.method,
+                r.episodes,
+                r.cells,
+                r.z2_mean,
+                r.z2_median,
+                r.coverage90,
+                r.corr_sd_error
+            );
+        }
+        write(dir, "calibration.csv", &csv)?;
+        write(dir, "calibration.md", &md)
     }
 
     /// `steps.csv`: every record of every episode.

@@ -17,6 +17,7 @@
 //! [`ExperimentError`]s ([`ExperimentError::Input`] for what the user must
 //! fix, naming the file and the field).
 
+pub mod belief;
 pub mod bench;
 pub mod compare;
 pub mod dataset;

@@ -38,6 +38,10 @@ pub struct ModelCard {
     /// episodes kriged with a drift; absent: ordinary kriging).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prior_components: Option<usize>,
+    /// The belief the policy was trained with, when the train config gave
+    /// `belief` (absent: ordinary kriging, or `prior_components`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belief: Option<ipp_planners::BeliefConfig>,
     /// What the policy was trained on (the dataset, its checksum, the
     /// split and attribute); absent in cards written before ipp recorded
     /// it (they stay readable, their checksums unchanged).

@@ -26,6 +26,8 @@
 //! the unscaled variance `diag C - sum_rows W^2`. The covariance is dense
 //! (`n x n` for `n` locations): 8 MB at 32 x 32 cells.
 
+use std::sync::Arc;
+
 use faer::{Mat, Side};
 use rand::Rng;
 
@@ -93,10 +95,49 @@ impl LearnedOptions {
     }
 }
 
+impl LearnedOptions {
+    /// The default candidate settings relative to the training fields' mean
+    /// sample variance `v` (84 of them): a spherical part of partial sill 0,
+    /// 0.03, 0.1, 0.3, 1 or 3 `v` and range 4, 10, 25 or 50 (one range
+    /// without it), times a nugget of 1e-4, 1e-3, 1e-2 or 0.1 `v`; no
+    /// shrinkage (it did not help on the lab's fields: docs/results.md).
+    pub fn candidates(v: f64) -> Vec<LearnedOptions> {
+        let mut out = Vec::new();
+        for psill in [0.0, 0.03, 0.1, 0.3, 1.0, 3.0] {
+            for range in [4.0, 10.0, 25.0, 50.0] {
+                if psill == 0.0 && range > 4.0 {
+                    continue;
+                }
+                for nugget in [1e-4, 1e-3, 1e-2, 1e-1] {
+                    out.push(LearnedOptions {
+                        psill: psill * v,
+                        range,
+                        nugget: nugget * v,
+                        shrinkage: 0.0,
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// What [`LearnedGp::learn`] chose from: the candidates in order, each
+/// one's held-back score, and how they were scored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice {
+    /// The candidate settings.
+    pub candidates: Vec<LearnedOptions>,
+    /// Each candidate's mean held-back RMSE ([`LearnedGp::select`]).
+    pub scores: Vec<f64>,
+    /// The scoring.
+    pub selection: Selection,
+}
+
 /// How [`LearnedGp::select`] scores candidate settings: `designs` random
-/// sets of `readings` locations on each of the last `held_back` training
-/// fields.
-#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+/// sets of `readings` locations (each beginning with the `start`
+/// locations) on each of the last `held_back` training fields.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Selection {
     /// Training fields held back from learning, to score on.
     pub held_back: usize,
@@ -104,6 +145,51 @@ pub struct Selection {
     pub readings: usize,
     /// Random designs per held-back field.
     pub designs: usize,
+    /// What a candidate's maps are scored by.
+    pub criterion: Criterion,
+    /// Locations every design reads first (an episode's seeds, say; at most
+    /// `readings`, distinct); the rest are drawn at random.
+    pub start: Vec<usize>,
+}
+
+/// How [`LearnedGp::select`] scores a candidate's maps of a held-back field.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Criterion {
+    /// The RMSE of the posterior mean over every location.
+    Rmse,
+    /// The mean negative log predictive density at the unread locations,
+    /// `0.5 ln(2 pi v) + e^2 / (2 v)` with the episode's scaled variance
+    /// `v`: a proper score, so it rewards a variance that matches the error
+    /// as well as a mean near the truth.
+    LogScore,
+}
+
+impl Criterion {
+    /// Its name (`rmse`, `log-score`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Rmse => "rmse",
+            Criterion::LogScore => "log-score",
+        }
+    }
+}
+
+impl Selection {
+    /// The default scoring for `m` training fields: the last tenth of them
+    /// (at least one) held back, 3 random designs of 15 readings on each,
+    /// scored by [`Criterion::LogScore`] (a belief that planners steer by
+    /// must be right about its error, not only near the truth: on the lab's
+    /// blocked split the RMSE criterion picks a variance 3x the error on
+    /// LS-2's paths; docs/results.md, "Beliefs").
+    pub fn for_fields(m: usize) -> Selection {
+        Selection {
+            held_back: (m / 10).max(1),
+            readings: 15,
+            designs: 3,
+            criterion: Criterion::LogScore,
+            start: Vec::new(),
+        }
+    }
 }
 
 /// The largest number of locations a learned model takes (its covariance
@@ -112,8 +198,15 @@ pub const MAX_LOCATIONS: usize = 8192;
 
 /// The prior learned from training fields (see the [module docs](self)).
 /// Its `Debug` shows the sizes and settings, not the covariance.
+/// Cloning one is cheap (its parts are shared), so a [`Belief`] owns a
+/// clone and an episode holding one can be cloned.
 #[derive(Clone)]
 pub struct LearnedGp {
+    inner: Arc<Model>,
+}
+
+/// The parts of a [`LearnedGp`].
+struct Model {
     locations: Vec<(f64, f64)>,
     mean: Vec<f64>,
     /// `C`, row-major `n x n`.
@@ -124,12 +217,24 @@ pub struct LearnedGp {
     chol: std::sync::OnceLock<Result<Mat<f64>, String>>,
 }
 
+impl PartialEq for LearnedGp {
+    /// The same model (shared), or one with equal parts.
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.inner, &other.inner)
+            || (self.inner.locations == other.inner.locations
+                && self.inner.mean == other.inner.mean
+                && self.inner.cov == other.inner.cov
+                && self.inner.options == other.inner.options
+                && self.inner.fields == other.inner.fields)
+    }
+}
+
 impl std::fmt::Debug for LearnedGp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LearnedGp")
-            .field("locations", &self.locations.len())
-            .field("fields", &self.fields)
-            .field("options", &self.options)
+            .field("locations", &self.inner.locations.len())
+            .field("fields", &self.inner.fields)
+            .field("options", &self.inner.options)
             .finish_non_exhaustive()
     }
 }
@@ -251,14 +356,126 @@ impl LearnedGp {
                 cov[i * n + j] = shrunk + k + t;
             }
         }
+        LearnedGp::from_parts(locations.to_vec(), m.mean.clone(), cov, *options, m.fields)
+    }
+
+    fn from_parts(
+        locations: Vec<(f64, f64)>,
+        mean: Vec<f64>,
+        cov: Vec<f64>,
+        options: LearnedOptions,
+        fields: usize,
+    ) -> Self {
         LearnedGp {
-            locations: locations.to_vec(),
-            mean: m.mean.clone(),
-            cov,
-            options: *options,
-            fields: m.fields,
-            chol: std::sync::OnceLock::new(),
+            inner: Arc::new(Model {
+                locations,
+                mean,
+                cov,
+                options,
+                fields,
+                chol: std::sync::OnceLock::new(),
+            }),
         }
+    }
+
+    /// A Gaussian process with mean 0 and the stationary covariance of a
+    /// bounded `variogram`, `C(h) = sill - gamma(h)` (the nugget on the
+    /// diagonal alone), on `locations`: the covariance a kriging belief's
+    /// fitted variogram stands for, for the questions a Gaussian belief
+    /// answers ([`Belief::variance_reduction`]); it learns from no fields.
+    /// Its [`LearnedGp::options`] are the variogram's partial sill, range
+    /// and nugget. An unbounded variogram (linear, power) has no covariance
+    /// and is refused.
+    ///
+    /// ```
+    /// use ipp_geostat::{LearnedGp, Variogram};
+    /// let v = Variogram::Spherical { psill: 1.0, range: 4.0, nugget: 0.0 };
+    /// let gp = LearnedGp::stationary(&[(0.0, 0.0), (1.0, 0.0), (9.0, 0.0)], &v)?;
+    /// assert!((gp.prior_cov(0, 1) - (1.0 - v.gamma(1.0))).abs() < 1e-12);
+    /// assert_eq!(gp.prior_cov(0, 2), 0.0);
+    /// # Ok::<(), ipp_geostat::GeostatError>(())
+    /// ```
+    pub fn stationary(
+        locations: &[(f64, f64)],
+        variogram: &Variogram,
+    ) -> Result<Self, GeostatError> {
+        variogram.validate()?;
+        let Some(sill) = variogram.sill() else {
+            return Err(GeostatError::Learned(format!(
+                "a {} variogram is unbounded: it has no covariance",
+                variogram.kind().name()
+            )));
+        };
+        let n = locations.len();
+        if n == 0 || n > MAX_LOCATIONS {
+            return Err(GeostatError::Learned(format!(
+                "{n} locations, expected 1 to {MAX_LOCATIONS}"
+            )));
+        }
+        if !(sill.is_finite() && sill > 0.0) {
+            return Err(GeostatError::Learned(format!(
+                "the variogram's sill is {sill}, expected a number > 0"
+            )));
+        }
+        // A jitter at rounding level keeps C positive definite without a
+        // nugget (coincident locations, a spherical range below the spacing).
+        let jitter = 1e-10 * sill;
+        let mut cov = vec![0.0; n * n];
+        for i in 0..n {
+            let (xi, yi) = locations[i];
+            for j in 0..n {
+                let (xj, yj) = locations[j];
+                cov[i * n + j] = if i == j {
+                    sill + jitter
+                } else {
+                    sill - variogram.gamma((xi - xj).hypot(yi - yj))
+                };
+            }
+        }
+        let (p, k) = variogram.params();
+        let range = if k >= 2 { p[1] } else { 1.0 };
+        let options = LearnedOptions {
+            psill: sill - variogram.nugget(),
+            range,
+            nugget: variogram.nugget(),
+            shrinkage: 0.0,
+        };
+        Ok(LearnedGp::from_parts(
+            locations.to_vec(),
+            vec![0.0; n],
+            cov,
+            options,
+            0,
+        ))
+    }
+
+    /// The documented default choice of settings: the candidates of
+    /// [`LearnedOptions::candidates`] (scaled to the fields'
+    /// [`LearnedGp::mean_sample_variance`]) scored by [`LearnedGp::select`]
+    /// with [`Selection::for_fields`], its designs beginning at `start` (an
+    /// episode's seeds), then the model of all `fields` with the winner. What `belief = { kind = "learned" }` builds.
+    pub fn learn(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        start: &[usize],
+        rng: &mut impl Rng,
+    ) -> Result<(Self, Choice), GeostatError> {
+        let v = LearnedGp::mean_sample_variance(fields, locations)?;
+        let candidates = LearnedOptions::candidates(v);
+        let selection = Selection {
+            start: start.to_vec(),
+            ..Selection::for_fields(fields.len())
+        };
+        let (chosen, scores) = LearnedGp::select(fields, locations, &candidates, &selection, rng)?;
+        let gp = LearnedGp::new(fields, locations, &chosen)?;
+        Ok((
+            gp,
+            Choice {
+                candidates,
+                scores,
+                selection,
+            },
+        ))
     }
 
     /// The mean over locations of the training fields' sample variance (the
@@ -274,44 +491,51 @@ impl LearnedGp {
 
     /// Number of locations.
     pub fn len(&self) -> usize {
-        self.locations.len()
+        self.inner.locations.len()
     }
 
     /// Whether it has no locations (never: [`LearnedGp::new`] refuses it).
     pub fn is_empty(&self) -> bool {
-        self.locations.is_empty()
+        self.inner.locations.is_empty()
     }
 
     /// The prior mean, one value per location.
     pub fn prior_mean(&self) -> &[f64] {
-        &self.mean
+        &self.inner.mean
     }
 
     /// The prior covariance `C(i, j)` (before an episode's scale).
     pub fn prior_cov(&self, i: usize, j: usize) -> f64 {
         let n = self.len();
-        self.cov[i * n + j]
+        self.inner.cov[i * n + j]
     }
 
     /// The settings it was built with.
     pub fn options(&self) -> &LearnedOptions {
-        &self.options
+        &self.inner.options
     }
 
     /// Number of training fields it was learned from.
     pub fn fields(&self) -> usize {
-        self.fields
+        self.inner.fields
+    }
+
+    /// The locations, in the order of the model's values.
+    pub fn locations(&self) -> &[(f64, f64)] {
+        &self.inner.locations
     }
 
     /// Chooses the settings among `candidates` from the training fields
     /// alone: each candidate's model is learned from all fields but the
-    /// last `held_back`, and scored by the RMSE (over every location) of
-    /// its posterior mean on each held-back field after `designs` random
-    /// sets of `readings` locations (drawn from `rng`, the same sets for
-    /// every candidate). The lowest mean RMSE wins; every candidate's score
-    /// comes back, in order.
+    /// last `held_back`, and scored on each held-back field after `designs`
+    /// random sets of `readings` locations (drawn from `rng`, the same sets
+    /// for every candidate) by the selection's [`Criterion`]: the RMSE over
+    /// every location of its posterior mean, or its log score at the unread
+    /// locations. The lowest mean score wins; every candidate's score comes
+    /// back, in order.
     ///
-    /// Why held-back fields and not the marginal likelihood: the sample
+    /// Why held-back fields and not the marginal likelihood of the
+    /// training fields: the sample
     /// covariance has rank below the fields, so the likelihood of the fields
     /// it was learned from rewards the smallest nugget without bound, while
     /// the error of maps from a few readings of fields it has not seen is
@@ -327,6 +551,8 @@ impl LearnedGp {
             held_back,
             readings,
             designs,
+            criterion,
+            ref start,
         } = *selection;
         let n = locations.len();
         if candidates.is_empty() {
@@ -350,9 +576,7 @@ impl LearnedGp {
         }
         // The moments do not depend on the settings: computed once.
         let moments = Moments::of(learn, locations)?;
-        let sets: Vec<Vec<usize>> = (0..designs)
-            .map(|_| rand::seq::index::sample(rng, n, readings).into_vec())
-            .collect();
+        let sets = random_designs(n, start, readings, designs, rng)?;
         let mut scores = Vec::with_capacity(candidates.len());
         for c in candidates {
             let gp = LearnedGp::assemble(&moments, locations, c);
@@ -369,13 +593,7 @@ impl LearnedGp {
                     for &j in set {
                         b.sample(j, truth[j])?;
                     }
-                    let se: f64 = b
-                        .mean()
-                        .iter()
-                        .zip(truth.iter())
-                        .map(|(m, t)| (m - t).powi(2))
-                        .sum();
-                    total += (se / n as f64).sqrt();
+                    total += score(&b, truth, set, criterion);
                 }
             }
             scores.push(total / (held.len() * sets.len()) as f64);
@@ -387,10 +605,10 @@ impl LearnedGp {
     }
 
     /// The model before any reading: an episode's belief.
-    pub fn belief(&self) -> Belief<'_> {
+    pub fn belief(&self) -> Belief {
         let n = self.len();
         Belief {
-            gp: self,
+            gp: self.clone(),
             sampled: Vec::new(),
             values: Vec::new(),
             l: Vec::new(),
@@ -402,11 +620,77 @@ impl LearnedGp {
     }
 }
 
+/// `designs` random sets of `readings` of `n` locations, each the `start`
+/// locations (distinct, on the model) and random others.
+fn random_designs(
+    n: usize,
+    start: &[usize],
+    readings: usize,
+    designs: usize,
+    rng: &mut impl Rng,
+) -> Result<Vec<Vec<usize>>, GeostatError> {
+    let mut seen = vec![false; n];
+    for &j in start {
+        if j >= n || std::mem::replace(&mut seen[j], true) {
+            return Err(GeostatError::Learned(format!(
+                "start: location {j} is off the model or given twice"
+            )));
+        }
+    }
+    if start.len() > readings {
+        return Err(GeostatError::Learned(format!(
+            "start: {} locations, more than the {readings} readings",
+            start.len()
+        )));
+    }
+    let free: Vec<usize> = (0..n).filter(|&j| !seen[j]).collect();
+    Ok((0..designs)
+        .map(|_| {
+            let mut set = start.to_vec();
+            set.extend(
+                rand::seq::index::sample(rng, free.len(), readings - start.len())
+                    .into_iter()
+                    .map(|i| free[i]),
+            );
+            set
+        })
+        .collect())
+}
+
+/// The score of belief `b` (conditioned on `set`) against `truth`.
+fn score(b: &Belief, truth: &[f64], set: &[usize], criterion: Criterion) -> f64 {
+    let n = truth.len();
+    match criterion {
+        Criterion::Rmse => {
+            let se: f64 = b
+                .mean()
+                .iter()
+                .zip(truth)
+                .map(|(m, t)| (m - t).powi(2))
+                .sum();
+            (se / n as f64).sqrt()
+        }
+        Criterion::LogScore => {
+            let (mean, var) = (b.mean(), b.variance());
+            let mut read = vec![false; n];
+            set.iter().for_each(|&j| read[j] = true);
+            let (mut sum, mut k) = (0.0, 0usize);
+            for i in (0..n).filter(|&i| !read[i]) {
+                let v = var[i].max(1e-300);
+                let e = truth[i] - mean[i];
+                sum += 0.5 * (2.0 * std::f64::consts::PI * v).ln() + e * e / (2.0 * v);
+                k += 1;
+            }
+            sum / k.max(1) as f64
+        }
+    }
+}
+
 /// A learned model conditioned on exact readings (see the [module
 /// docs](self)): each [`Belief::sample`] updates the factorization.
 #[derive(Clone, Debug)]
-pub struct Belief<'m> {
-    gp: &'m LearnedGp,
+pub struct Belief {
+    gp: LearnedGp,
     sampled: Vec<usize>,
     values: Vec<f64>,
     /// `L`, packed rows: row `r` holds `r + 1` entries.
@@ -421,14 +705,14 @@ pub struct Belief<'m> {
     shift: Vec<f64>,
 }
 
-impl Belief<'_> {
+impl Belief {
     /// Adds an exact reading `value` at location `j`: one more row of the
     /// factorization. A location already read, outside the model, a value
     /// that is not finite, or a reading the model holds to be already known
     /// (its variance at rounding level) are errors.
     pub fn sample(&mut self, j: usize, value: f64) -> Result<(), GeostatError> {
-        let gp = self.gp;
-        let n = gp.len();
+        let gp = &*self.gp.inner;
+        let n = gp.locations.len();
         if j >= n {
             return Err(GeostatError::Learned(format!(
                 "location {j}, expected below {n}"
@@ -499,6 +783,7 @@ impl Belief<'_> {
     pub fn mean(&self) -> Vec<f64> {
         let mut m: Vec<f64> = self
             .gp
+            .inner
             .mean
             .iter()
             .zip(&self.shift)
@@ -516,7 +801,7 @@ impl Belief<'_> {
         let n = self.gp.len();
         let alpha = self.scale();
         let mut var: Vec<f64> = (0..n)
-            .map(|i| alpha * (self.gp.cov[i * n + i] - self.explained[i]).max(0.0))
+            .map(|i| alpha * (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0))
             .collect();
         for &j in &self.sampled {
             var[j] = 0.0;
@@ -527,7 +812,7 @@ impl Belief<'_> {
     /// The unscaled posterior covariance `C - W^T W`, `n x n`.
     fn posterior_cov(&self) -> Mat<f64> {
         let n = self.gp.len();
-        let c = Mat::<f64>::from_fn(n, n, |i, j| self.gp.cov[i * n + j]);
+        let c = Mat::<f64>::from_fn(n, n, |i, j| self.gp.inner.cov[i * n + j]);
         if self.w.is_empty() {
             return c;
         }
@@ -541,19 +826,47 @@ impl Belief<'_> {
     /// covariance; 0 at the readings. Under a Gaussian belief it does not
     /// depend on the value read, so a plan can be made before the readings.
     pub fn variance_reduction(&self) -> Vec<f64> {
-        let n = self.gp.len();
         let alpha = self.scale();
+        let mut r = self.unscaled_variance_reduction();
+        r.iter_mut().for_each(|x| *x *= alpha);
+        r
+    }
+
+    /// [`Belief::variance_reduction`] before the episode's scale (the
+    /// model's own `C`): it depends on where the readings are, never on
+    /// their values, so a design can be planned with it before any is read.
+    pub fn unscaled_variance_reduction(&self) -> Vec<f64> {
+        let n = self.gp.len();
         let p = self.posterior_cov();
+        let mut read = vec![false; n];
+        self.sampled.iter().for_each(|&j| read[j] = true);
         (0..n)
             .map(|j| {
                 let pjj = p[(j, j)];
-                if self.sampled.contains(&j) || pjj <= 1e-12 * self.gp.cov[j * n + j] {
+                if read[j] || pjj <= 1e-12 * self.gp.inner.cov[j * n + j] {
                     return 0.0;
                 }
-                let col: f64 = (0..n).map(|i| p[(i, j)] * p[(i, j)]).sum();
-                alpha * col / pjj
+                let col = p.col(j);
+                let sq: f64 = col.iter().map(|x| x * x).sum();
+                sq / pjj
             })
             .collect()
+    }
+
+    /// The total posterior variance over every location before the
+    /// episode's scale: `trace(C - W^T W)`; like
+    /// [`Belief::unscaled_variance_reduction`] it does not depend on the
+    /// values read.
+    pub fn unscaled_total_variance(&self) -> f64 {
+        let n = self.gp.len();
+        (0..n)
+            .map(|i| (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0))
+            .sum()
+    }
+
+    /// The model this belief conditions.
+    pub fn model(&self) -> &LearnedGp {
+        &self.gp
     }
 
     /// `count` draws of the field from the posterior (the readings
@@ -566,8 +879,8 @@ impl Belief<'_> {
         rng: &mut impl Rng,
     ) -> Result<Vec<Vec<f64>>, GeostatError> {
         use rand_distr::{Distribution, StandardNormal};
-        let gp = self.gp;
-        let n = gp.len();
+        let gp = &*self.gp.inner;
+        let n = gp.locations.len();
         let l = gp
             .chol
             .get_or_init(|| {

@@ -77,7 +77,7 @@ pub use kriging::{
     Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, MAX_NEIGHBORS, OrdinaryKriging,
     Parallelism, Prediction, VariogramSource, VariogramSpec, Weights,
 };
-pub use learned::{Belief, LearnedGp, LearnedOptions, Selection};
+pub use learned::{Belief, Choice, Criterion, LearnedGp, LearnedOptions, Selection};
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;
 pub use universal::{UniversalKriging, UniversalOptions};

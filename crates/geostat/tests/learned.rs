@@ -346,6 +346,8 @@ fn settings_are_chosen_on_held_back_training_fields() {
         held_back: 20,
         readings: 10,
         designs: 3,
+        criterion: ipp_geostat::Criterion::Rmse,
+        start: vec![0, 1],
     };
     let (best, scores) =
         LearnedGp::select(&refs, &locations, &candidates, &selection, &mut rng).unwrap();
@@ -353,8 +355,22 @@ fn settings_are_chosen_on_held_back_training_fields() {
     assert_eq!(best.nugget, 1e-2, "scores {scores:?}");
     let too_many = ipp_geostat::Selection {
         held_back: 199,
-        ..selection
+        ..selection.clone()
     };
     assert!(LearnedGp::select(&refs, &locations, &candidates, &too_many, &mut rng).is_err());
+    let twice = ipp_geostat::Selection {
+        start: vec![3, 3],
+        ..selection.clone()
+    };
+    assert!(LearnedGp::select(&refs, &locations, &candidates, &twice, &mut rng).is_err());
     assert!(LearnedGp::select(&refs, &locations, &[], &selection, &mut rng).is_err());
+    // The log score ranks the same candidates by how well their variance
+    // matches their error as well: finite scores, one per candidate.
+    let log = ipp_geostat::Selection {
+        criterion: ipp_geostat::Criterion::LogScore,
+        ..selection
+    };
+    let (_, scores) = LearnedGp::select(&refs, &locations, &candidates, &log, &mut rng).unwrap();
+    assert_eq!(scores.len(), 3);
+    assert!(scores.iter().all(|s| s.is_finite()), "{scores:?}");
 }

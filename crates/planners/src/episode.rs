@@ -5,6 +5,7 @@ use ipp_geostat::{
     UniversalOptions, Variogram,
 };
 
+use crate::belief::{BeliefModel, grid_locations};
 pub use crate::error::PlanError;
 use crate::prior::SharedPrior;
 
@@ -45,12 +46,13 @@ pub struct EpisodeConfig {
     /// caller ([`EpisodeConfig::for_episode`]); unused without noise.
     #[cfg_attr(feature = "serde", serde(skip))]
     pub noise_seed: u64,
-    /// A prior learned from past fields (see [`Prior`](crate::Prior)):
-    /// kriging with its maps as external drift. `None` (the default, the
-    /// paper's setting): ordinary kriging. Set by the caller that owns the
-    /// training fields, never read from a config file.
+    /// What the episode maps with ([`BeliefModel`]): ordinary kriging (the
+    /// default, the paper's setting), kriging with a prior's maps as
+    /// external drift, or a learned Gaussian process. Set by the caller
+    /// that owns the training fields ([`crate::BeliefConfig::build`]),
+    /// never read from a config file directly.
     #[cfg_attr(feature = "serde", serde(skip))]
-    pub prior: Option<SharedPrior>,
+    pub belief: BeliefModel,
 }
 
 #[cfg(feature = "serde")]
@@ -65,7 +67,7 @@ impl EpisodeConfig {
     /// Checks this config against an `nx` x `ny` grid: at least one seed,
     /// every seed on the grid and distinct, a budget above the seeds and
     /// at most [`MAX_BUDGET`] and the cells, a sensor noise in
-    /// `0..=`[`MAX_SENSOR_NOISE`], and a prior's maps of the grid's size.
+    /// `0..=`[`MAX_SENSOR_NOISE`], and a belief of the grid's cells.
     /// The one check of an episode's settings: the TOML configs and the
     /// Python bindings call it, and [`Episode::new`] takes only its result.
     /// The message names the key.
@@ -103,18 +105,16 @@ impl EpisodeConfig {
             ));
         }
         check_noise(self.sensor_noise)?;
+        let belief = self.belief.clone();
         let checked = CheckedEpisode {
             config: EpisodeConfig {
-                prior: None,
+                belief: BeliefModel::Ordinary,
                 ..self
             },
             nx,
             ny,
         };
-        match self.prior {
-            Some(p) => checked.with_prior(p),
-            None => Ok(checked),
-        }
+        checked.with_belief(belief)
     }
 }
 
@@ -157,18 +157,41 @@ impl CheckedEpisode {
         self.ny
     }
 
-    /// This config with `prior`, whose maps must have the grid's cells.
-    pub fn with_prior(mut self, prior: SharedPrior) -> Result<Self, PlanError> {
+    /// This config with `prior` as drift, whose maps must have the grid's
+    /// cells.
+    pub fn with_prior(self, prior: SharedPrior) -> Result<Self, PlanError> {
+        self.with_belief(BeliefModel::Drift(prior))
+    }
+
+    /// This config with `belief`, which must be of the grid's cells (a
+    /// prior's maps of its size; a learned model's locations its cells,
+    /// row-major).
+    pub fn with_belief(mut self, belief: BeliefModel) -> Result<Self, PlanError> {
         let cells = self.nx * self.ny;
-        if prior.mean.len() != cells || prior.components.iter().any(|c| c.len() != cells) {
-            return Err(PlanError::Setting(format!(
-                "prior: its maps have {} cells, the grid {} x {}",
-                prior.mean.len(),
-                self.nx,
-                self.ny
-            )));
+        match &belief {
+            BeliefModel::Ordinary => {}
+            BeliefModel::Drift(prior) => {
+                if prior.mean.len() != cells || prior.components.iter().any(|c| c.len() != cells) {
+                    return Err(PlanError::Setting(format!(
+                        "prior: its maps have {} cells, the grid {} x {}",
+                        prior.mean.len(),
+                        self.nx,
+                        self.ny
+                    )));
+                }
+            }
+            BeliefModel::Learned(gp) => {
+                if gp.locations() != grid_locations(self.nx, self.ny).as_slice() {
+                    return Err(PlanError::Setting(format!(
+                        "belief: the learned model has {} locations, not the cells of the {} x {} grid",
+                        gp.len(),
+                        self.nx,
+                        self.ny
+                    )));
+                }
+            }
         }
-        self.config.prior = Some(prior);
+        self.config.belief = belief;
         Ok(self)
     }
 
@@ -217,7 +240,7 @@ impl Default for EpisodeConfig {
             seeds: vec![(1, 1), (2, 2), (3, 3)],
             sensor_noise: 0.0,
             noise_seed: 0,
-            prior: None,
+            belief: BeliefModel::Ordinary,
         }
     }
 }
@@ -276,8 +299,10 @@ pub struct Episode<'a> {
     /// The episode's sensor noise per cell (none without noise), shared by
     /// its clones.
     noise: Option<std::sync::Arc<[f64]>>,
-    /// The prior whose maps are the kriging's drift, shared by clones.
-    prior: Option<SharedPrior>,
+    /// The belief's model, shared by clones.
+    belief: BeliefModel,
+    /// The learned belief conditioned on the samples (a learned model only).
+    learned: Option<ipp_geostat::Belief>,
     /// Drift maps used by the last refit (0: ordinary kriging).
     drift_maps: usize,
 }
@@ -334,7 +359,11 @@ impl<'a> Episode<'a> {
             robot: config.seeds[0],
             records: Vec::with_capacity(config.budget),
             noise,
-            prior: config.prior.clone(),
+            learned: match &config.belief {
+                BeliefModel::Learned(gp) => Some(gp.belief()),
+                _ => None,
+            },
+            belief: config.belief.clone(),
             drift_maps: 0,
         };
         for &s in &config.seeds {
@@ -375,7 +404,15 @@ impl<'a> Episode<'a> {
             None => self.truth[y * self.nx + x],
         };
         self.zs.push(reading);
-        if self.zs.len() == 1 {
+        if let Some(b) = &mut self.learned {
+            b.sample(y * self.nx + x, reading)
+                .map_err(|source| PlanError::Kriging {
+                    samples: self.zs.len(),
+                    source,
+                })?;
+            self.pred.mean = b.mean();
+            self.pred.variance = b.variance();
+        } else if self.zs.len() == 1 {
             // One observation: the kriged mean is that value everywhere.
             self.pred.mean.clear();
             self.pred.mean.resize(self.nx * self.ny, self.zs[0]);
@@ -419,9 +456,10 @@ impl<'a> Episode<'a> {
     /// drift (`n` samples), fewer when a fit fails; `false` when no prior
     /// or no drift map fits (ordinary kriging then).
     fn krige_with_prior(&mut self) -> bool {
-        let Some(prior) = self.prior.clone() else {
+        let BeliefModel::Drift(prior) = &self.belief else {
             return false;
         };
+        let prior = prior.clone();
         let n = self.zs.len();
         let cells: Vec<usize> = self
             .xs
@@ -464,6 +502,81 @@ impl<'a> Episode<'a> {
     /// Drift maps of the prior the last refit used (0: ordinary kriging).
     pub fn drift_maps(&self) -> usize {
         self.drift_maps
+    }
+
+    /// The belief the episode maps with.
+    pub fn belief(&self) -> &BeliefModel {
+        &self.belief
+    }
+
+    /// The learned belief conditioned on the samples so far (a learned
+    /// model only).
+    pub fn learned(&self) -> Option<&ipp_geostat::Belief> {
+        self.learned.as_ref()
+    }
+
+    /// `count` draws of the field given the samples so far, from the
+    /// episode's belief, drawing from `rng`: conditional simulations under
+    /// the last fitted variogram (the kriging beliefs; an error before two
+    /// samples), or of the learned Gaussian process.
+    pub fn simulate(
+        &self,
+        count: usize,
+        rng: &mut impl rand::Rng,
+    ) -> Result<Vec<Vec<f64>>, PlanError> {
+        let kriging = |source| PlanError::Kriging {
+            samples: self.samples(),
+            source,
+        };
+        if let Some(b) = &self.learned {
+            return b.simulate(count, rng).map_err(kriging);
+        }
+        let variogram = *self.variogram().ok_or_else(|| {
+            PlanError::Config("conditional simulation: no variogram before two samples".into())
+        })?;
+        let sim =
+            ipp_geostat::ConditionalSimulator::new(variogram, self.grid()).map_err(kriging)?;
+        sim.conditional(&self.xs, &self.ys, &self.zs, count, rng)
+            .map_err(kriging)
+    }
+
+    /// For every cell, the total variance over the grid that sampling it
+    /// would remove (0 at the samples), under the belief as a Gaussian
+    /// process: the learned model conditioned on the samples (scaled as its
+    /// variance is), or, for the kriging beliefs, the stationary covariance
+    /// of the last fitted variogram (`sill - gamma(h)`, its mean's and
+    /// drift's uncertainty left out; an error before two samples). It does
+    /// not depend on the values the cell would read.
+    pub fn variance_reduction(&self) -> Result<Vec<f64>, PlanError> {
+        match &self.learned {
+            Some(b) => Ok(b.variance_reduction()),
+            None => Ok(self.gaussian()?.unscaled_variance_reduction()),
+        }
+    }
+
+    /// The belief as a Gaussian process conditioned on the samples' cells:
+    /// the learned one, or the stationary covariance of the last fitted
+    /// variogram with the samples read as 0 (its variances, what a design
+    /// needs, do not depend on the values; an error before two samples).
+    pub fn gaussian(&self) -> Result<ipp_geostat::Belief, PlanError> {
+        if let Some(b) = &self.learned {
+            return Ok(b.clone());
+        }
+        let kriging = |source| PlanError::Kriging {
+            samples: self.samples(),
+            source,
+        };
+        let variogram = self.variogram().ok_or_else(|| {
+            PlanError::Config("a Gaussian belief: no variogram before two samples".into())
+        })?;
+        let gp = ipp_geostat::LearnedGp::stationary(&grid_locations(self.nx, self.ny), variogram)
+            .map_err(kriging)?;
+        let mut b = gp.belief();
+        for (&x, &y) in self.xs.iter().zip(&self.ys) {
+            b.sample(y as usize * self.nx + x as usize, 0.0)
+                .map_err(kriging)?;
+        }
+        Ok(b)
     }
 
     /// True when the budget is spent.
@@ -573,7 +686,8 @@ impl<'a> Episode<'a> {
             robot: self.robot,
             records: self.records.clone(),
             noise: self.noise.clone(),
-            prior: self.prior.clone(),
+            belief: self.belief.clone(),
+            learned: self.learned.clone(),
             drift_maps: self.drift_maps,
         })
     }

@@ -38,6 +38,8 @@
 //! or an RL agent). Every random choice draws from the RNG passed in; use
 //! [`stream_seed`] to key streams by (method, field, run).
 
+pub mod belief;
+mod design;
 mod episode;
 mod error;
 mod lookahead;
@@ -45,6 +47,10 @@ mod planners;
 pub mod prior;
 mod select;
 
+pub use belief::{
+    BeliefConfig, BeliefModel, BuiltBelief, LearnedConfig, grid_locations, learn_prior,
+};
+pub use design::{Design, ExpectedError, MAX_PASSES, SWAP_CANDIDATES};
 #[cfg(feature = "serde")]
 pub use episode::deserialize_cells;
 pub use episode::{

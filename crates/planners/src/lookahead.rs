@@ -18,7 +18,6 @@
 //! the simulation, plus `lambda` times its distance.
 
 use crate::{Cell, Episode, LocalSearch, PlanError, Planner, VisitOrigin, check_actions, noisy_kv};
-use ipp_geostat::ConditionalSimulator;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -240,18 +239,7 @@ impl Planner for BeliefRollout {
         let rollout_seed: u64 = rng.random();
         let distinct = cells.iter().skip(1).any(|&c| c != cells[0]);
         let a = if distinct {
-            let kriging = |source| PlanError::Kriging {
-                samples: ep.samples(),
-                source,
-            };
-            let variogram = *ep.variogram().ok_or_else(|| {
-                PlanError::Config("belief rollout: no variogram before two samples".into())
-            })?;
-            let sim = ConditionalSimulator::new(variogram, ep.grid()).map_err(kriging)?;
-            let s = ep.sampled();
-            let fields = sim
-                .conditional(s.xs, s.ys, s.zs, self.samples, rng)
-                .map_err(kriging)?;
+            let fields = ep.simulate(self.samples, rng)?;
             let mut scores = vec![0.0; cells.len()];
             for (a, &cell) in cells.iter().enumerate() {
                 if let Some(prev) = cells[..a].iter().position(|&c| c == cell) {

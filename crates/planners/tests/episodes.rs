@@ -236,7 +236,7 @@ fn a_prior_learned_from_past_fields_drives_the_kriging() {
         .map(|(k, (u, v))| 20.0 - 3.0 * u + 2.5 * v + 0.05 * ((k % 32) as f64 / 4.0).sin())
         .collect();
     let with = checked(EpisodeConfig {
-        prior: Some(std::sync::Arc::new(prior.clone())),
+        belief: ipp_planners::BeliefModel::Drift(std::sync::Arc::new(prior.clone())),
         ..EpisodeConfig::default()
     });
     let mut rng = StdRng::seed_from_u64(3);
@@ -273,7 +273,7 @@ fn a_prior_learned_from_past_fields_drives_the_kriging() {
     // Maps of another grid are refused.
     let small = Prior::from_fields(&[&[1.0, 2.0][..], &[2.0, 1.0][..]], 0).unwrap();
     let bad = EpisodeConfig {
-        prior: Some(std::sync::Arc::new(small)),
+        belief: ipp_planners::BeliefModel::Drift(std::sync::Arc::new(small)),
         ..EpisodeConfig::default()
     };
     assert!(bad.check(32, 32).is_err());

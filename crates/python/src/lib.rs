@@ -391,9 +391,12 @@ impl Env {
     /// The environment over `split` (`"train"` or `"test"`) of the dataset
     /// at `dataset`; `reward` a dict of `ipp_env::RewardConfig`'s fields
     /// (`kind`, `lambda`, `scale`, `c`, `beta`, `normalise`), missing ones
-    /// at their defaults.
+    /// at their defaults; `belief` a dict of `ipp_planners::BeliefConfig`
+    /// (`kind` = `ordinary`, `drift` with `components`, or `learned` with
+    /// optional `psill`, `range`, `nugget`, `shrinkage`), learned from the
+    /// split's training fields whichever `split` the env runs on.
     #[new]
-    #[pyo3(signature = (dataset, split, split_kind, actions, reward, budget, seeds, extra_scalars))]
+    #[pyo3(signature = (dataset, split, split_kind, actions, reward, budget, seeds, extra_scalars, belief))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         dataset: PathBuf,
@@ -404,11 +407,13 @@ impl Env {
         budget: usize,
         seeds: Vec<(usize, usize)>,
         extra_scalars: bool,
+        belief: &Bound<'_, PyDict>,
     ) -> PyResult<Self> {
+        let belief: ipp_planners::BeliefConfig = dict_config("belief", belief)?;
         let (ds, meta) = interned(&dataset)?;
         let (train, test) = split_ids(&meta, split_kind)?;
         let ids = match split {
-            "train" => train,
+            "train" => train.clone(),
             "test" => test,
             other => {
                 return Err(value_error(format!(
@@ -423,14 +428,31 @@ impl Env {
                 dataset.display()
             )));
         }
+        let train_fields: Vec<&[f64]> = train.iter().filter_map(|&k| ds.field(k)).collect();
+        let episode = EpisodeConfig {
+            budget,
+            seeds,
+            ..EpisodeConfig::default()
+        }
+        .check(ds.nx(), ds.ny())
+        .map_err(value_error)?;
+        let model = if belief == ipp_planners::BeliefConfig::Ordinary {
+            ipp_planners::BeliefModel::Ordinary
+        } else {
+            use rand::SeedableRng as _;
+            let mut rng = rand::rngs::StdRng::seed_from_u64(ipp_planners::stream_seed(
+                0,
+                "learned belief",
+                0,
+                0,
+            ));
+            belief
+                .build(&train_fields, ds.nx(), ds.ny(), &episode.seeds, &mut rng)
+                .map_err(value_error)?
+                .model
+        };
         let cfg = IppEnvConfig {
-            episode: EpisodeConfig {
-                budget,
-                seeds,
-                ..EpisodeConfig::default()
-            }
-            .check(ds.nx(), ds.ny())
-            .map_err(value_error)?,
+            episode: episode.with_belief(model).map_err(value_error)?,
             actions,
             reward: reward_config(reward)?.check().map_err(value_error)?,
             extra_scalars,
@@ -500,18 +522,26 @@ impl Env {
 /// goes through), so that unknown keys, kinds and types are refused with
 /// the same message.
 fn reward_config(reward: &Bound<'_, PyDict>) -> PyResult<RewardConfig> {
-    use serde::Deserialize as _;
+    dict_config("reward", reward)
+}
+
+/// A config table from a dict, deserialised by the type's own serde (the
+/// same checks as a TOML config's); `name` prefixes the messages.
+fn dict_config<T: serde::de::DeserializeOwned>(
+    name: &str,
+    dict: &Bound<'_, PyDict>,
+) -> PyResult<T> {
     let mut table = toml::Table::new();
-    for (k, v) in reward.iter() {
+    for (k, v) in dict.iter() {
         let key: String = k
             .extract()
-            .map_err(|_| value_error("reward: expected string keys"))?;
+            .map_err(|_| value_error(format!("{name}: expected string keys")))?;
         let value = if v.is_instance_of::<pyo3::types::PyBool>() {
             toml::Value::Boolean(v.extract()?)
         } else if v.is_instance_of::<pyo3::types::PyInt>() {
             toml::Value::Integer(
                 v.extract()
-                    .map_err(|_| value_error(format!("reward: {key}: out of range")))?,
+                    .map_err(|_| value_error(format!("{name}: {key}: out of range")))?,
             )
         } else if v.is_instance_of::<pyo3::types::PyFloat>() {
             toml::Value::Float(v.extract()?)
@@ -519,13 +549,13 @@ fn reward_config(reward: &Bound<'_, PyDict>) -> PyResult<RewardConfig> {
             toml::Value::String(v.extract()?)
         } else {
             return Err(value_error(format!(
-                "reward: {key}: expected a number, a boolean or a string"
+                "{name}: {key}: expected a number, a boolean or a string"
             )));
         };
         table.insert(key, value);
     }
-    RewardConfig::deserialize(toml::Value::Table(table))
-        .map_err(|e| value_error(format!("reward: {}", e.message().trim())))
+    T::deserialize(toml::Value::Table(table))
+        .map_err(|e| value_error(format!("{name}: {}", e.message().trim())))
 }
 
 /// The extension module.

@@ -85,29 +85,6 @@ fn pearson(p: &[(f64, f64)]) -> f64 {
     sxy / (sxx * syy).sqrt().max(1e-300)
 }
 
-/// The learned model's candidate settings, relative to the training fields'
-/// mean variance `v`: a stationary part of 0 to 3 v (ranges 4 to 50
-/// cells) and a nugget of 1e-4 v to 0.1 v.
-fn candidates(v: f64) -> Vec<LearnedOptions> {
-    let mut out = Vec::new();
-    for psill in [0.0, 0.03, 0.1, 0.3, 1.0, 3.0] {
-        for range in [4.0, 10.0, 25.0, 50.0] {
-            if psill == 0.0 && range > 4.0 {
-                continue;
-            }
-            for nugget in [1e-4, 1e-3, 1e-2, 1e-1] {
-                out.push(LearnedOptions {
-                    psill: psill * v,
-                    range,
-                    nugget: nugget * v,
-                    shrinkage: 0.0,
-                });
-            }
-        }
-    }
-    out
-}
-
 /// `ipp bench belief`: the calibration table of the ordinary, drift
 /// (`components` principal components) and learned beliefs on the test
 /// fields of `split` (`random` or `blocked`; `None`: the dataset's default), `designs` random designs per field from `seed`.
@@ -137,8 +114,13 @@ pub fn belief(
     let locations: Vec<(f64, f64)> = (0..nx * ny)
         .map(|k| ((k % nx) as f64, (k / nx) as f64))
         .collect();
-    let learned = Learned::choose(&train_f, &locations, seed)?;
-    let gp = LearnedGp::new(&train_f, &locations, &learned.chosen)?;
+    let seeds = EpisodeConfig::default().seeds;
+    let start: Vec<usize> = if all_random {
+        Vec::new()
+    } else {
+        seeds.iter().map(|&(x, y)| y * nx + x).collect()
+    };
+    let (gp, learned) = Learned::choose(&train_f, &locations, &start, seed)?;
     let prior = std::sync::Arc::new(
         crate::eval::PriorConfig { components }
             .learn(&train_f)
@@ -188,14 +170,15 @@ fn table(what: &str, learned: &Learned, components: usize, tallies: &[Tally; 3])
     ];
     let mut out = vec![
         format!(
-            "{what}; learned GP settings chosen on {} held-back training fields from {} candidates: psill {:.4}, range {}, nugget {:.5} (held-back RMSE {:.4}; worst candidate {:.4})",
+            "{what}; learned GP settings chosen on {} held-back training fields from {} candidates by {}: psill {:.4}, range {}, nugget {:.5} (held-back score {:.4}; worst candidate {:.4})",
             learned.selection.held_back,
             learned.candidates,
+            learned.selection.criterion.name(),
             learned.chosen.psill,
             learned.chosen.range,
             learned.chosen.nugget,
             learned.scores.iter().copied().fold(f64::INFINITY, f64::min),
-            learned.scores.iter().copied().fold(0.0, f64::max),
+            learned.scores.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         ),
         "| belief | RMSE (SE) | mean z^2 (calibrated: 1) | median z^2 (0.455) | 90% coverage | corr(sd, abs error) |".into(),
         "| --- | --- | --- | --- | --- | --- |".into(),
@@ -219,25 +202,24 @@ struct Learned {
 }
 
 impl Learned {
-    /// The settings among [`candidates`] that [`LearnedGp::select`] picks
-    /// on the last tenth of the training fields (3 random 15-cell designs
-    /// each, from `seed`).
-    fn choose(train: &[&[f64]], locations: &[(f64, f64)], seed: u64) -> Result<Learned> {
-        let v = LearnedGp::mean_sample_variance(train, locations)?;
-        let cands = candidates(v);
-        let selection = Selection {
-            held_back: (train.len() / 10).max(1),
-            readings: 15,
-            designs: 3,
-        };
+    /// The model [`LearnedGp::learn`] makes of the training fields (its
+    /// documented default choice, its designs from `start`, drawn from
+    /// `seed`), and how it chose.
+    fn choose(
+        train: &[&[f64]],
+        locations: &[(f64, f64)],
+        start: &[usize],
+        seed: u64,
+    ) -> Result<(LearnedGp, Learned)> {
         let mut rng = StdRng::seed_from_u64(seed);
-        let (chosen, scores) = LearnedGp::select(train, locations, &cands, &selection, &mut rng)?;
-        Ok(Learned {
-            chosen,
-            scores,
-            selection,
-            candidates: cands.len(),
-        })
+        let (gp, choice) = LearnedGp::learn(train, locations, start, &mut rng)?;
+        let learned = Learned {
+            chosen: *gp.options(),
+            scores: choice.scores,
+            selection: choice.selection,
+            candidates: choice.candidates.len(),
+        };
+        Ok((gp, learned))
     }
 }
 

@@ -35,6 +35,13 @@ pub struct EvalConfig {
     /// drift (see `ipp_planners::prior`). Absent (the default): ordinary
     /// kriging, as in the paper.
     pub prior: Option<PriorConfig>,
+    /// The belief every episode maps with, learned from the split's
+    /// training fields only: `{ kind = "ordinary" }` (the default),
+    /// `{ kind = "drift", components = P }` (what `prior` gives) or
+    /// `{ kind = "learned" }` (keys `psill`, `range`, `nugget`,
+    /// `shrinkage` override the chosen settings); see
+    /// `ipp_planners::belief`. Not with `prior`.
+    pub belief: Option<ipp_planners::BeliefConfig>,
     /// Use only the first `limit` of those fields (all when absent).
     pub limit: Option<usize>,
     /// Runs (seeds) per field.
@@ -82,30 +89,7 @@ impl PriorConfig {
     /// components; an error message (for the config's `prior` key) when
     /// the fields cannot give them.
     pub fn learn(&self, fields: &[&[f64]]) -> std::result::Result<ipp_planners::Prior, String> {
-        // Refused before anything is computed: n fields span at most n.
-        if self.components > fields.len() {
-            return Err(format!(
-                "prior: components = {}, but the {} training fields span at most {}",
-                self.components,
-                fields.len(),
-                fields.len()
-            ));
-        }
-        let prior =
-            ipp_planners::Prior::from_fields(fields, self.components).map_err(|e| match e {
-                // Its message names the prior already ("prior: ...").
-                ipp_planners::PlanError::Config(m) => m,
-                other => format!("prior: {other}"),
-            })?;
-        if prior.components.len() < self.components {
-            return Err(format!(
-                "prior: components = {}, but the {} training fields span only {}",
-                self.components,
-                fields.len(),
-                prior.components.len()
-            ));
-        }
-        Ok(prior)
+        ipp_planners::learn_prior(fields, self.components).map_err(|e| e.to_string())
     }
 }
 
@@ -211,6 +195,12 @@ pub enum MethodConfig {
     /// The belief rollout over LS planners (no truth: conditional
     /// simulations of the field play it).
     BeliefRollout(BeliefRolloutConfig),
+    /// The plan fixed before the episode on the belief (greedy variance
+    /// reduction, a short path, a local search).
+    Design(DesignConfig),
+    /// Adaptive: each step the cell of most variance removed per cell of
+    /// travel on the refitted belief.
+    ExpectedError(ExpectedErrorConfig),
 }
 
 impl MethodConfig {
@@ -225,6 +215,8 @@ impl MethodConfig {
             MethodConfig::CfFrontier(m) => &m.name,
             MethodConfig::Oracle(m) => &m.name,
             MethodConfig::BeliefRollout(m) => &m.name,
+            MethodConfig::Design(m) => &m.name,
+            MethodConfig::ExpectedError(m) => &m.name,
         }
     }
 }
@@ -381,6 +373,34 @@ pub struct BeliefRolloutConfig {
     /// Weight of distance in a candidate's score (default 0).
     #[serde(default)]
     pub lambda: f64,
+}
+
+/// `kind = "design"` (see `ipp_planners::Design`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignConfig {
+    /// Name in tables.
+    pub name: String,
+    /// Travel price: total variance per cell of path (default 0).
+    #[serde(default)]
+    pub price: f64,
+    /// The most path the design may plan, in cells (default: no limit).
+    pub distance: Option<f64>,
+    /// Improve greedy's set and order by swaps (default true; false:
+    /// plain greedy).
+    #[serde(default = "drawn")]
+    pub local_search: bool,
+}
+
+/// `kind = "expected-error"` (see `ipp_planners::ExpectedError`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpectedErrorConfig {
+    /// Name in tables.
+    pub name: String,
+    /// Score a cell by its variance reduction less `price` times the
+    /// travel to it (default: the reduction per cell of travel).
+    pub price: Option<f64>,
 }
 
 /// `[headroom]`: `headroom.csv` and `fig_headroom.png`, every method's

@@ -89,6 +89,16 @@ fn origin_json(o: &VisitOrigin) -> Value {
     }
 }
 
+/// An episode's calibration as shard JSON: every float as its bits.
+fn calibration_json(c: &ipp_eval::Calibration) -> Value {
+    json!({
+        "z2": c.z2.iter().map(|z| z.to_bits()).collect::<Vec<_>>(),
+        "z2_sum": c.z2_sum.to_bits(),
+        "inside90": c.inside90,
+        "sums": c.sums.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+    })
+}
+
 fn record_json(r: &StepRecord) -> Value {
     json!([
         r.step,
@@ -133,6 +143,7 @@ impl EvalPlan {
                     "job": (r.method * fields + r.field) * runs + r.run,
                     "records": r.records.iter().map(record_json).collect::<Vec<_>>(),
                     "choices": r.choices,
+                    "calibration": r.calibration.as_ref().map(calibration_json),
                 })
             })
             .collect();
@@ -204,6 +215,50 @@ impl ShardFile {
             .ok_or_else(|| self.bad(field, "expected the bits of a finite float (an integer)"))
     }
 
+    /// An episode's calibration (absent or null: not kept, as in shards
+    /// written before ipp kept it).
+    fn calibration(&self, v: &Value) -> Result<Option<ipp_eval::Calibration>> {
+        if v.is_null() {
+            return Ok(None);
+        }
+        let field = "episodes[].calibration";
+        let bits = |key: &str| -> Result<Vec<u64>> {
+            v[key]
+                .as_array()
+                .ok_or_else(|| self.bad(field, format!("{key}: expected an array")))?
+                .iter()
+                .map(|x| {
+                    x.as_u64()
+                        .ok_or_else(|| self.bad(field, format!("{key}: expected integers")))
+                })
+                .collect()
+        };
+        let z2 = bits("z2")?
+            .into_iter()
+            .map(|b| {
+                u32::try_from(b)
+                    .map(f32::from_bits)
+                    .map_err(|_| self.bad(field, "z2: expected the bits of f32s"))
+            })
+            .collect::<Result<Vec<f32>>>()?;
+        let sums: [f64; 6] = bits("sums")?
+            .into_iter()
+            .map(f64::from_bits)
+            .collect::<Vec<_>>()
+            .try_into()
+            .map_err(|_| self.bad(field, "sums: expected 6 numbers"))?;
+        Ok(Some(ipp_eval::Calibration {
+            z2,
+            z2_sum: f64::from_bits(
+                v["z2_sum"]
+                    .as_u64()
+                    .ok_or_else(|| self.bad(field, "z2_sum: expected the bits of a float"))?,
+            ),
+            inside90: self.uint(&v["inside90"], field)?,
+            sums,
+        }))
+    }
+
     fn record(&self, v: &Value) -> Result<StepRecord> {
         let field = "episodes[].records[]";
         let a = v
@@ -265,12 +320,14 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
                 return Err(f.bad("episodes[].job", format!("{j} appears twice")));
             }
             let (records, choices) = f.episode(e, j, &plan)?;
+            let calibration = f.calibration(&e["calibration"])?;
             results[j] = Some(EpisodeResult {
                 method: j / (fields * runs),
                 field: (j / runs) % fields,
                 run: j % runs,
                 records,
                 choices,
+                calibration,
             });
         }
     }

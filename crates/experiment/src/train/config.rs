@@ -63,6 +63,11 @@ pub struct TrainConfig {
     /// drift (the validation fields are not among those it learns from).
     /// Recorded in the model card. Default: ordinary kriging.
     pub prior: Option<crate::eval::PriorConfig>,
+    /// Train with a belief (`{ kind = "ordinary" | "drift" | "learned" }`,
+    /// as in eval configs; not with `prior`): every episode, and the
+    /// observation, map with it, learned from the training fields (the
+    /// validation fields are not among them). Recorded in the model card.
+    pub belief: Option<ipp_planners::BeliefConfig>,
     /// The network's widths (`[network]`, the paper's by default).
     #[serde(default)]
     pub network: NetWidths,

@@ -180,12 +180,21 @@ fn load_fields(plan: &TrainPlan) -> Result<Fields> {
     train_ids.shuffle(&mut StdRng::seed_from_u64(cfg.dqn.seed ^ 0x005e_ed0f_7a11));
     let val_ids: Vec<usize> = train_ids.drain(..cfg.validation_fields).collect();
     train_ids.sort_unstable();
-    let episode = match cfg.prior {
-        Some(p) => {
-            let fields: Vec<&[f64]> = train_ids.iter().filter_map(|&k| ds.field(k)).collect();
-            let prior = p.learn(&fields).map_err(input)?;
+    let episode = match crate::belief::resolve(cfg.belief.as_ref(), cfg.prior).map_err(input)? {
+        Some(b) => {
+            let split = cfg.split.map(|k| k.name()).unwrap_or("default");
+            let built = crate::belief::build(
+                &b,
+                false,
+                &ds,
+                &train_ids,
+                split,
+                &episode.seeds,
+                cfg.dqn.seed,
+            )
+            .map_err(input)?;
             episode
-                .with_prior(std::sync::Arc::new(prior))
+                .with_belief(built.model)
                 .map_err(|e| input(e.to_string()))?
         }
         None => episode,
@@ -274,6 +283,7 @@ impl Session {
                 .then_some(self.plan.config.reward.lambda),
             extra_scalars: self.plan.config.extra_scalars,
             prior_components: self.plan.config.prior.map(|p| p.components),
+            belief: self.plan.config.belief.clone(),
             trained_on: Some(self.trained_on.clone()),
             weights_sha256: None,
             card_sha256: None,

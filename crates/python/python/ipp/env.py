@@ -53,7 +53,12 @@ class PlannerSelectionEnv(gym.Env):
     ``split``: ``"train"`` or ``"test"``; ``split_kind``: ``"random"`` or
     ``"blocked"`` (default: the dataset's); ``actions``: the LS radii R
     (default RL-21's ``(2, 1)``); ``budget``: samples per episode, the
-    ``seeds`` (cells ``(x, y)`` sampled first) included.
+    ``seeds`` (cells ``(x, y)`` sampled first) included; ``belief``: what
+    the episodes map with, ``"ordinary"`` (kriging, the default),
+    ``{"kind": "drift", "components": P}`` or ``"learned"`` (a Gaussian
+    process learned from the split's training fields; a dict may override
+    ``psill``, ``range``, ``nugget``, ``shrinkage``), the same keys and
+    checks as a TOML config's ``belief``.
     """
 
     metadata = {"render_modes": []}
@@ -69,8 +74,13 @@ class PlannerSelectionEnv(gym.Env):
         budget: int = 15,
         seeds: Sequence[Tuple[int, int]] = ((1, 1), (2, 2), (3, 3)),
         extra_scalars: bool = False,
+        belief: Union[str, dict] = "ordinary",
     ):
         super().__init__()
+        if isinstance(belief, str):
+            belief = {"kind": belief}
+        elif not isinstance(belief, dict):
+            raise ValueError(f"belief: expected a kind name or a dict, got {type(belief).__name__}")
         if isinstance(reward, str):
             reward = {"kind": reward}
         elif not isinstance(reward, dict):
@@ -84,6 +94,7 @@ class PlannerSelectionEnv(gym.Env):
             int(budget),
             [(int(x), int(y)) for x, y in seeds],
             bool(extra_scalars),
+            dict(belief),
         )
         self.actions = tuple(float(a) for a in actions)
         self.action_space = spaces.Discrete(len(self.actions))

@@ -230,5 +230,19 @@ pub(super) fn build(
             );
             (method(custom(what, &c.actions, false, b)), Role::Adaptive)
         }
+        MethodConfig::Design(c) => {
+            let d = ipp_planners::Design::new(c.price, c.distance, c.local_search)
+                .map_err(|e| e.to_string())?;
+            let what = format!(
+                "design (price {}, distance {:?}, local search {})",
+                c.price, c.distance, c.local_search
+            );
+            (method(custom(what, &[], false, d)), Role::Baseline)
+        }
+        MethodConfig::ExpectedError(c) => {
+            let p = ipp_planners::ExpectedError::new(c.price).map_err(|e| e.to_string())?;
+            let what = format!("expected error (price {:?})", c.price);
+            (method(custom(what, &[], false, p)), Role::Baseline)
+        }
     })
 }

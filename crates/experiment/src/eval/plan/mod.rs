@@ -46,6 +46,9 @@ pub struct EvalPlan {
     episode: CheckedEpisode,
     /// `prior.json`: what the prior was learned from (with a prior).
     prior_note: Option<serde_json::Value>,
+    /// `belief.json`: the belief and what it was learned from (given a
+    /// `belief` key).
+    belief_note: Option<serde_json::Value>,
     /// In config order; `None` for CF methods until phase 2.
     methods: Vec<Option<Method>>,
     roles: Vec<Role>,
@@ -84,19 +87,12 @@ impl EvalPlan {
             budget: cfg.budget,
             seeds: cfg.seeds.clone(),
             sensor_noise: cfg.sensor_noise,
-            noise_seed: 0,
-            prior: None,
+            ..EpisodeConfig::default()
         }
         .check(dataset.nx(), dataset.ny())
         .map_err(|e| bad(e.to_string()))?;
-        let (episode, prior_note) = match cfg.prior {
-            Some(p) => {
-                let (prior, note) = learn_prior(&cfg, p, &dataset, &train).map_err(bad)?;
-                let episode = episode.with_prior(prior).map_err(|e| bad(e.to_string()))?;
-                (episode, Some(note))
-            }
-            None => (episode, None),
-        };
+        let (episode, prior_note, belief_note) =
+            with_belief(&cfg, episode, &dataset, &train).map_err(bad)?;
         let mut methods = Vec::with_capacity(entries.len());
         let mut roles = Vec::with_capacity(entries.len());
         for e in &entries {
@@ -127,6 +123,7 @@ impl EvalPlan {
             ids,
             episode,
             prior_note,
+            belief_note,
             methods,
             roles,
             references,
@@ -293,36 +290,50 @@ fn check_runs(cfg: &EvalConfig) -> std::result::Result<(), String> {
     Ok(())
 }
 
-/// The prior of `p` learned from the split's training fields `train` only
-/// (the test fields' maps never enter the drift), and `prior.json`'s note
-/// of what it was learned from.
-fn learn_prior(
+/// The config's belief (its `belief`, or `prior` as a drift) learned from
+/// the split's training fields `train` only, in `episode`, and the notes
+/// to write beside the results (`prior.json`, `belief.json`).
+#[allow(clippy::type_complexity)]
+fn with_belief(
     cfg: &EvalConfig,
-    p: super::PriorConfig,
+    episode: CheckedEpisode,
     dataset: &Dataset,
     train: &[usize],
-) -> std::result::Result<(ipp_planners::SharedPrior, serde_json::Value), String> {
+) -> std::result::Result<
+    (
+        CheckedEpisode,
+        Option<serde_json::Value>,
+        Option<serde_json::Value>,
+    ),
+    String,
+> {
+    let Some(b) = crate::belief::resolve(cfg.belief.as_ref(), cfg.prior)? else {
+        return Ok((episode, None, None));
+    };
     if cfg.fields != FieldSet::Test {
-        return Err(
-            "prior: it is learned from the training fields, so it evaluates on the test fields only (fields = \"test\")".into(),
-        );
+        return Err(format!(
+            "{}: it is learned from the training fields, so it evaluates on the test fields only (fields = \"test\")",
+            if cfg.prior.is_some() {
+                "prior"
+            } else {
+                "belief"
+            }
+        ));
     }
-    let fields: Vec<&[f64]> = train.iter().filter_map(|&k| dataset.field(k)).collect();
-    let prior = p.learn(&fields)?;
-    let bytes: Vec<u8> = prior
-        .maps(prior.len())
-        .flat_map(|m| m.iter().flat_map(|v| v.to_le_bytes()))
-        .collect();
-    let note = serde_json::json!({
-        "what": "external drift of every episode's kriging: the mean map and the first principal components of the split's training fields",
-        "components": p.components,
-        "split": cfg.split.map(|k| k.name()).unwrap_or("default"),
-        "training_fields": fields.len(),
-        "training_ids": train,
-        "explained_variance": prior.explained,
-        "maps_sha256": ipp_fields::dataset::sha256_hex(&bytes),
-    });
-    Ok((std::sync::Arc::new(prior), note))
+    let split = cfg.split.map(|k| k.name()).unwrap_or("default");
+    let built = crate::belief::build(
+        &b,
+        cfg.belief.is_some(),
+        dataset,
+        train,
+        split,
+        &cfg.seeds,
+        cfg.seed,
+    )?;
+    let episode = episode
+        .with_belief(built.model)
+        .map_err(|e| e.to_string())?;
+    Ok((episode, built.prior_note, built.belief_note))
 }
 
 /// Refuses an `--out` that an evaluation must not replace: anything but a

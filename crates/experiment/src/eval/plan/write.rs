@@ -62,11 +62,16 @@ impl Evaluation<'_> {
     fn write_into(&self, out: &Path) -> Result<()> {
         let report = self.report();
         report.write_tables(out)?;
-        if let Some(note) = &self.plan.prior_note {
-            let bytes = serde_json::to_vec_pretty(note)
-                .map_err(|e| ExperimentError::Input(e.to_string()))?;
-            ipp_atomic::write(&out.join("prior.json"), &bytes)
-                .map_err(|e| ExperimentError::Input(e.to_string()))?;
+        for (note, file) in [
+            (&self.plan.prior_note, "prior.json"),
+            (&self.plan.belief_note, "belief.json"),
+        ] {
+            if let Some(note) = note {
+                let bytes = serde_json::to_vec_pretty(note)
+                    .map_err(|e| ExperimentError::Input(e.to_string()))?;
+                ipp_atomic::write(&out.join(file), &bytes)
+                    .map_err(|e| ExperimentError::Input(e.to_string()))?;
+            }
         }
         ipp_eval::plots::curves(&report, &out.join("fig3_curves.png"))?;
         ipp_eval::plots::finals(&report, &out.join("fig3_final.png"))?;
