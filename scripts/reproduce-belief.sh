@@ -6,8 +6,9 @@
 # drift prior with one component, the learned Gaussian process; about a
 # minute each on two cores) into results/belief/<split>-<belief>/, then
 # replaces the "# Beliefs: planning on a calibrated belief" section of
-# docs/results.md with the tables (RMSE @ distance, calibration) and the
-# paired tests of the issue's goal (ipp compare).
+# docs/results.md with the tables (RMSE @ distance, calibration), the
+# paired tests of the issue's goal (ipp compare) and a figure per split of
+# RMSE against distance with one CF frontier per belief (ipp frontiers).
 #   SKIP_EVAL=1   use results/belief/ as it is
 #   IPP=PATH      the ipp binary (default: built with cargo, release)
 set -euo pipefail
@@ -41,6 +42,12 @@ pv() { awk -v p="$1" 'BEGIN{if (p < 1e-16) print "< 1e-16"; else printf "%.1e", 
 
 awk -v h="# Beliefs: planning on a calibrated belief" '/^# /{skip=(index($0, h) == 1)} !skip{print}' docs/results.md > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
+mkdir -p docs/img/belief
+for s in "${SPLITS[@]}"; do
+  "$IPP" frontiers --out "docs/img/belief/frontiers_$s.png" \
+    $(for b in "${BELIEFS[@]}"; do echo "$BASE/$s-$b:$b"; done) \
+    --method LS-2 --method Design-greedy --method Design --method Expected-error --method Belief-rollout-21 > /dev/null
+done
 {
 cat <<MD
 # Beliefs: planning on a calibrated belief
@@ -83,6 +90,8 @@ for s in "${SPLITS[@]}"; do
     get() { echo "$j" | sed -E "s/.*\"$1\":([^,}]*).*/\1/"; }
     printf '| %s (%s) | %.3f | %.3f | %s | %.0f | %.0f | %s |\n' "$m" "$b" "$(get rmse_a)" "$(get rmse_b)" "$(pv "$(get p_rmse)")" "$(get distance_a)" "$(get distance_b)" "$(pv "$(get p_distance)")"
   done
+  echo
+  echo "![RMSE against distance, one CF frontier per belief, $s](img/belief/frontiers_$s.png)"
   echo
   echo "Adaptive against the fixed design on the learned belief (paired):"
   echo

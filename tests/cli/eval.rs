@@ -712,6 +712,100 @@ fn eval_with_a_prior_and_compare() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("components"));
 }
 
+/// The belief issue, items 2-5: `belief = { kind = "learned" }` maps every
+/// episode with the learned Gaussian process (belief.json: its settings,
+/// how they were chosen, the training ids, never a test field), the design
+/// and expected-error planners run on it, every evaluation writes
+/// calibration.csv, `prior` and `belief` together are refused, and `ipp
+/// frontiers` draws several evaluations in one figure.
+#[test]
+fn eval_on_the_learned_belief() {
+    let dir = tmpdir("evalbelief");
+    let methods = format!(
+        "{METHODS}[[method]]\nname = \"Design\"\nkind = \"design\"\n\
+         [[method]]\nname = \"EE\"\nkind = \"expected-error\"\nprice = 0.01\n\
+         [[method]]\nname = \"CF\"\nkind = \"cf-frontier\"\nactions = [2, 1]\np = [0, 1]\n"
+    );
+    let run = |name: &str, head: &str| {
+        let cfg = small_eval_config(&dir, name, &format!("split = \"blocked\"\n{head}{methods}"));
+        let out = dir.join(format!("{name}-out"));
+        let r = ipp(&[
+            "eval",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (r, out)
+    };
+    let (r, plain) = run("ordinary", "");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let (r, learned) = run("learned", "belief = { kind = \"learned\" }\n");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let read = |d: &Path, f: &str| std::fs::read_to_string(d.join(f)).unwrap();
+    assert!(!plain.join("belief.json").exists());
+    let note: serde_json::Value = serde_json::from_str(&read(&learned, "belief.json")).unwrap();
+    assert_eq!(note["kind"], "learned");
+    assert!(note["settings"]["nugget"].as_f64().unwrap() > 0.0);
+    assert_eq!(note["selection"]["candidates"], 84);
+    let ids = note["training_ids"].as_array().unwrap();
+    assert_eq!(ids.len(), 120);
+    assert!(ids.iter().all(|v| v.as_u64().unwrap() < 120));
+    // Calibration per method: a row each, z^2 and coverage in range.
+    let cal = read(&learned, "calibration.csv");
+    let mut lines = cal.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "method,episodes,cells,z2_mean,z2_median,coverage90,corr_sd_error"
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert_eq!(rows.len(), 8, "{cal}");
+    for r in &rows {
+        assert_eq!(r[1], "12", "{r:?}");
+        let cover: f64 = r[5].parse().unwrap();
+        assert!((0.0..=1.0).contains(&cover), "{r:?}");
+    }
+    // The learned belief maps the test fields better than kriging.
+    let rmse = |d: &Path, m: &str| -> f64 {
+        read(d, "summary.csv")
+            .lines()
+            .find(|l| l.starts_with(&format!("{m},")))
+            .unwrap()
+            .split(',')
+            .nth(3)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    assert!(rmse(&learned, "LS-1") < rmse(&plain, "LS-1"));
+    assert!(rmse(&learned, "Design") < rmse(&plain, "GS"));
+    // Both keys: refused, naming them.
+    let (r, _) = run(
+        "both",
+        "belief = { kind = \"learned\" }\nprior = { components = 1 }\n",
+    );
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("prior and belief"));
+    let (r, _) = run("bad", "belief = { kind = \"learned\", nugget = 0 }\n");
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("nugget"));
+    // One figure of both.
+    let png = dir.join("frontiers.png");
+    let r = ipp(&[
+        "frontiers",
+        "--out",
+        png.to_str().unwrap(),
+        &format!("{}:ordinary", plain.display()),
+        &format!("{}:learned", learned.display()),
+        "--method",
+        "Design",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
 /// Sharded evaluation (the sweeps issue, item 3): three shards, merged,
 /// give every table and figure byte-identical to the unsharded run, a
 /// trained policy and its CF baseline (built from all the policy's

@@ -307,6 +307,85 @@ pub fn tradeoff(report: &Report<'_>, path: &Path) -> Result<(), EvalError> {
     })
 }
 
+/// One evaluation's points for [`frontiers`]: a line through `line`
+/// (distance, RMSE; a CF frontier, say) and labelled `points`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontierSeries {
+    /// The legend label (a belief, say).
+    pub label: String,
+    /// The line's points, drawn in distance order.
+    pub line: Vec<(f64, f64)>,
+    /// Single methods: (name, distance, RMSE).
+    pub points: Vec<(String, f64, f64)>,
+}
+
+/// Final RMSE against distance, one colour per series: its line (a
+/// frontier) and its labelled points, into the PNG at `path`.
+pub fn frontiers(series: &[FrontierSeries], path: &Path) -> Result<(), EvalError> {
+    let xs = || {
+        series.iter().flat_map(|s| {
+            s.line
+                .iter()
+                .map(|p| p.0)
+                .chain(s.points.iter().map(|p| p.1))
+        })
+    };
+    let ys = || {
+        series.iter().flat_map(|s| {
+            s.line
+                .iter()
+                .map(|p| p.1)
+                .chain(s.points.iter().map(|p| p.2))
+        })
+    };
+    atomic_png(path, (900, 620), |root| {
+        let (xl, xh) = bounds(xs());
+        let (yl, yh) = bounds(ys());
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                "Final RMSE against travel, one frontier per belief",
+                ("sans-serif", 20),
+            )
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(xl..xh, yl..yh)?;
+        chart
+            .configure_mesh()
+            .x_desc("final travel distance (cells)")
+            .y_desc("final RMSE")
+            .draw()?;
+        for (i, s) in series.iter().enumerate() {
+            let c = colour(i);
+            let mut line: Vec<(f64, f64)> = s
+                .line
+                .iter()
+                .map(|&(x, y)| (clamp_axis(x), clamp_axis(y)))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            chart
+                .draw_series(LineSeries::new(line, c.stroke_width(2)))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], c.stroke_width(2)));
+            for (name, x, y) in &s.points {
+                let pt = (clamp_axis(*x), clamp_axis(*y));
+                chart.draw_series(std::iter::once(Circle::new(pt, 5, c.filled())))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    name.clone(),
+                    pt,
+                    ("sans-serif", 13).into_font(),
+                )))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    })
+}
+
 /// Where a map panel's cells are: `cell` pixels each, from `(ox, oy)`.
 #[derive(Clone, Copy)]
 struct MapGrid {

@@ -23,6 +23,7 @@ pub mod compare;
 pub mod dataset;
 mod error;
 pub mod eval;
+pub mod frontiers;
 pub mod json;
 pub mod krige;
 pub mod policy;

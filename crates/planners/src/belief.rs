@@ -163,6 +163,10 @@ impl BeliefConfig {
                 let learned = |o: &LearnedOptions| {
                     LearnedGp::new(fields, &locations, o).map_err(|e| bad(e.to_string()))
                 };
+                // The keys given are checked before any choice is made.
+                c.apply(LearnedOptions::default())
+                    .check()
+                    .map_err(|e| bad(e.to_string()))?;
                 if c.complete() {
                     let gp = learned(&c.apply(LearnedOptions::default()))?;
                     return Ok(BuiltBelief {

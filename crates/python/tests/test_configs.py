@@ -54,6 +54,11 @@ CASES = [
     ("reward kind", {"reward": {"kind": "bogus"}}),
     ("reward key", {"reward": {"foo": 1}}),
     ("reward type", {"reward": {"scale": "big"}}),
+    ("belief kind", {"belief": {"kind": "bogus"}}),
+    ("belief key", {"belief": {"kind": "learned", "sill": 1.0}}),
+    ("belief nugget", {"belief": {"kind": "learned", "nugget": -1.0}}),
+    ("belief shrinkage", {"belief": {"kind": "learned", "shrinkage": 2.0}}),
+    ("belief drift", {"belief": {"kind": "drift"}}),
 ]
 
 
@@ -64,6 +69,9 @@ def toml_config(kw):
     for key in ("budget", "seeds"):
         if key in kw:
             lines.append(f"{key} = {toml_value(kw[key])}")
+    if "belief" in kw:
+        pairs = ", ".join(f"{k} = {toml_value(v)}" for k, v in kw["belief"].items())
+        lines.append(f"belief = {{ {pairs} }}")
     if "reward" in kw:
         lines.append("[reward]")
         lines += [f"{k} = {toml_value(v)}" for k, v in kw["reward"].items()]
@@ -81,11 +89,12 @@ def test_toml_and_python_refuse_alike(name, kw, tmp_path):
                          capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2, (out.returncode, out.stdout, out.stderr)
     # The same refusal: Python's message (less the name of the argument it
-    # came in, "reward: " or "split_kind: ", where TOML names the line) is
+    # came in, "reward: ", "belief: " or "split_kind: ", where TOML names
+    # the line) is
     # in the TOML error line.
     core = message
     if core not in out.stderr:
-        for prefix in ("split_kind: ", "reward: "):
+        for prefix in ("split_kind: ", "reward: ", "belief: "):
             core = core.removeprefix(prefix)
     assert core in out.stderr, (message, out.stderr)
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr

@@ -58,6 +58,24 @@ def test_episode_matches_rust(case):
         env.step(0)
 
 
+def test_the_belief_is_swappable():
+    """Every belief steps; the learned one maps the test fields with a lower
+    final RMSE than kriging on the same episodes (it has seen the room)."""
+    finals = {}
+    for belief in ("ordinary", {"kind": "drift", "components": 1}, "learned"):
+        env = PlannerSelectionEnv(dataset=DATASET, split="test", belief=belief, split_kind="blocked")
+        check_env(env, skip_render_check=True)
+        total = 0.0
+        for seed in range(5):
+            env.reset(seed=seed)
+            terminated = False
+            while not terminated:
+                _, _, terminated, _, info = env.step(0)
+            total += info["rmse"]
+        finals[str(belief)] = total / 5
+    assert finals["learned"] < finals["ordinary"], finals
+
+
 def test_seeding_is_reproducible():
     a, b = PlannerSelectionEnv(dataset=DATASET), PlannerSelectionEnv(dataset=DATASET)
     for env in (a, b):

@@ -143,6 +143,20 @@ enum Command {
         /// DIR:METHOD.
         b: ipp_experiment::compare::Side,
     },
+    /// Several evaluations in one figure of final RMSE against distance:
+    /// each one's CF frontier (its `CF p=...` methods) as a line, and the
+    /// `--method`s as points.
+    Frontiers {
+        /// DIR:LABEL (an `ipp eval` results folder and its legend label).
+        #[arg(required = true)]
+        sides: Vec<ipp_experiment::frontiers::Labelled>,
+        /// A method drawn as a point (repeat; default LS-2, Design).
+        #[arg(long = "method")]
+        methods: Vec<String>,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -303,6 +317,19 @@ enum BenchCommand {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// The learned belief's build, one design's plan and its episode's
+    /// maps, timed on one thread (the belief issue's planning time).
+    Design {
+        /// Dataset folder.
+        #[arg(long, default_value = "datasets/intel-lab")]
+        dataset: PathBuf,
+        /// `random` or `blocked` (default: the dataset's default split).
+        #[arg(long)]
+        split: Option<String>,
+        /// Repetitions (the best is reported).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+    },
     /// One GS episode (3 seeds + 12 GS samples, OK refitted after each) on
     /// a dataset field, timed.
     Episode {
@@ -431,6 +458,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             ))
         }
         Command::Compare { a, b } => say_all(&ipp_experiment::compare::run(&a, &b)?),
+        Command::Frontiers {
+            sides,
+            methods,
+            out,
+        } => {
+            let methods = if methods.is_empty() {
+                vec!["LS-2".to_string(), "Design".to_string()]
+            } else {
+                methods
+            };
+            say_all(&ipp_experiment::frontiers::run(&sides, &methods, &out)?)
+        }
         Command::Train {
             config,
             resume,
@@ -476,6 +515,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             all_random,
             seed,
         )?),
+        Command::Bench {
+            what:
+                BenchCommand::Design {
+                    dataset,
+                    split,
+                    reps,
+                },
+        } => say_all(&bench::design(&dataset, split.as_deref(), reps)?),
         Command::Bench {
             what:
                 BenchCommand::Episode {

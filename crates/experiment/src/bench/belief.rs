@@ -136,7 +136,7 @@ pub fn belief(
         let mut per = [0.0; 3];
         for d in 0..designs {
             let stream = ipp_planners::stream_seed(seed, "belief design", k, d);
-            let cells = design(&ordinary, (nx, ny), all_random, stream);
+            let cells = random_design(&ordinary, (nx, ny), all_random, stream);
             let rmse = map_design(truth, &cells, (nx, ny), &prior, &gp, &mut tallies)?;
             for (p, r) in per.iter_mut().zip(rmse) {
                 *p += r;
@@ -263,7 +263,7 @@ fn map_design(
 
 /// The paper's seeds (or, `all_random`, none), then distinct random other
 /// cells from `seed` up to the budget.
-fn design(
+fn random_design(
     episode: &ipp_planners::CheckedEpisode,
     (nx, ny): (usize, usize),
     all_random: bool,
@@ -281,4 +281,74 @@ fn design(
     rest.shuffle(&mut StdRng::seed_from_u64(seed));
     cells.extend_from_slice(&rest[..episode.budget - cells.len()]);
     cells
+}
+
+/// `ipp bench design`: on a dataset's `split`, the learned belief's build
+/// from the training fields (settings chosen by [`LearnedGp::learn`]), one
+/// design's plan from the paper's seeds (greedy, then the local search;
+/// nothing cached) and the episode that visits it (its final map), each
+/// timed (best of `reps`, on the calling thread), with the design's RMSE
+/// on the first test field. Lines: what, then a JSON line.
+pub fn design(dataset: &Path, split: Option<&str>, reps: usize) -> Result<Vec<String>> {
+    use ipp_planners::{BeliefConfig, Design, LearnedConfig, Planner};
+    let split = split
+        .map(str::parse::<SplitKind>)
+        .transpose()
+        .map_err(|e| ExperimentError::Input(format!("--split: {e}")))?;
+    if !(1..=100).contains(&reps) {
+        return Err(ExperimentError::Input(format!(
+            "--reps {reps}: expected 1 to 100"
+        )));
+    }
+    let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
+    let (train, test) = meta.split_ids(split);
+    let (nx, ny) = (ds.nx(), ds.ny());
+    let train_f: Vec<&[f64]> = train.iter().filter_map(|&k| ds.field(k)).collect();
+    let truth = test
+        .first()
+        .and_then(|&k| ds.field(k))
+        .ok_or_else(|| ExperimentError::Input("the split has no test field".into()))?;
+    let seeds = EpisodeConfig::default().seeds;
+    let t = std::time::Instant::now();
+    let built = BeliefConfig::Learned(LearnedConfig::default()).build(
+        &train_f,
+        nx,
+        ny,
+        &seeds,
+        &mut StdRng::seed_from_u64(0),
+    )?;
+    let build_s = t.elapsed().as_secs_f64();
+    let cfg = EpisodeConfig::default()
+        .check(nx, ny)?
+        .with_belief(built.model)?;
+    let (mut plan_s, mut map_s) = (f64::INFINITY, f64::INFINITY);
+    let mut last = None;
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        let ep = Episode::new(truth, &cfg)?;
+        let mut d = Design::new(0.0, None, true)?;
+        d.reset(&ep, &mut StdRng::seed_from_u64(0))?;
+        plan_s = plan_s.min(t.elapsed().as_secs_f64());
+        let t = std::time::Instant::now();
+        let mut ep = ep;
+        for &c in d.plan() {
+            ep.sample(c, VisitOrigin::Planned)?;
+        }
+        map_s = map_s.min(t.elapsed().as_secs_f64());
+        last = ep.records().last().copied();
+    }
+    let rec = last.ok_or_else(|| ExperimentError::Input("no episode ran".into()))?;
+    Ok(vec![
+        format!(
+            "{}: {nx} x {ny} cells, {} training fields; learned belief built in {build_s:.2} s; one design (greedy + local search, from the seeds) planned in {plan_s:.3} s, its episode's maps in {map_s:.3} s (best of {reps}, one thread); on test field {}: RMSE {:.4} at {:.1} cells",
+            dataset.display(),
+            train_f.len(),
+            test[0],
+            rec.rmse,
+            rec.distance
+        ),
+        serde_json::json!({"nx": nx, "ny": ny, "training_fields": train_f.len(), "build_s": build_s,
+            "plan_s": plan_s, "map_s": map_s, "rmse": rec.rmse, "distance": rec.distance})
+        .to_string(),
+    ])
 }

@@ -12,7 +12,7 @@ use crate::error::{ExperimentError, Result, as_input};
 
 mod belief;
 
-pub use belief::belief;
+pub use belief::{belief, design};
 
 /// The smooth synthetic field the benchmark samples (about 17..23, like the
 /// lab's temperatures).
