@@ -29,6 +29,9 @@ if [[ -z "${SKIP_EVAL:-}" ]]; then
       || { cat "$out.time" "$out.log" >&2; exit 1; }
     mv "$out.time" "$out/wall.txt"
   done; done
+  # RL-21 retrained on the learned belief (models/belief/; retrain with
+  # configs/belief/rl21-learned.toml), its CF baseline and the design.
+  "$IPP" eval --config configs/belief/blocked-learned-rl21.toml --out "$BASE/blocked-learned-rl21" > "$BASE/blocked-learned-rl21.log"
 fi
 
 col() { awk -F, -v m="$2" -v c="$3" 'NR==1{for(i=1;i<=NF;i++) if($i==c) k=i; next} $1==m{print $k}' "$1"; }

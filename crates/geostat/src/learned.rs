@@ -809,15 +809,15 @@ impl Belief {
         var
     }
 
-    /// The unscaled posterior covariance `C - W^T W`, `n x n`.
-    fn posterior_cov(&self) -> Mat<f64> {
-        let n = self.gp.len();
-        let c = Mat::<f64>::from_fn(n, n, |i, j| self.gp.inner.cov[i * n + j]);
+    /// `W^T W` (`n x n`, column-major), the prior covariance the readings
+    /// explain; `None` before any reading.
+    fn explained_cov(&self) -> Option<Mat<f64>> {
         if self.w.is_empty() {
-            return c;
+            return None;
         }
+        let n = self.gp.len();
         let w = Mat::<f64>::from_fn(self.w.len(), n, |r, i| self.w[r][i]);
-        c - w.transpose() * &w
+        Some(w.transpose() * &w)
     }
 
     /// For every location, the total posterior variance (summed over all
@@ -837,17 +837,30 @@ impl Belief {
     /// their values, so a design can be planned with it before any is read.
     pub fn unscaled_variance_reduction(&self) -> Vec<f64> {
         let n = self.gp.len();
-        let p = self.posterior_cov();
+        let cov = &self.gp.inner.cov;
+        // P = C - W^T W column by column: C is symmetric, so its row j
+        // (contiguous) is its column j, as is G's (column-major).
+        let g = self.explained_cov();
         let mut read = vec![false; n];
         self.sampled.iter().for_each(|&j| read[j] = true);
         (0..n)
             .map(|j| {
-                let pjj = p[(j, j)];
-                if read[j] || pjj <= 1e-12 * self.gp.inner.cov[j * n + j] {
+                let c = &cov[j * n..(j + 1) * n];
+                let (sq, pjj) = match &g {
+                    Some(g) => {
+                        let gj = g.col(j);
+                        let sq: f64 = c
+                            .iter()
+                            .zip(gj.iter())
+                            .map(|(a, b)| (a - b) * (a - b))
+                            .sum();
+                        (sq, c[j] - gj[j])
+                    }
+                    None => (c.iter().map(|a| a * a).sum(), c[j]),
+                };
+                if read[j] || pjj <= 1e-12 * c[j] {
                     return 0.0;
                 }
-                let col = p.col(j);
-                let sq: f64 = col.iter().map(|x| x * x).sum();
                 sq / pjj
             })
             .collect()
