@@ -20,12 +20,14 @@ fn every_shipped_eval_config_loads() {
     .iter()
     .map(PathBuf::from)
     .collect();
-    for dir in ["configs/generalisation", "configs/prior"] {
+    for dir in ["configs/generalisation", "configs/prior", "configs/belief"] {
         let mut more: Vec<PathBuf> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "toml"))
             .collect();
+        // configs/belief holds one train config: checked below.
+        more.retain(|p| !p.ends_with("rl21-learned.toml"));
         more.sort();
         assert!(!more.is_empty(), "{dir}");
         configs.extend(more);
@@ -35,5 +37,10 @@ fn every_shipped_eval_config_loads() {
             panic!("{}: {e}", c.display());
         }
     }
-    assert!(configs.len() >= 20, "{}", configs.len());
+    assert!(configs.len() >= 27, "{}", configs.len());
+    // The belief issue's train config: its dataset, belief and settings.
+    let train = PathBuf::from("configs/belief/rl21-learned.toml");
+    if let Err(e) = ipp_experiment::train::check(&train) {
+        panic!("{}: {e}", train.display());
+    }
 }
