@@ -591,3 +591,41 @@ pub fn write(dir: &Path, name: &str, text: &str) -> Result<(), EvalError> {
         source: e.source,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pooled statistics by hand: z^2 of 0.25, 1, 4 and 9 (errors 0.5, 1,
+    /// 2, 3 at sd 1) in two episodes.
+    #[test]
+    fn calibration_rows_pool_their_cells() {
+        let cell = |e: f64, sd: f64| {
+            let mut c = Calibration::default();
+            let z2 = e * e / (sd * sd);
+            c.z2.push(z2 as f32);
+            c.z2_sum = z2;
+            c.inside90 = usize::from(z2 <= crate::Z90 * crate::Z90);
+            c.sums = [1.0, sd, e, sd * sd, e * e, sd * e];
+            c
+        };
+        let mut a = cell(0.5, 1.0);
+        a.merge(&cell(3.0, 1.0));
+        let mut b = cell(1.0, 1.0);
+        b.merge(&cell(2.0, 2.0));
+        a.merge(&b);
+        let r = CalibrationRow::of("M", 2, &a);
+        assert_eq!((r.episodes, r.cells), (2, 4));
+        // z^2: 0.25, 9, 1, 1.
+        assert!((r.z2_mean - (0.25 + 9.0 + 1.0 + 1.0) / 4.0).abs() < 1e-12);
+        assert!((r.z2_median - 1.0).abs() < 1e-12);
+        assert!((r.coverage90 - 0.75).abs() < 1e-12);
+        // sd (1, 1, 1, 2) against |e| (0.5, 3, 1, 2): Pearson by hand.
+        let (x, y) = ([1.0, 1.0, 1.0, 2.0], [0.5, 3.0, 1.0, 2.0]);
+        let (mx, my) = (1.25, 1.625);
+        let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+        let syy: f64 = y.iter().map(|b| (b - my) * (b - my)).sum();
+        assert!((r.corr_sd_error - sxy / (sxx * syy).sqrt()).abs() < 1e-12);
+    }
+}
