@@ -5,7 +5,6 @@
 //! (`belief.json`; `prior.json` for a drift, as before).
 
 use ipp_planners::{BeliefConfig, BeliefModel};
-use rand::SeedableRng;
 
 use crate::eval::PriorConfig;
 
@@ -55,10 +54,8 @@ pub fn build(
     seed: u64,
 ) -> Result<Built, String> {
     let fields: Vec<&[f64]> = ids.iter().filter_map(|&k| ds.field(k)).collect();
-    let mut rng =
-        rand::rngs::StdRng::seed_from_u64(ipp_planners::stream_seed(seed, "learned belief", 0, 0));
     let built = config
-        .build(&fields, ds.nx(), ds.ny(), seeds, &mut rng)
+        .build(&fields, ds.nx(), ds.ny(), seeds, seed)
         .map_err(|e| e.to_string())?;
     let prior_note = match &built.model {
         BeliefModel::Drift(prior) => {

@@ -781,32 +781,48 @@ impl Belief {
 
     /// The posterior mean at every location (exact at the readings).
     pub fn mean(&self) -> Vec<f64> {
-        let mut m: Vec<f64> = self
-            .gp
-            .inner
-            .mean
-            .iter()
-            .zip(&self.shift)
-            .map(|(a, s)| a + s)
-            .collect();
-        for (&j, &z) in self.sampled.iter().zip(&self.values) {
-            m[j] = z;
-        }
+        let mut m = Vec::new();
+        self.mean_into(&mut m);
         m
+    }
+
+    /// [`Belief::mean`] into `out` (cleared first; no allocation once it
+    /// has the capacity).
+    pub fn mean_into(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.gp
+                .inner
+                .mean
+                .iter()
+                .zip(&self.shift)
+                .map(|(a, s)| a + s),
+        );
+        for (&j, &z) in self.sampled.iter().zip(&self.values) {
+            out[j] = z;
+        }
     }
 
     /// The posterior variance at every location, scaled by
     /// [`Belief::scale`] (0 at the readings).
     pub fn variance(&self) -> Vec<f64> {
+        let mut v = Vec::new();
+        self.variance_into(&mut v);
+        v
+    }
+
+    /// [`Belief::variance`] into `out` (cleared first; no allocation once
+    /// it has the capacity).
+    pub fn variance_into(&self, out: &mut Vec<f64>) {
         let n = self.gp.len();
         let alpha = self.scale();
-        let mut var: Vec<f64> = (0..n)
-            .map(|i| alpha * (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0))
-            .collect();
+        out.clear();
+        out.extend(
+            (0..n).map(|i| alpha * (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0)),
+        );
         for &j in &self.sampled {
-            var[j] = 0.0;
+            out[j] = 0.0;
         }
-        var
     }
 
     /// `W^T W` (`n x n`, column-major), the prior covariance the readings

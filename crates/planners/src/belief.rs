@@ -18,7 +18,7 @@
 //! [`EpisodeConfig::belief`]: crate::EpisodeConfig::belief
 
 use ipp_geostat::{Choice, LearnedGp, LearnedOptions};
-use rand::Rng;
+use rand::SeedableRng as _;
 
 use crate::error::PlanError;
 use crate::prior::{Prior, SharedPrior};
@@ -127,19 +127,18 @@ impl BeliefConfig {
     /// The belief of this config on an `nx` x `ny` grid, learned from
     /// `fields` (a split's training fields, each a map of the grid's
     /// cells; the kriging belief needs none), its settings' selection
-    /// scoring designs that begin at the episode's `seeds` and drawing from
-    /// `rng`. The one check of a belief's keys: the message
+    /// scoring designs that begin at the episode's `seeds`, its random
+    /// designs drawn from a stream of `seed` (the config's seed; the same
+    /// seed, the same belief). The one check of a belief's keys: the message
     /// names `belief` (or the key).
     ///
     /// ```
     /// use ipp_planners::{BeliefConfig, BeliefModel, LearnedConfig};
-    /// use rand::SeedableRng;
     /// let fields: Vec<Vec<f64>> = (0..20)
     ///     .map(|k| (0..16).map(|c| (c % 4) as f64 * (1.0 + 0.1 * k as f64)).collect())
     ///     .collect();
     /// let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
-    /// let mut rng = rand::rngs::StdRng::seed_from_u64(0);
-    /// let b = BeliefConfig::Learned(LearnedConfig::default()).build(&refs, 4, 4, &[(1, 1)], &mut rng)?;
+    /// let b = BeliefConfig::Learned(LearnedConfig::default()).build(&refs, 4, 4, &[(1, 1)], 0)?;
     /// assert_eq!(b.model.name(), "learned");
     /// assert!(b.choice.is_some());
     /// # Ok::<(), ipp_planners::PlanError>(())
@@ -150,8 +149,14 @@ impl BeliefConfig {
         nx: usize,
         ny: usize,
         seeds: &[crate::Cell],
-        rng: &mut impl Rng,
+        seed: u64,
     ) -> Result<BuiltBelief, PlanError> {
+        let rng = &mut rand::rngs::StdRng::seed_from_u64(crate::stream_seed(
+            seed,
+            "learned belief",
+            0,
+            0,
+        ));
         let bad = |m: String| PlanError::Setting(format!("belief: {m}"));
         let model = match self {
             BeliefConfig::Ordinary => BeliefModel::Ordinary,

@@ -130,6 +130,7 @@ impl Design {
         let mut taken = ep.visited().to_vec();
         while chosen.len() < ep.remaining() {
             let red = b.unscaled_variance_reduction();
+            let length = path_length(ep.robot(), &chosen);
             let mut best: Option<(f64, Cell)> = None;
             for k in 0..nx * ny {
                 if taken[k] {
@@ -138,7 +139,7 @@ impl Design {
                 let c = (k % nx, k / nx);
                 let extra = insertion(ep.robot(), &chosen, c).0;
                 if let Some(d) = self.distance
-                    && path_length(ep.robot(), &chosen) + extra > d
+                    && length + extra > d
                 {
                     continue;
                 }

@@ -410,8 +410,8 @@ impl<'a> Episode<'a> {
                     samples: self.zs.len(),
                     source,
                 })?;
-            self.pred.mean = b.mean();
-            self.pred.variance = b.variance();
+            b.mean_into(&mut self.pred.mean);
+            b.variance_into(&mut self.pred.variance);
         } else if self.zs.len() == 1 {
             // One observation: the kriged mean is that value everywhere.
             self.pred.mean.clear();

@@ -33,7 +33,7 @@ fn fields(m: usize, seed: u64) -> Vec<Vec<f64>> {
 fn learned(train: &[Vec<f64>]) -> BeliefModel {
     let refs: Vec<&[f64]> = train.iter().map(Vec::as_slice).collect();
     BeliefConfig::Learned(LearnedConfig::default())
-        .build(&refs, N, N, &[(1, 1)], &mut StdRng::seed_from_u64(0))
+        .build(&refs, N, N, &[(1, 1)], 0)
         .unwrap()
         .model
 }
@@ -95,7 +95,7 @@ fn the_learned_belief_is_the_models_posterior_at_every_step() {
         nugget: Some(1e-3),
         shrinkage: None,
     })
-    .build(&refs, N, 8, &[], &mut StdRng::seed_from_u64(0))
+    .build(&refs, N, 8, &[], 0)
     .unwrap();
     let e = EpisodeConfig {
         belief: other.model,
@@ -136,16 +136,15 @@ fn belief_configs_parse_and_check_their_keys() {
     // Bad values: refused by the build, naming the belief.
     let train = fields(20, 4);
     let refs: Vec<&[f64]> = train.iter().map(Vec::as_slice).collect();
-    let mut rng = StdRng::seed_from_u64(0);
     let e = BeliefConfig::Learned(LearnedConfig {
         nugget: Some(-1.0),
         ..LearnedConfig::default()
     })
-    .build(&refs, N, N, &[], &mut rng)
+    .build(&refs, N, N, &[], 0)
     .unwrap_err();
     assert!(e.to_string().contains("nugget"), "{e}");
     let e = BeliefConfig::Drift { components: 30 }
-        .build(&refs, N, N, &[], &mut rng)
+        .build(&refs, N, N, &[], 0)
         .unwrap_err();
     assert!(e.to_string().starts_with("prior: components = 30"), "{e}");
 }

@@ -436,21 +436,10 @@ impl Env {
         }
         .check(ds.nx(), ds.ny())
         .map_err(value_error)?;
-        let model = if belief == ipp_planners::BeliefConfig::Ordinary {
-            ipp_planners::BeliefModel::Ordinary
-        } else {
-            use rand::SeedableRng as _;
-            let mut rng = rand::rngs::StdRng::seed_from_u64(ipp_planners::stream_seed(
-                0,
-                "learned belief",
-                0,
-                0,
-            ));
-            belief
-                .build(&train_fields, ds.nx(), ds.ny(), &episode.seeds, &mut rng)
-                .map_err(value_error)?
-                .model
-        };
+        let model = belief
+            .build(&train_fields, ds.nx(), ds.ny(), &episode.seeds, 0)
+            .map_err(value_error)?
+            .model;
         let cfg = IppEnvConfig {
             episode: episode.with_belief(model).map_err(value_error)?,
             actions,

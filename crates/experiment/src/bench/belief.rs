@@ -111,9 +111,7 @@ pub fn belief(
     let fields =
         |ids: &[usize]| -> Vec<&[f64]> { ids.iter().filter_map(|&k| ds.field(k)).collect() };
     let (train_f, test_f) = (fields(train), fields(test));
-    let locations: Vec<(f64, f64)> = (0..nx * ny)
-        .map(|k| ((k % nx) as f64, (k / nx) as f64))
-        .collect();
+    let locations = ipp_planners::grid_locations(nx, ny);
     let seeds = EpisodeConfig::default().seeds;
     let start: Vec<usize> = if all_random {
         Vec::new()
@@ -310,13 +308,8 @@ pub fn design(dataset: &Path, split: Option<&str>, reps: usize) -> Result<Vec<St
         .ok_or_else(|| ExperimentError::Input("the split has no test field".into()))?;
     let seeds = EpisodeConfig::default().seeds;
     let t = std::time::Instant::now();
-    let built = BeliefConfig::Learned(LearnedConfig::default()).build(
-        &train_f,
-        nx,
-        ny,
-        &seeds,
-        &mut StdRng::seed_from_u64(0),
-    )?;
+    let built =
+        BeliefConfig::Learned(LearnedConfig::default()).build(&train_f, nx, ny, &seeds, 0)?;
     let build_s = t.elapsed().as_secs_f64();
     let cfg = EpisodeConfig::default()
         .check(nx, ny)?
