@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::common::{ipp, root, tmpdir};
+use crate::common::{ipp, ok, root, tmpdir};
 
 fn read_npy_f64(path: &Path) -> Vec<f64> {
     let bytes = std::fs::read(path).unwrap();
@@ -292,4 +292,61 @@ fn dataset_build_has_no_default_out() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("--out"), "{err}");
+}
+
+/// The belief issue's scale case, small: a synthetic grid above the dense
+/// limit (drawn by circulant embedding), its learned belief held low rank
+/// by default, and `ipp bench design` on it.
+#[test]
+fn a_grid_above_the_dense_limit_synthesises_and_plans_low_rank() {
+    let dir = tmpdir("synth80");
+    let good = std::fs::read_to_string(root().join("configs/dataset/synth-128.toml")).unwrap();
+    let text = good
+        .replace("n = 220", "n = 40")
+        .replace("nx = 128", "nx = 80")
+        .replace("ny = 128", "ny = 80")
+        .replace("n_train = 200", "n_train = 30");
+    let cfg = dir.join("synth80.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("synth80");
+    ok(&[
+        "dataset",
+        "synth",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let values = read_npy_f64(&out.join("temperature.npy"));
+    assert_eq!(values.len(), 40 * 6400);
+    // The fields' variance per cell, pooled: the sill (2), within sampling.
+    let var: f64 = (0..6400)
+        .map(|c| {
+            let m = (0..40).map(|k| values[k * 6400 + c]).sum::<f64>() / 40.0;
+            (0..40)
+                .map(|k| (values[k * 6400 + c] - m).powi(2))
+                .sum::<f64>()
+                / 39.0
+        })
+        .sum::<f64>()
+        / 6400.0;
+    assert!((1.0..3.0).contains(&var), "pooled variance {var}");
+    let lines = ok(&[
+        "bench",
+        "design",
+        "--dataset",
+        out.to_str().unwrap(),
+        "--reps",
+        "1",
+    ]);
+    let json: serde_json::Value = serde_json::from_str(lines.lines().last().unwrap()).unwrap();
+    assert_eq!(json["storage"], "low-rank");
+    assert_eq!(json["nx"], 80);
+    let rmse = json["rmse"].as_f64().unwrap();
+    assert!(rmse.is_finite() && rmse < 2f64.sqrt(), "RMSE {rmse}");
+    let r = ipp(&["bench", "design", "--storage", "sparse"]);
+    assert!(!r.status.success());
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("--storage sparse: expected dense or low-rank")
+    );
 }

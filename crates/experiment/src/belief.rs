@@ -89,10 +89,11 @@ pub fn build(
             note["settings"] = serde_json::json!({
                 "psill": o.psill, "range": o.range, "nugget": o.nugget, "shrinkage": o.shrinkage,
             });
+            note["storage"] = serde_json::to_value(gp.storage()).unwrap_or_default();
             if let Some(c) = &built.choice {
                 let best = c.scores.iter().copied().fold(f64::INFINITY, f64::min);
                 note["selection"] = serde_json::json!({
-                    "criterion": "mean RMSE of the posterior mean on held-back training fields after random designs (ipp_geostat::LearnedGp::select)",
+                    "criterion": format!("{}: the mean over held-back training fields and random designs (ipp_geostat::LearnedGp::select)", c.selection.criterion.name()),
                     "held_back_fields": c.selection.held_back,
                     "held_back_ids": &ids[ids.len().saturating_sub(c.selection.held_back)..],
                     "readings": c.selection.readings,

@@ -6,6 +6,11 @@
 //! `e` is standard normal noise from a `StdRng` seeded by the caller. A
 //! jitter of `1e-10 * sill` on the diagonal keeps nugget-free gaussian
 //! models factorable. Cells are 1 apart, as in the planners' grid.
+//!
+//! Grids above [`MAX_CHOLESKY_CELLS`] (whose factor would not fit) are
+//! drawn by circulant embedding instead
+//! ([`ipp_geostat::lattice::stationary_draws`]: two transforms a field),
+//! the same distribution by other arithmetic.
 
 use faer::{Mat, Side};
 use ipp_geostat::Variogram;
@@ -31,8 +36,13 @@ pub struct SynthSpec {
     pub seed: u64,
 }
 
-/// Largest grid accepted (the covariance is cells x cells).
-pub const MAX_CELLS: usize = 4096;
+/// Largest grid drawn by the Cholesky factor of the cells' covariance
+/// (cells x cells).
+pub const MAX_CHOLESKY_CELLS: usize = 4096;
+
+/// Largest grid accepted (above [`MAX_CHOLESKY_CELLS`], by circulant
+/// embedding).
+pub const MAX_CELLS: usize = 1 << 20;
 
 /// Generates `spec.n` fields, row-major `[k][y][x]`.
 ///
@@ -69,6 +79,21 @@ pub fn generate(spec: &SynthSpec) -> Result<Vec<f64>, FieldsError> {
     }
     if !spec.mean.is_finite() {
         return Err(FieldsError::Setting("mean must be finite".into()));
+    }
+    if cells > MAX_CHOLESKY_CELLS {
+        let mut rng = StdRng::seed_from_u64(spec.seed);
+        let draws = ipp_geostat::lattice::stationary_draws(
+            spec.nx,
+            spec.ny,
+            &spec.variogram,
+            spec.n,
+            &mut rng,
+        )
+        .map_err(|e| FieldsError::Setting(format!("variogram: {e}")))?;
+        return Ok(draws
+            .into_iter()
+            .flat_map(|f| f.into_iter().map(|v| spec.mean + v))
+            .collect());
     }
     let pos = |c: usize| ((c % spec.nx) as f64, (c / spec.nx) as f64);
     let mut cov = Mat::<f64>::zeros(cells, cells);

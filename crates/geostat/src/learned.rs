@@ -23,15 +23,24 @@
 //! `C_ss`, a new location `j` adds a row to `L` (`l = L^-1 C_sj`, `d =
 //! sqrt(C_jj - l.l)`) and a row to `W = L^-1 C_s*` (`(C_j* - l^T W) / d`),
 //! from which the mean is `mu + W^T v` (`v = L^-1 r`, one more entry) and
-//! the unscaled variance `diag C - sum_rows W^2`. The covariance is dense
-//! (`n x n` for `n` locations): 8 MB at 32 x 32 cells.
+//! the unscaled variance `diag C - sum_rows W^2`.
+//!
+//! The covariance is held dense (`n x n` for `n` locations: 8 MB at 32 x 32
+//! cells) up to [`DENSE_LIMIT`] locations, and above it as its parts
+//! ([`Storage::LowRank`]): `S` by the `n x m` factor of the centred fields
+//! (rank below `m`), the stationary part applied by the fast transform
+//! when the locations lie on a lattice ([`crate::lattice`]). Then a reading
+//! costs `O(n m)` and the variance reduction of every candidate `O(n k^2 +
+//! n m)` for `k` readings; 26 MB for 128 x 128 cells and 200 fields.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use faer::{Mat, Side};
 use rand::Rng;
 
 use crate::error::GeostatError;
+use crate::lowrank::{Factors, LowRank};
 use crate::variogram::Variogram;
 
 /// A learned model's settings: the stationary part, the nugget and the
@@ -192,9 +201,77 @@ impl Selection {
     }
 }
 
-/// The largest number of locations a learned model takes (its covariance
-/// is dense: 8 n^2 bytes, 512 MB here).
-pub const MAX_LOCATIONS: usize = 8192;
+/// The largest number of locations a dense learned model takes (8 n^2
+/// bytes: 512 MB here).
+pub const MAX_DENSE_LOCATIONS: usize = 8192;
+
+/// The largest number of locations a learned model takes (low rank: 8 n m
+/// bytes for `m` fields).
+pub const MAX_LOCATIONS: usize = 1 << 20;
+
+/// Up to this many locations [`Storage::for_locations`] holds a model
+/// dense (64 x 64 cells: 128 MB).
+pub const DENSE_LIMIT: usize = 4096;
+
+/// How a learned model holds its covariance `C` (`"dense"` or
+/// `"low-rank"` in a config).
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum Storage {
+    /// The `n x n` matrix: `8 n^2` bytes, every entry at hand (what
+    /// every model up to [`DENSE_LIMIT`] locations uses).
+    Dense,
+    /// Its parts: the `n x m` factor of the sample covariance, the
+    /// diagonal, and the stationary part by the fast transform on a
+    /// lattice (off a lattice, `O(n^2)` a product); no `n x n` matrix
+    /// anywhere. The same model as [`Storage::Dense`] to rounding.
+    LowRank,
+}
+
+impl Storage {
+    /// [`Storage::Dense`] up to [`DENSE_LIMIT`] locations, else
+    /// [`Storage::LowRank`].
+    pub fn for_locations(n: usize) -> Storage {
+        if n <= DENSE_LIMIT {
+            Storage::Dense
+        } else {
+            Storage::LowRank
+        }
+    }
+
+    /// Its name in a config: `dense`, `low-rank`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Storage::Dense => "dense",
+            Storage::LowRank => "low-rank",
+        }
+    }
+
+    /// The storage of a [`Storage::name`].
+    ///
+    /// ```
+    /// use ipp_geostat::Storage;
+    /// assert_eq!(Storage::from_name("low-rank"), Some(Storage::LowRank));
+    /// assert_eq!(Storage::from_name("sparse"), None);
+    /// ```
+    pub fn from_name(name: &str) -> Option<Storage> {
+        [Storage::Dense, Storage::LowRank]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
+
+    /// The most locations it takes.
+    pub fn max_locations(self) -> usize {
+        match self {
+            Storage::Dense => MAX_DENSE_LOCATIONS,
+            Storage::LowRank => MAX_LOCATIONS,
+        }
+    }
+}
 
 /// The prior learned from training fields (see the [module docs](self)).
 /// Its `Debug` shows the sizes and settings, not the covariance.
@@ -209,23 +286,62 @@ pub struct LearnedGp {
 struct Model {
     locations: Vec<(f64, f64)>,
     mean: Vec<f64>,
-    /// `C`, row-major `n x n`.
-    cov: Vec<f64>,
+    cov: Cov,
     options: LearnedOptions,
     fields: usize,
-    /// The lower Cholesky factor of `C`, made on the first draw.
+    /// The lower Cholesky factor of a dense `C`, made on the first draw.
     chol: std::sync::OnceLock<Result<Mat<f64>, String>>,
+}
+
+/// `C`, dense or by its parts.
+enum Cov {
+    /// Row-major `n x n`.
+    Dense(Vec<f64>),
+    LowRank(Box<LowRank>),
+}
+
+impl Model {
+    /// `C_ij`.
+    fn cov_at(&self, i: usize, j: usize) -> f64 {
+        match &self.cov {
+            Cov::Dense(c) => c[i * self.locations.len() + j],
+            Cov::LowRank(lr) => lr.entry(&self.locations, i, j),
+        }
+    }
+
+    /// `C_ii`.
+    fn diag(&self, i: usize) -> f64 {
+        match &self.cov {
+            Cov::Dense(c) => c[i * self.locations.len() + i],
+            Cov::LowRank(lr) => lr.diag()[i],
+        }
+    }
+
+    /// Row `j` of `C`.
+    fn row(&self, j: usize) -> Cow<'_, [f64]> {
+        let n = self.locations.len();
+        match &self.cov {
+            Cov::Dense(c) => Cow::Borrowed(&c[j * n..(j + 1) * n]),
+            Cov::LowRank(lr) => Cow::Owned(lr.row(&self.locations, j)),
+        }
+    }
 }
 
 impl PartialEq for LearnedGp {
     /// The same model (shared), or one with equal parts.
     fn eq(&self, other: &Self) -> bool {
+        let (a, b) = (&*self.inner, &*other.inner);
+        let same_cov = match (&a.cov, &b.cov) {
+            (Cov::Dense(x), Cov::Dense(y)) => x == y,
+            (Cov::LowRank(x), Cov::LowRank(y)) => x.same_factors(y),
+            _ => false,
+        };
         Arc::ptr_eq(&self.inner, &other.inner)
-            || (self.inner.locations == other.inner.locations
-                && self.inner.mean == other.inner.mean
-                && self.inner.cov == other.inner.cov
-                && self.inner.options == other.inner.options
-                && self.inner.fields == other.inner.fields)
+            || (a.locations == b.locations
+                && a.mean == b.mean
+                && same_cov
+                && a.options == b.options
+                && a.fields == b.fields)
     }
 }
 
@@ -233,6 +349,7 @@ impl std::fmt::Debug for LearnedGp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LearnedGp")
             .field("locations", &self.inner.locations.len())
+            .field("storage", &self.storage())
             .field("fields", &self.inner.fields)
             .field("options", &self.inner.options)
             .finish_non_exhaustive()
@@ -240,21 +357,32 @@ impl std::fmt::Debug for LearnedGp {
 }
 
 /// The part of a learned model that does not depend on its settings: the
-/// training fields' mean and sample covariance (row-major `n x n`).
+/// training fields' mean and sample covariance (row-major `n x n`, or its
+/// factor).
 struct Moments {
     mean: Vec<f64>,
-    s: Vec<f64>,
+    s: SampleCov,
     fields: usize,
+}
+
+enum SampleCov {
+    Dense(Vec<f64>),
+    Factor(Arc<Factors>),
 }
 
 impl Moments {
     /// The moments of `fields` (at least two, each one finite value per
-    /// location of `locations`).
-    fn of(fields: &[&[f64]], locations: &[(f64, f64)]) -> Result<Moments, GeostatError> {
+    /// location of `locations`), held as `storage` says.
+    fn of(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        storage: Storage,
+    ) -> Result<Moments, GeostatError> {
         let n = locations.len();
-        if n == 0 || n > MAX_LOCATIONS {
+        let most = storage.max_locations();
+        if n == 0 || n > most {
             return Err(GeostatError::Learned(format!(
-                "{n} locations, expected 1 to {MAX_LOCATIONS}"
+                "{n} locations, expected 1 to {most} ({storage:?} storage)"
             )));
         }
         if locations
@@ -290,6 +418,13 @@ impl Moments {
             }
         }
         mean.iter_mut().for_each(|a| *a /= m);
+        if storage == Storage::LowRank {
+            return Ok(Moments {
+                s: SampleCov::Factor(Arc::new(Factors::of(fields, &mean))),
+                mean,
+                fields: fields.len(),
+            });
+        }
         // S by a product of the centred fields (fields x n).
         let centred = Mat::<f64>::from_fn(fields.len(), n, |k, i| fields[k][i] - mean[i]);
         let s = centred.transpose() * &centred;
@@ -301,9 +436,17 @@ impl Moments {
         }
         Ok(Moments {
             mean,
-            s: out,
+            s: SampleCov::Dense(out),
             fields: fields.len(),
         })
+    }
+
+    /// `diag S`.
+    fn s_diag(&self, n: usize) -> Vec<f64> {
+        match &self.s {
+            SampleCov::Dense(s) => (0..n).map(|i| s[i * n + i]).collect(),
+            SampleCov::Factor(f) => f.s_diag().to_vec(),
+        }
     }
 }
 
@@ -328,15 +471,73 @@ impl LearnedGp {
         locations: &[(f64, f64)],
         options: &LearnedOptions,
     ) -> Result<Self, GeostatError> {
+        Self::new_in(
+            fields,
+            locations,
+            options,
+            Storage::for_locations(locations.len()),
+        )
+    }
+
+    /// [`LearnedGp::new`] held as `storage` says (the same model to
+    /// rounding either way).
+    ///
+    /// ```
+    /// use ipp_geostat::{LearnedGp, LearnedOptions, Storage};
+    /// let cells: Vec<(f64, f64)> = (0..16).map(|k| ((k % 4) as f64, (k / 4) as f64)).collect();
+    /// let fields: Vec<Vec<f64>> = (0..5)
+    ///     .map(|f| (0..16).map(|k| ((k * (f + 1)) as f64 * 0.3).sin()).collect())
+    ///     .collect();
+    /// let fields: Vec<&[f64]> = fields.iter().map(|f| f.as_slice()).collect();
+    /// let o = LearnedOptions { psill: 0.2, range: 3.0, ..LearnedOptions::default() };
+    /// let dense = LearnedGp::new_in(&fields, &cells, &o, Storage::Dense)?;
+    /// let low = LearnedGp::new_in(&fields, &cells, &o, Storage::LowRank)?;
+    /// assert!((dense.prior_cov(2, 9) - low.prior_cov(2, 9)).abs() < 1e-12);
+    /// # Ok::<(), ipp_geostat::GeostatError>(())
+    /// ```
+    pub fn new_in(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        options: &LearnedOptions,
+        storage: Storage,
+    ) -> Result<Self, GeostatError> {
         options.check()?;
-        let moments = Moments::of(fields, locations)?;
+        let moments = Moments::of(fields, locations, storage)?;
         Ok(Self::assemble(&moments, locations, options))
+    }
+
+    /// How it holds its covariance.
+    pub fn storage(&self) -> Storage {
+        match self.inner.cov {
+            Cov::Dense(_) => Storage::Dense,
+            Cov::LowRank(_) => Storage::LowRank,
+        }
     }
 
     /// The model of `moments` with `options` (checked):
     /// `C = (1 - lambda) S + lambda diag(S) + K + t2 I`.
     fn assemble(m: &Moments, locations: &[(f64, f64)], options: &LearnedOptions) -> Self {
         let n = locations.len();
+        let s = match &m.s {
+            SampleCov::Dense(s) => s,
+            SampleCov::Factor(f) => {
+                let lr = LowRank::new(
+                    f.clone(),
+                    locations,
+                    options.shrinkage,
+                    options.psill,
+                    options.range,
+                    options.nugget,
+                );
+                return LearnedGp::from_parts(
+                    locations.to_vec(),
+                    m.mean.clone(),
+                    Cov::LowRank(Box::new(lr)),
+                    *options,
+                    m.fields,
+                );
+            }
+        };
         let stationary = Variogram::Spherical {
             psill: options.psill,
             range: options.range,
@@ -347,7 +548,7 @@ impl LearnedGp {
         for i in 0..n {
             let (xi, yi) = locations[i];
             for j in 0..n {
-                let sij = m.s[i * n + j];
+                let sij = s[i * n + j];
                 let shrunk = if i == j { sij } else { (1.0 - lambda) * sij };
                 let (xj, yj) = locations[j];
                 let h = (xi - xj).hypot(yi - yj);
@@ -356,13 +557,19 @@ impl LearnedGp {
                 cov[i * n + j] = shrunk + k + t;
             }
         }
-        LearnedGp::from_parts(locations.to_vec(), m.mean.clone(), cov, *options, m.fields)
+        LearnedGp::from_parts(
+            locations.to_vec(),
+            m.mean.clone(),
+            Cov::Dense(cov),
+            *options,
+            m.fields,
+        )
     }
 
     fn from_parts(
         locations: Vec<(f64, f64)>,
         mean: Vec<f64>,
-        cov: Vec<f64>,
+        cov: Cov,
         options: LearnedOptions,
         fields: usize,
     ) -> Self {
@@ -407,9 +614,9 @@ impl LearnedGp {
             )));
         };
         let n = locations.len();
-        if n == 0 || n > MAX_LOCATIONS {
+        if n == 0 || n > MAX_DENSE_LOCATIONS {
             return Err(GeostatError::Learned(format!(
-                "{n} locations, expected 1 to {MAX_LOCATIONS}"
+                "{n} locations, expected 1 to {MAX_DENSE_LOCATIONS} (a stationary model is dense)"
             )));
         }
         if !(sill.is_finite() && sill > 0.0) {
@@ -443,7 +650,7 @@ impl LearnedGp {
         Ok(LearnedGp::from_parts(
             locations.to_vec(),
             vec![0.0; n],
-            cov,
+            Cov::Dense(cov),
             options,
             0,
         ))
@@ -460,14 +667,27 @@ impl LearnedGp {
         start: &[usize],
         rng: &mut impl Rng,
     ) -> Result<(Self, Choice), GeostatError> {
-        let v = LearnedGp::mean_sample_variance(fields, locations)?;
+        let storage = Storage::for_locations(locations.len());
+        LearnedGp::learn_in(fields, locations, start, storage, rng)
+    }
+
+    /// [`LearnedGp::learn`] with every model held as `storage` says.
+    pub fn learn_in(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        start: &[usize],
+        storage: Storage,
+        rng: &mut impl Rng,
+    ) -> Result<(Self, Choice), GeostatError> {
+        let v = LearnedGp::mean_sample_variance_in(fields, locations, storage)?;
         let candidates = LearnedOptions::candidates(v);
         let selection = Selection {
             start: start.to_vec(),
             ..Selection::for_fields(fields.len())
         };
-        let (chosen, scores) = LearnedGp::select(fields, locations, &candidates, &selection, rng)?;
-        let gp = LearnedGp::new(fields, locations, &chosen)?;
+        let (chosen, scores) =
+            LearnedGp::select_in(fields, locations, &candidates, &selection, storage, rng)?;
+        let gp = LearnedGp::new_in(fields, locations, &chosen, storage)?;
         Ok((
             gp,
             Choice {
@@ -484,9 +704,18 @@ impl LearnedGp {
         fields: &[&[f64]],
         locations: &[(f64, f64)],
     ) -> Result<f64, GeostatError> {
+        let storage = Storage::for_locations(locations.len());
+        LearnedGp::mean_sample_variance_in(fields, locations, storage)
+    }
+
+    fn mean_sample_variance_in(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        storage: Storage,
+    ) -> Result<f64, GeostatError> {
         let n = locations.len();
-        let m = Moments::of(fields, locations)?;
-        Ok((0..n).map(|i| m.s[i * n + i]).sum::<f64>() / n as f64)
+        let m = Moments::of(fields, locations, storage)?;
+        Ok(m.s_diag(n).iter().sum::<f64>() / n as f64)
     }
 
     /// Number of locations.
@@ -506,8 +735,7 @@ impl LearnedGp {
 
     /// The prior covariance `C(i, j)` (before an episode's scale).
     pub fn prior_cov(&self, i: usize, j: usize) -> f64 {
-        let n = self.len();
-        self.inner.cov[i * n + j]
+        self.inner.cov_at(i, j)
     }
 
     /// The settings it was built with.
@@ -547,6 +775,20 @@ impl LearnedGp {
         selection: &Selection,
         rng: &mut impl Rng,
     ) -> Result<(LearnedOptions, Vec<f64>), GeostatError> {
+        let storage = Storage::for_locations(locations.len());
+        LearnedGp::select_in(fields, locations, candidates, selection, storage, rng)
+    }
+
+    /// [`LearnedGp::select`] with every candidate's model held as `storage`
+    /// says.
+    pub fn select_in(
+        fields: &[&[f64]],
+        locations: &[(f64, f64)],
+        candidates: &[LearnedOptions],
+        selection: &Selection,
+        storage: Storage,
+        rng: &mut impl Rng,
+    ) -> Result<(LearnedOptions, Vec<f64>), GeostatError> {
         let Selection {
             held_back,
             readings,
@@ -574,25 +816,35 @@ impl LearnedGp {
         for c in candidates {
             c.check()?;
         }
+        if let Some(truth) = held.iter().find(|t| t.len() != n) {
+            return Err(GeostatError::Learned(format!(
+                "a held-back field has {} values, expected {n}",
+                truth.len()
+            )));
+        }
         // The moments do not depend on the settings: computed once.
-        let moments = Moments::of(learn, locations)?;
+        let moments = Moments::of(learn, locations, storage)?;
         let sets = random_designs(n, start, readings, designs, rng)?;
         let mut scores = Vec::with_capacity(candidates.len());
+        let mut values = Vec::with_capacity(readings);
         for c in candidates {
             let gp = LearnedGp::assemble(&moments, locations, c);
+            // A set's factorization does not depend on the values read:
+            // made once per set, then read with each field's values.
+            let mut unread = Vec::with_capacity(sets.len());
+            for set in &sets {
+                let mut b = gp.belief();
+                for &j in set {
+                    b.sample(j, 0.0)?;
+                }
+                unread.push(b);
+            }
             let mut total = 0.0;
             for truth in held {
-                if truth.len() != n {
-                    return Err(GeostatError::Learned(format!(
-                        "a held-back field has {} values, expected {n}",
-                        truth.len()
-                    )));
-                }
-                for set in &sets {
-                    let mut b = gp.belief();
-                    for &j in set {
-                        b.sample(j, truth[j])?;
-                    }
+                for (set, b) in sets.iter().zip(&unread) {
+                    values.clear();
+                    values.extend(set.iter().map(|&j| truth[j]));
+                    let b = b.reread(&values)?;
                     total += score(&b, truth, set, criterion);
                 }
             }
@@ -713,6 +965,7 @@ impl Belief {
     pub fn sample(&mut self, j: usize, value: f64) -> Result<(), GeostatError> {
         let gp = &*self.gp.inner;
         let n = gp.locations.len();
+        let dense = matches!(gp.cov, Cov::Dense(_));
         if j >= n {
             return Err(GeostatError::Learned(format!(
                 "location {j}, expected below {n}"
@@ -726,24 +979,26 @@ impl Belief {
         if self.sampled.contains(&j) {
             return Err(GeostatError::Learned(format!("location {j} is read twice")));
         }
+        let row_c = gp.row(j);
         // l = L^-1 C_sj, by forward substitution on the packed rows.
         let k = self.sampled.len();
         let mut l = Vec::with_capacity(k + 1);
         for r in 0..k {
-            let c = gp.cov[self.sampled[r] * n + j];
+            let s = self.sampled[r];
+            let c = if dense { gp.cov_at(s, j) } else { row_c[s] };
             let dot: f64 = self.l[r][..r].iter().zip(&l).map(|(a, b)| a * b).sum();
             l.push((c - dot) / self.l[r][r]);
         }
-        let d2 = gp.cov[j * n + j] - l.iter().map(|a| a * a).sum::<f64>();
-        if d2.is_nan() || d2 <= 1e-12 * gp.cov[j * n + j] {
+        let cjj = gp.diag(j);
+        let d2 = cjj - l.iter().map(|a| a * a).sum::<f64>();
+        if d2.is_nan() || d2 <= 1e-12 * cjj {
             return Err(GeostatError::Learned(format!(
                 "location {j}: its variance given the readings is {d2:e}, at rounding level (the readings already determine it)"
             )));
         }
         let d = d2.sqrt();
         // The new row of W, v's new entry, and the running sums.
-        let row_c = &gp.cov[j * n..(j + 1) * n];
-        let mut row = row_c.to_vec();
+        let mut row = row_c.into_owned();
         for (r, lr) in l.iter().enumerate() {
             for (x, wr) in row.iter_mut().zip(&self.w[r]) {
                 *x -= lr * wr;
@@ -763,6 +1018,40 @@ impl Belief {
         self.sampled.push(j);
         self.values.push(value);
         Ok(())
+    }
+
+    /// The belief with the same locations read but the values `values`
+    /// (one per reading, in order): the factorization kept, the mean
+    /// recomputed, in the same arithmetic as reading them one by one.
+    fn reread(&self, values: &[f64]) -> Result<Belief, GeostatError> {
+        let gp = &*self.gp.inner;
+        let n = gp.locations.len();
+        let mut b = Belief {
+            gp: self.gp.clone(),
+            sampled: self.sampled.clone(),
+            values: Vec::with_capacity(values.len()),
+            l: self.l.clone(),
+            w: self.w.clone(),
+            v: Vec::with_capacity(values.len()),
+            explained: self.explained.clone(),
+            shift: vec![0.0; n],
+        };
+        for (r, (&j, &value)) in self.sampled.iter().zip(values).enumerate() {
+            if !value.is_finite() {
+                return Err(GeostatError::Learned(format!(
+                    "the reading at {j} is {value}, expected a finite number"
+                )));
+            }
+            let l = &self.l[r];
+            let resid = value - gp.mean[j];
+            let vnew = (resid - l[..r].iter().zip(&b.v).map(|(a, b)| a * b).sum::<f64>()) / l[r];
+            for (s, w) in b.shift.iter_mut().zip(&self.w[r]) {
+                *s += w * vnew;
+            }
+            b.v.push(vnew);
+            b.values.push(value);
+        }
+        Ok(b)
     }
 
     /// The locations read, in order.
@@ -817,9 +1106,7 @@ impl Belief {
         let n = self.gp.len();
         let alpha = self.scale();
         out.clear();
-        out.extend(
-            (0..n).map(|i| alpha * (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0)),
-        );
+        out.extend((0..n).map(|i| alpha * (self.gp.inner.diag(i) - self.explained[i]).max(0.0)));
         for &j in &self.sampled {
             out[j] = 0.0;
         }
@@ -853,7 +1140,10 @@ impl Belief {
     /// their values, so a design can be planned with it before any is read.
     pub fn unscaled_variance_reduction(&self) -> Vec<f64> {
         let n = self.gp.len();
-        let cov = &self.gp.inner.cov;
+        let cov = match &self.gp.inner.cov {
+            Cov::Dense(c) => c,
+            Cov::LowRank(lr) => return self.low_rank_reduction(lr),
+        };
         // P = C - W^T W column by column: C is symmetric, so its row j
         // (contiguous) is its column j, as is G's (column-major).
         let g = self.explained_cov();
@@ -882,6 +1172,59 @@ impl Belief {
             .collect()
     }
 
+    /// [`Belief::unscaled_variance_reduction`] without `C`: with `P e_j =
+    /// c_j - W^T W e_j`, `|P e_j|^2 = |c_j|^2 - 2 (W e_j).(W C e_j) + (W
+    /// e_j)^T (W W^T) (W e_j)`, the rows of `W C` made from the rows of
+    /// `C^2` at the readings as `W`'s are from `C`'s; `O(n k^2)`.
+    fn low_rank_reduction(&self, lr: &LowRank) -> Vec<f64> {
+        let gp = &*self.gp.inner;
+        let n = gp.locations.len();
+        let k = self.w.len();
+        let norms = lr.norms(&gp.locations);
+        let diag = lr.diag();
+        // W C, row by row: (q_s - sum_t l_t (W C)_t) / d.
+        let mut wc: Vec<Vec<f64>> = Vec::with_capacity(k);
+        for (r, &s) in self.sampled.iter().enumerate() {
+            let mut row = lr.q_row(&gp.locations, s).to_vec();
+            for t in 0..r {
+                let lt = self.l[r][t];
+                for (x, y) in row.iter_mut().zip(&wc[t]) {
+                    *x -= lt * y;
+                }
+            }
+            let d = self.l[r][r];
+            row.iter_mut().for_each(|x| *x /= d);
+            wc.push(row);
+        }
+        let mut g = vec![0.0; k * k];
+        for a in 0..k {
+            for b in 0..=a {
+                let dot: f64 = self.w[a].iter().zip(&self.w[b]).map(|(x, y)| x * y).sum();
+                g[a * k + b] = dot;
+                g[b * k + a] = dot;
+            }
+        }
+        let mut read = vec![false; n];
+        self.sampled.iter().for_each(|&j| read[j] = true);
+        let mut a = vec![0.0; k];
+        (0..n)
+            .map(|j| {
+                let pjj = diag[j] - self.explained[j];
+                if read[j] || pjj <= 1e-12 * diag[j] {
+                    return 0.0;
+                }
+                a.iter_mut().zip(&self.w).for_each(|(x, w)| *x = w[j]);
+                let cross: f64 = a.iter().zip(&wc).map(|(x, c)| x * c[j]).sum();
+                let mut quad = 0.0;
+                for r in 0..k {
+                    let gr = &g[r * k..(r + 1) * k];
+                    quad += a[r] * gr.iter().zip(&a).map(|(x, y)| x * y).sum::<f64>();
+                }
+                (norms[j] - 2.0 * cross + quad).max(0.0) / pjj
+            })
+            .collect()
+    }
+
     /// The total posterior variance over every location before the
     /// episode's scale: `trace(C - W^T W)`; like
     /// [`Belief::unscaled_variance_reduction`] it does not depend on the
@@ -889,7 +1232,7 @@ impl Belief {
     pub fn unscaled_total_variance(&self) -> f64 {
         let n = self.gp.len();
         (0..n)
-            .map(|i| (self.gp.inner.cov[i * n + i] - self.explained[i]).max(0.0))
+            .map(|i| (self.gp.inner.diag(i) - self.explained[i]).max(0.0))
             .sum()
     }
 
@@ -910,25 +1253,39 @@ impl Belief {
         use rand_distr::{Distribution, StandardNormal};
         let gp = &*self.gp.inner;
         let n = gp.locations.len();
-        let l = gp
-            .chol
-            .get_or_init(|| {
-                let c = Mat::<f64>::from_fn(n, n, |i, j| gp.cov[i * n + j]);
-                c.llt(Side::Lower)
-                    .map(|llt| llt.L().to_owned())
-                    .map_err(|e| format!("the prior covariance: {e}"))
-            })
-            .as_ref()
-            .map_err(|e| GeostatError::Learned(e.clone()))?;
+        enum Draw<'a> {
+            Chol(&'a Mat<f64>),
+            LowRank(&'a LowRank),
+        }
+        let prior = match &gp.cov {
+            Cov::Dense(cov) => Draw::Chol(
+                gp.chol
+                    .get_or_init(|| {
+                        let c = Mat::<f64>::from_fn(n, n, |i, j| cov[i * n + j]);
+                        c.llt(Side::Lower)
+                            .map(|llt| llt.L().to_owned())
+                            .map_err(|e| format!("the prior covariance: {e}"))
+                    })
+                    .as_ref()
+                    .map_err(|e| GeostatError::Learned(e.clone()))?,
+            ),
+            Cov::LowRank(lr) => Draw::LowRank(lr),
+        };
         let sd = self.scale().sqrt();
         let mean = self.mean();
         let mut out = Vec::with_capacity(count);
         for _ in 0..count {
-            let e: Vec<f64> = (0..n).map(|_| StandardNormal.sample(rng)).collect();
-            // x = L e, a draw of the prior's deviation from its mean.
-            let x: Vec<f64> = (0..n)
-                .map(|i| (0..=i).map(|k| l[(i, k)] * e[k]).sum::<f64>())
-                .collect();
+            // x, a draw of the prior's deviation from its mean: L e, or
+            // the low-rank model's own draw.
+            let x: Vec<f64> = match prior {
+                Draw::Chol(l) => {
+                    let e: Vec<f64> = (0..n).map(|_| StandardNormal.sample(rng)).collect();
+                    (0..n)
+                        .map(|i| (0..=i).map(|k| l[(i, k)] * e[k]).sum::<f64>())
+                        .collect()
+                }
+                Draw::LowRank(lr) => lr.draw(rng)?,
+            };
             // Conditioned: x - W^T L_s^-1 x_s (the draw's own kriging at the
             // readings), plus the posterior mean.
             let mut u = Vec::with_capacity(self.sampled.len());

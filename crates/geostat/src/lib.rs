@@ -21,7 +21,13 @@
 //!   ([`OrdinaryKriging::statistics`], see [`statistics`]);
 //! * [`UniversalKriging`]: kriging with external drift terms (covariates,
 //!   a prior mean map) and the regional linear drift, PyKrige's
-//!   `UniversalKriging` (see [`universal`]).
+//!   `UniversalKriging` (see [`universal`]);
+//! * [`LearnedGp`] / [`Belief`]: a Gaussian process learned from past
+//!   fields on a fixed set of locations, conditioned one reading at a time
+//!   (see [`learned`]; dense, or [`Storage::LowRank`] for large grids);
+//! * [`lattice`]: stationary covariances on a regular lattice by the fast
+//!   Fourier transform: products without the matrix, exact draws by
+//!   circulant embedding.
 //!
 //! Every fallible call returns [`GeostatError`]; nothing here panics on user
 //! input.
@@ -59,8 +65,10 @@ pub mod experimental;
 pub mod fit;
 mod grid;
 pub mod kriging;
+pub mod lattice;
 pub mod learned;
 pub mod local;
+mod lowrank;
 pub mod options;
 mod simd;
 pub mod simulate;
@@ -77,7 +85,10 @@ pub use kriging::{
     Anisotropy, EXACT_EPS, Grid, GridPrediction, KrigingOptions, MAX_NEIGHBORS, OrdinaryKriging,
     Parallelism, Prediction, VariogramSource, VariogramSpec, Weights,
 };
-pub use learned::{Belief, Choice, Criterion, LearnedGp, LearnedOptions, Selection};
+pub use learned::{
+    Belief, Choice, Criterion, DENSE_LIMIT, LearnedGp, LearnedOptions, MAX_DENSE_LOCATIONS,
+    Selection, Storage,
+};
 pub use simulate::ConditionalSimulator;
 pub use statistics::FitStatistics;
 pub use universal::{UniversalKriging, UniversalOptions};

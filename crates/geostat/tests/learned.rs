@@ -8,7 +8,7 @@
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
-use ipp_geostat::{LearnedGp, LearnedOptions, Variogram};
+use ipp_geostat::{LearnedGp, LearnedOptions, Storage, Variogram};
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -56,45 +56,140 @@ fn every_posterior_matches_the_dense_numpy_reference() {
             nugget: o["nugget"].as_f64().unwrap(),
             shrinkage: o["shrinkage"].as_f64().unwrap(),
         };
-        let gp = LearnedGp::new(&refs, &locations, &options).unwrap();
-        for (a, b) in gp.prior_mean().iter().zip(floats(&case["prior_mean"])) {
-            assert!(close(*a, b, 1e-12), "{name}: prior mean {a} vs {b}");
-        }
-        for (i, b) in floats(&case["prior_cov_diag"]).into_iter().enumerate() {
-            assert!(
-                close(gp.prior_cov(i, i), b, 1e-12),
-                "{name}: prior variance {i}"
-            );
-        }
-        let mut belief = gp.belief();
-        let readings = case["readings"].as_array().unwrap();
-        for (r, step) in readings.iter().zip(case["steps"].as_array().unwrap()) {
-            belief
-                .sample(r[0].as_u64().unwrap() as usize, r[1].as_f64().unwrap())
-                .unwrap();
-            let k = belief.sampled().len();
-            let alpha = step["alpha"].as_f64().unwrap();
-            assert!(
-                close(belief.scale(), alpha, 1e-9),
-                "{name}, {k} readings: scale"
-            );
-            for (what, got, want) in [
-                ("mean", belief.mean(), floats(&step["mean"])),
-                ("variance", belief.variance(), floats(&step["variance"])),
-                (
-                    "reduction",
-                    belief.variance_reduction(),
-                    floats(&step["reduction"]),
-                ),
-            ] {
-                for (i, (a, b)) in got.iter().zip(&want).enumerate() {
-                    assert!(
-                        close(*a, *b, 1e-9),
-                        "{name}, {k} readings: {what}[{i}] {a} vs NumPy's {b}"
-                    );
+        // Both storages: the dense matrix, and the low-rank parts (these
+        // locations off a lattice: the stationary part entry by entry).
+        for storage in [Storage::Dense, Storage::LowRank] {
+            let gp = LearnedGp::new_in(&refs, &locations, &options, storage).unwrap();
+            assert_eq!(gp.storage(), storage);
+            for (a, b) in gp.prior_mean().iter().zip(floats(&case["prior_mean"])) {
+                assert!(close(*a, b, 1e-12), "{name}: prior mean {a} vs {b}");
+            }
+            for (i, b) in floats(&case["prior_cov_diag"]).into_iter().enumerate() {
+                assert!(
+                    close(gp.prior_cov(i, i), b, 1e-12),
+                    "{name}: prior variance {i}"
+                );
+            }
+            let mut belief = gp.belief();
+            let readings = case["readings"].as_array().unwrap();
+            for (r, step) in readings.iter().zip(case["steps"].as_array().unwrap()) {
+                belief
+                    .sample(r[0].as_u64().unwrap() as usize, r[1].as_f64().unwrap())
+                    .unwrap();
+                let k = belief.sampled().len();
+                let alpha = step["alpha"].as_f64().unwrap();
+                assert!(
+                    close(belief.scale(), alpha, 1e-9),
+                    "{name}, {k} readings: scale"
+                );
+                for (what, got, want) in [
+                    ("mean", belief.mean(), floats(&step["mean"])),
+                    ("variance", belief.variance(), floats(&step["variance"])),
+                    (
+                        "reduction",
+                        belief.variance_reduction(),
+                        floats(&step["reduction"]),
+                    ),
+                ] {
+                    for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+                        assert!(
+                            close(*a, *b, 1e-9),
+                            "{name} ({storage:?}), {k} readings: {what}[{i}] {a} vs NumPy's {b}"
+                        );
+                    }
                 }
             }
         }
+    }
+}
+
+/// The low-rank storage on a lattice (its stationary part by the fast
+/// transform) against the dense matrix: every prior covariance, and
+/// after each reading the mean, variance and variance reduction, to
+/// 1e-10; draws of both honour the readings.
+#[test]
+fn the_low_rank_model_on_a_lattice_equals_the_dense_one() {
+    let mut rng = StdRng::seed_from_u64(11);
+    let (locations, fields) = gp_fields(9, 7, 12, |k| 1.0 + 0.1 * k as f64, &mut rng);
+    let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+    let n = locations.len();
+    let options = LearnedOptions {
+        psill: 0.3,
+        range: 3.5,
+        nugget: 1e-3,
+        shrinkage: 0.2,
+    };
+    let dense = LearnedGp::new_in(&refs, &locations, &options, Storage::Dense).unwrap();
+    let low = LearnedGp::new_in(&refs, &locations, &options, Storage::LowRank).unwrap();
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b) = (dense.prior_cov(i, j), low.prior_cov(i, j));
+            assert!(close(a, b, 1e-12), "C({i}, {j}): {a} vs {b}");
+        }
+    }
+    let (mut bd, mut bl) = (dense.belief(), low.belief());
+    let truth = &fields[3];
+    for (step, &j) in [5usize, 40, 17, 60, 29, 2, 33].iter().enumerate() {
+        bd.sample(j, truth[j]).unwrap();
+        bl.sample(j, truth[j]).unwrap();
+        for (what, a, b) in [
+            ("mean", bd.mean(), bl.mean()),
+            ("variance", bd.variance(), bl.variance()),
+            (
+                "reduction",
+                bd.unscaled_variance_reduction(),
+                bl.unscaled_variance_reduction(),
+            ),
+        ] {
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                assert!(close(*x, *y, 1e-10), "step {step}: {what}[{i}] {x} vs {y}");
+            }
+        }
+        let (td, tl) = (bd.unscaled_total_variance(), bl.unscaled_total_variance());
+        assert!(close(td, tl, 1e-10));
+    }
+    for b in [&bd, &bl] {
+        let draws = b.simulate(3, &mut rng).unwrap();
+        for f in &draws {
+            for &j in b.sampled() {
+                assert_eq!(f[j], truth[j]);
+            }
+        }
+    }
+}
+
+/// Low-rank draws have the posterior's moments (the stationary part drawn
+/// by circulant embedding).
+#[test]
+fn low_rank_draws_have_the_posterior_moments() {
+    let mut rng = StdRng::seed_from_u64(5);
+    let (locations, fields) = gp_fields(8, 8, 10, |_| 1.0, &mut rng);
+    let refs: Vec<&[f64]> = fields.iter().map(Vec::as_slice).collect();
+    let options = LearnedOptions {
+        psill: 0.5,
+        range: 4.0,
+        nugget: 1e-2,
+        shrinkage: 0.0,
+    };
+    let gp = LearnedGp::new_in(&refs, &locations, &options, Storage::LowRank).unwrap();
+    let mut b = gp.belief();
+    for j in [0usize, 27, 63] {
+        b.sample(j, fields[0][j]).unwrap();
+    }
+    let draws = b.simulate(6000, &mut rng).unwrap();
+    let (mean, var) = (b.mean(), b.variance());
+    for i in [9usize, 30, 50] {
+        let m = draws.iter().map(|f| f[i]).sum::<f64>() / draws.len() as f64;
+        let v = draws.iter().map(|f| (f[i] - m).powi(2)).sum::<f64>() / draws.len() as f64;
+        assert!(
+            (m - mean[i]).abs() < 4.0 * (var[i] / 6000.0).sqrt() + 1e-9,
+            "mean at {i}"
+        );
+        assert!(
+            (v / var[i] - 1.0).abs() < 0.1,
+            "variance at {i}: {v} vs {}",
+            var[i]
+        );
     }
 }
 

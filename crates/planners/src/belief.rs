@@ -17,7 +17,7 @@
 //!
 //! [`EpisodeConfig::belief`]: crate::EpisodeConfig::belief
 
-use ipp_geostat::{Choice, LearnedGp, LearnedOptions};
+use ipp_geostat::{Choice, LearnedGp, LearnedOptions, Storage};
 use rand::SeedableRng as _;
 
 use crate::error::PlanError;
@@ -93,12 +93,30 @@ pub struct LearnedConfig {
     /// Shrinkage of the sample covariance towards its diagonal, in [0, 1].
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
     pub shrinkage: Option<f64>,
+    /// How the model holds its covariance (`"dense"` or `"low-rank"`;
+    /// absent: dense up to [`ipp_geostat::DENSE_LIMIT`] cells): the same
+    /// model to rounding, another cost.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Option::is_none"))]
+    pub storage: Option<Storage>,
 }
 
 impl LearnedConfig {
     /// Whether every setting is given (no choice to make).
     fn complete(&self) -> bool {
         self.psill.is_some() && self.range.is_some() && self.nugget.is_some()
+    }
+
+    /// Whether no setting is given (the choice kept as it is).
+    fn overrides_nothing(&self) -> bool {
+        self.psill.is_none()
+            && self.range.is_none()
+            && self.nugget.is_none()
+            && self.shrinkage.is_none()
+    }
+
+    /// The storage of a model of `n` locations.
+    pub fn storage_for(&self, n: usize) -> Storage {
+        self.storage.unwrap_or(Storage::for_locations(n))
     }
 
     /// `chosen` with the keys given here in its place.
@@ -165,8 +183,10 @@ impl BeliefConfig {
             }
             BeliefConfig::Learned(c) => {
                 let locations = grid_locations(nx, ny);
+                let storage = c.storage_for(locations.len());
                 let learned = |o: &LearnedOptions| {
-                    LearnedGp::new(fields, &locations, o).map_err(|e| bad(e.to_string()))
+                    LearnedGp::new_in(fields, &locations, o, storage)
+                        .map_err(|e| bad(e.to_string()))
                 };
                 // The keys given are checked before any choice is made.
                 c.apply(LearnedOptions::default())
@@ -184,9 +204,9 @@ impl BeliefConfig {
                     .filter(|&&(x, y)| x < nx && y < ny)
                     .map(|&(x, y)| y * nx + x)
                     .collect();
-                let (gp, choice) = LearnedGp::learn(fields, &locations, &start, rng)
+                let (gp, choice) = LearnedGp::learn_in(fields, &locations, &start, storage, rng)
                     .map_err(|e| bad(e.to_string()))?;
-                let gp = if *c == LearnedConfig::default() {
+                let gp = if c.overrides_nothing() {
                     gp
                 } else {
                     learned(&c.apply(*gp.options()))?

@@ -94,6 +94,7 @@ fn the_learned_belief_is_the_models_posterior_at_every_step() {
         range: Some(1.0),
         nugget: Some(1e-3),
         shrinkage: None,
+        storage: None,
     })
     .build(&refs, N, 8, &[], 0)
     .unwrap();
@@ -125,7 +126,18 @@ fn belief_configs_parse_and_check_their_keys() {
             ..LearnedConfig::default()
         })
     );
+    assert_eq!(
+        parse("kind = \"learned\"\nstorage = \"low-rank\"").unwrap(),
+        BeliefConfig::Learned(LearnedConfig {
+            storage: Some(ipp_geostat::Storage::LowRank),
+            ..LearnedConfig::default()
+        })
+    );
     for (bad, want) in [
+        (
+            "kind = \"learned\"\nstorage = \"sparse\"",
+            "unknown variant `sparse`",
+        ),
         ("kind = \"learned\"\nsill = 1", "unknown field `sill`"),
         ("kind = \"drift\"", "missing field `components`"),
         ("kind = \"magic\"", "unknown variant `magic`"),
@@ -247,5 +259,59 @@ fn variance_reduction_is_the_drop_of_total_variance() {
                 red[j]
             );
         }
+    }
+}
+
+/// The low-rank storage (the belief issue's scale item) is the same belief
+/// as the dense one: the same settings chosen, the same design planned,
+/// the same maps to rounding.
+#[test]
+fn the_low_rank_belief_plans_as_the_dense_one() {
+    let train = fields(40, 1);
+    let truth = &fields(1, 2)[0];
+    let refs: Vec<&[f64]> = train.iter().map(Vec::as_slice).collect();
+    let build = |storage| {
+        let b = BeliefConfig::Learned(LearnedConfig {
+            storage: Some(storage),
+            ..LearnedConfig::default()
+        })
+        .build(&refs, N, N, &[(1, 1)], 0)
+        .unwrap();
+        let BeliefModel::Learned(gp) = &b.model else {
+            panic!("a learned model")
+        };
+        assert_eq!(gp.storage(), storage);
+        (*gp.options(), b.model)
+    };
+    let (od, dense) = build(ipp_geostat::Storage::Dense);
+    let (ol, low) = build(ipp_geostat::Storage::LowRank);
+    // The same settings chosen (scaled by the fields' variance, to rounding).
+    for (x, y) in [
+        (od.psill, ol.psill),
+        (od.range, ol.range),
+        (od.nugget, ol.nugget),
+        (od.shrinkage, ol.shrinkage),
+    ] {
+        assert!(
+            (x - y).abs() <= 1e-12 * x.abs().max(1e-12),
+            "{od:?} vs {ol:?}"
+        );
+    }
+    let mut rng = StdRng::seed_from_u64(0);
+    let (cd, cl) = (config(dense), config(low));
+    let (mut a, mut b) = (
+        Design::new(0.0, None, true).unwrap(),
+        Design::new(0.0, None, true).unwrap(),
+    );
+    a.reset(&Episode::new(truth, &cd).unwrap(), &mut rng)
+        .unwrap();
+    b.reset(&Episode::new(truth, &cl).unwrap(), &mut rng)
+        .unwrap();
+    assert_eq!(a.plan(), b.plan());
+    let ra = run_episode(truth, &cd, &mut a, &mut rng).unwrap();
+    let rb = run_episode(truth, &cl, &mut b, &mut rng).unwrap();
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!(x.cell, y.cell);
+        assert!((x.rmse - y.rmse).abs() < 1e-10, "{} vs {}", x.rmse, y.rmse);
     }
 }

@@ -326,6 +326,9 @@ enum BenchCommand {
         /// `random` or `blocked` (default: the dataset's default split).
         #[arg(long)]
         split: Option<String>,
+        /// `dense` or `low-rank` (default: dense up to 4096 cells).
+        #[arg(long)]
+        storage: Option<String>,
         /// Repetitions (the best is reported).
         #[arg(long, default_value_t = 3)]
         reps: usize,
@@ -520,9 +523,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 BenchCommand::Design {
                     dataset,
                     split,
+                    storage,
                     reps,
                 },
-        } => say_all(&bench::design(&dataset, split.as_deref(), reps)?),
+        } => say_all(&bench::design(
+            &dataset,
+            split.as_deref(),
+            storage.as_deref(),
+            reps,
+        )?),
         Command::Bench {
             what:
                 BenchCommand::Episode {

@@ -282,13 +282,28 @@ fn random_design(
 }
 
 /// `ipp bench design`: on a dataset's `split`, the learned belief's build
-/// from the training fields (settings chosen by [`LearnedGp::learn`]), one
+/// from the training fields (settings chosen by [`LearnedGp::learn`];
+/// `storage` `dense` or `low-rank`, default by the grid's size), one
 /// design's plan from the paper's seeds (greedy, then the local search;
-/// nothing cached) and the episode that visits it (its final map), each
-/// timed (best of `reps`, on the calling thread), with the design's RMSE
-/// on the first test field. Lines: what, then a JSON line.
-pub fn design(dataset: &Path, split: Option<&str>, reps: usize) -> Result<Vec<String>> {
-    use ipp_planners::{BeliefConfig, Design, LearnedConfig, Planner};
+/// no plan cached) and the episode that visits it (its final map), each
+/// timed on the calling thread: the first plan (which also makes the
+/// model's one-off products) and the best of `reps`, with the design's
+/// RMSE on the first test field and the process's peak resident memory.
+/// Lines: what, then a JSON line.
+pub fn design(
+    dataset: &Path,
+    split: Option<&str>,
+    storage: Option<&str>,
+    reps: usize,
+) -> Result<Vec<String>> {
+    use ipp_planners::{BeliefConfig, LearnedConfig};
+    let storage = storage
+        .map(|s| {
+            ipp_geostat::Storage::from_name(s).ok_or_else(|| {
+                ExperimentError::Input(format!("--storage {s}: expected dense or low-rank"))
+            })
+        })
+        .transpose()?;
     let split = split
         .map(str::parse::<SplitKind>)
         .transpose()
@@ -308,20 +323,59 @@ pub fn design(dataset: &Path, split: Option<&str>, reps: usize) -> Result<Vec<St
         .ok_or_else(|| ExperimentError::Input("the split has no test field".into()))?;
     let seeds = EpisodeConfig::default().seeds;
     let t = std::time::Instant::now();
-    let built =
-        BeliefConfig::Learned(LearnedConfig::default()).build(&train_f, nx, ny, &seeds, 0)?;
+    let learned = LearnedConfig {
+        storage,
+        ..LearnedConfig::default()
+    };
+    let built = BeliefConfig::Learned(learned).build(&train_f, nx, ny, &seeds, 0)?;
     let build_s = t.elapsed().as_secs_f64();
+    let storage = match &built.model {
+        ipp_planners::BeliefModel::Learned(gp) => gp.storage(),
+        _ => learned.storage_for(nx * ny),
+    };
     let cfg = EpisodeConfig::default()
         .check(nx, ny)?
         .with_belief(built.model)?;
+    let (first_plan_s, plan_s, map_s, rec) = time_design(truth, &cfg, reps)?;
+    let peak_mb = peak_resident_mb();
+    let storage_name = storage.name();
+    Ok(vec![
+        format!(
+            "{}: {nx} x {ny} cells, {} training fields, {storage_name} storage; learned belief built in {build_s:.2} s; one design (greedy + local search, from the seeds) planned in {first_plan_s:.3} s the first time, {plan_s:.3} s at best, its episode's maps in {map_s:.3} s (best of {reps}, one thread); peak memory {}; on test field {}: RMSE {:.4} at {:.1} cells",
+            dataset.display(),
+            train_f.len(),
+            peak_mb.map_or("unknown".to_string(), |m| format!("{m:.0} MB")),
+            test[0],
+            rec.rmse,
+            rec.distance
+        ),
+        serde_json::json!({"nx": nx, "ny": ny, "training_fields": train_f.len(), "storage": storage_name,
+            "build_s": build_s, "first_plan_s": first_plan_s, "plan_s": plan_s, "map_s": map_s,
+            "peak_rss_mb": peak_mb, "rmse": rec.rmse, "distance": rec.distance})
+        .to_string(),
+    ])
+}
+
+/// `reps` times: one design planned on `cfg` from its seeds, then its
+/// episode on `truth`; the first plan's time, the best plan's, the best
+/// episode's, and the last episode's final record.
+fn time_design(
+    truth: &[f64],
+    cfg: &ipp_planners::CheckedEpisode,
+    reps: usize,
+) -> Result<(f64, f64, f64, ipp_planners::StepRecord)> {
+    use ipp_planners::{Design, Planner};
     let (mut plan_s, mut map_s) = (f64::INFINITY, f64::INFINITY);
+    let mut first_plan_s = None;
     let mut last = None;
     for _ in 0..reps {
         let t = std::time::Instant::now();
-        let ep = Episode::new(truth, &cfg)?;
+        let ep = Episode::new(truth, cfg)?;
         let mut d = Design::new(0.0, None, true)?;
         d.reset(&ep, &mut StdRng::seed_from_u64(0))?;
-        plan_s = plan_s.min(t.elapsed().as_secs_f64());
+        let took = t.elapsed().as_secs_f64();
+        first_plan_s.get_or_insert(took);
+        plan_s = plan_s.min(took);
         let t = std::time::Instant::now();
         let mut ep = ep;
         for &c in d.plan() {
@@ -331,17 +385,14 @@ pub fn design(dataset: &Path, split: Option<&str>, reps: usize) -> Result<Vec<St
         last = ep.records().last().copied();
     }
     let rec = last.ok_or_else(|| ExperimentError::Input("no episode ran".into()))?;
-    Ok(vec![
-        format!(
-            "{}: {nx} x {ny} cells, {} training fields; learned belief built in {build_s:.2} s; one design (greedy + local search, from the seeds) planned in {plan_s:.3} s, its episode's maps in {map_s:.3} s (best of {reps}, one thread); on test field {}: RMSE {:.4} at {:.1} cells",
-            dataset.display(),
-            train_f.len(),
-            test[0],
-            rec.rmse,
-            rec.distance
-        ),
-        serde_json::json!({"nx": nx, "ny": ny, "training_fields": train_f.len(), "build_s": build_s,
-            "plan_s": plan_s, "map_s": map_s, "rmse": rec.rmse, "distance": rec.distance})
-        .to_string(),
-    ])
+    Ok((first_plan_s.unwrap_or(plan_s), plan_s, map_s, rec))
+}
+
+/// The process's peak resident memory in MB (`VmHWM`; `None` where
+/// `/proc` does not tell).
+fn peak_resident_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
