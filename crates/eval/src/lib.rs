@@ -132,6 +132,55 @@ pub struct Fields<'a> {
     /// The ground truths, row-major, each of the cells of the grid the
     /// episode config was checked against.
     pub truths: &'a [&'a [f64]],
+    /// Readings of sensors held out of the truths, to score the final
+    /// maps at (`None`: the dataset has none).
+    pub motes: Option<Motes<'a>>,
+}
+
+/// Sensors held out of the truth grids: where they are and what they read
+/// at each field, so that a map is also scored at real readings no grid
+/// has seen ([`Motes::rmse`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Motes<'a> {
+    /// Positions in cell coordinates (x, y; cell `(i, j)` at `(i, j)`).
+    pub positions: &'a [[f64; 2]],
+    /// Per field (as [`Fields::truths`]), one reading per position.
+    pub readings: &'a [Vec<f64>],
+}
+
+impl Motes<'_> {
+    /// The RMSE of the `nx` x `ny` row-major `map` read at each position
+    /// ([`bilinear`]) against field `field`'s readings.
+    pub fn rmse(&self, map: &[f64], nx: usize, ny: usize, field: usize) -> f64 {
+        let se: f64 = self
+            .positions
+            .iter()
+            .zip(&self.readings[field])
+            .map(|(&p, &z)| (bilinear(map, nx, ny, p) - z).powi(2))
+            .sum();
+        (se / self.positions.len().max(1) as f64).sqrt()
+    }
+}
+
+/// The bilinear interpolation of the `nx` x `ny` row-major `map` at `p` in
+/// cell coordinates (cell `(i, j)` at `(i, j)`), clamped to the grid: the
+/// four surrounding cells weighted by their nearness.
+///
+/// ```
+/// let map = [0.0, 1.0, 2.0, 3.0]; // 2 x 2: (0,0)=0, (1,0)=1, (0,1)=2, (1,1)=3
+/// assert_eq!(ipp_eval::bilinear(&map, 2, 2, [0.5, 0.5]), 1.5);
+/// assert_eq!(ipp_eval::bilinear(&map, 2, 2, [1.0, 0.0]), 1.0);
+/// assert_eq!(ipp_eval::bilinear(&map, 2, 2, [9.0, -1.0]), 1.0);
+/// ```
+pub fn bilinear(map: &[f64], nx: usize, ny: usize, p: [f64; 2]) -> f64 {
+    let clamp = |v: f64, n: usize| v.clamp(0.0, (n.max(1) - 1) as f64);
+    let (x, y) = (clamp(p[0], nx), clamp(p[1], ny));
+    let (i, j) = (x.floor() as usize, y.floor() as usize);
+    let (i1, j1) = ((i + 1).min(nx - 1), (j + 1).min(ny - 1));
+    let (fx, fy) = (x - i as f64, y - j as f64);
+    let at = |a: usize, b: usize| map[b * nx + a];
+    (1.0 - fy) * ((1.0 - fx) * at(i, j) + fx * at(i1, j))
+        + fy * ((1.0 - fx) * at(i, j1) + fx * at(i1, j1))
 }
 
 /// One episode's outcome.
@@ -151,6 +200,9 @@ pub struct EpisodeResult {
     /// How the final belief's variance matched its error (`None` for
     /// episodes read back from shard files, which do not keep it).
     pub calibration: Option<Calibration>,
+    /// The final map's RMSE at the held-out sensors' readings ([`Motes`];
+    /// `None` when the fields have none).
+    pub mote_rmse: Option<f64>,
 }
 
 /// How an episode's final belief matched its error at the cells it did not
@@ -301,6 +353,7 @@ pub fn run_jobs(
             let mut planner = method.planner();
             let episode = episode.for_episode(noise_seed(seed, fields.ids[f], r));
             let mut calibration = None;
+            let mut mote_rmse = None;
             let records = ipp_planners::run_episode_observed(
                 fields.truths[f],
                 &episode,
@@ -309,6 +362,8 @@ pub fn run_jobs(
                 &mut |ep| {
                     if ep.done() {
                         calibration = Some(Calibration::of(ep));
+                        let (nx, ny) = ep.size();
+                        mote_rmse = fields.motes.map(|m| m.rmse(ep.mean(), nx, ny, f));
                     }
                 },
             )
@@ -326,6 +381,7 @@ pub fn run_jobs(
                 records,
                 choices: planner.choices().to_vec(),
                 calibration,
+                mote_rmse,
             })
         })
         .collect()

@@ -148,7 +148,37 @@ pub struct Report<'a> {
     pub test: TTest,
     /// The episodes.
     pub results: &'a [EpisodeResult],
+    /// Per field, the truth grid's own RMSE at the held-out sensors'
+    /// readings (the floor no map of the grid passes; `None`: no held-out
+    /// sensors).
+    pub floor: Option<Vec<f64>>,
 }
+
+/// One row of `motes.csv`: a method's final maps scored at the held-out
+/// sensors' real readings beside the grid RMSE.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoteRow {
+    /// Method name (or the floor's).
+    pub method: String,
+    /// Fields.
+    pub fields: usize,
+    /// Mean over fields of the per-field mean final grid RMSE (0 for the
+    /// floor).
+    pub rmse_mean: f64,
+    /// Its standard error over fields.
+    pub rmse_se: f64,
+    /// Mean over fields of the per-field mean RMSE at the held-out
+    /// readings.
+    pub mote_rmse_mean: f64,
+    /// Its standard error over fields.
+    pub mote_rmse_se: f64,
+    /// Per reference method, the p-value of the per-field mote RMSE
+    /// (empty for the floor).
+    pub p: Vec<(String, f64)>,
+}
+
+/// The name of the floor's row in `motes.csv`.
+pub const FLOOR: &str = "Truth grid (floor)";
 
 impl Report<'_> {
     /// Per-field means at sample `step` of RMSE and distance.
@@ -354,7 +384,123 @@ impl Report<'_> {
         self.write_summary(dir, &refs)?;
         self.write_curves(dir, &refs)?;
         self.write_planner_tables(dir)?;
-        self.write_calibration(dir)
+        self.write_calibration(dir)?;
+        self.write_motes(dir, &refs)
+    }
+
+    /// Per method, the scores at the held-out sensors, then the floor
+    /// (`None` without held-out sensors, or when an episode did not keep
+    /// its score).
+    pub fn motes(&self) -> Option<Vec<MoteRow>> {
+        let floor = self.floor.as_ref()?;
+        let (m, f) = (self.methods.len(), self.field_ids.len());
+        let mut sum = vec![vec![0.0; f]; m];
+        let mut count = vec![vec![0usize; f]; m];
+        for r in self.results {
+            sum[r.method][r.field] += r.mote_rmse?;
+            count[r.method][r.field] += 1;
+        }
+        let per_field: Vec<Vec<f64>> = sum
+            .iter()
+            .zip(&count)
+            .map(|(s, c)| s.iter().zip(c).map(|(a, &k)| a / k.max(1) as f64).collect())
+            .collect();
+        let grid = self.per_field(self.budget).rmse;
+        let se = |v: &[f64]| sample_std(v) / (v.len().max(1) as f64).sqrt();
+        let mut rows: Vec<MoteRow> = self
+            .methods
+            .iter()
+            .enumerate()
+            .map(|(i, meth)| MoteRow {
+                method: meth.name.clone(),
+                fields: f,
+                rmse_mean: mean(&grid[i]),
+                rmse_se: se(&grid[i]),
+                mote_rmse_mean: mean(&per_field[i]),
+                mote_rmse_se: se(&per_field[i]),
+                p: self
+                    .references
+                    .iter()
+                    .map(|&r| {
+                        (
+                            self.methods[r].name.clone(),
+                            p_value(&per_field[i], &per_field[r], self.test),
+                        )
+                    })
+                    .collect(),
+            })
+            .collect();
+        rows.push(MoteRow {
+            method: FLOOR.to_string(),
+            fields: f,
+            rmse_mean: 0.0,
+            rmse_se: 0.0,
+            mote_rmse_mean: mean(floor),
+            mote_rmse_se: se(floor),
+            p: Vec::new(),
+        });
+        Some(rows)
+    }
+
+    /// `motes.csv` and `motes.md` (only with held-out sensors): grid RMSE
+    /// and RMSE at the held-out readings per method, with their standard
+    /// errors, the p-values of the latter against the references, and the
+    /// floor's row.
+    fn write_motes(&self, dir: &Path, refs: &[String]) -> Result<(), EvalError> {
+        let Some(rows) = self.motes() else {
+            return Ok(());
+        };
+        let mut head: Vec<String> = [
+            "method",
+            "fields",
+            "rmse_mean",
+            "rmse_se",
+            "mote_rmse_mean",
+            "mote_rmse_se",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect();
+        head.extend(refs.iter().map(|r| format!("p_mote_rmse_vs_{r}")));
+        let mut csv = head.join(",") + "\n";
+        let mut md = format!(
+            "| {} |\n|{}\n",
+            head.join(" | "),
+            " --- |".repeat(head.len())
+        );
+        for r in &rows {
+            let p = |fmt: &dyn Fn(f64) -> String| -> Vec<String> {
+                if r.p.is_empty() {
+                    vec![String::new(); refs.len()]
+                } else {
+                    r.p.iter().map(|(_, v)| fmt(*v)).collect()
+                }
+            };
+            let raw = [
+                r.method.clone(),
+                r.fields.to_string(),
+                r.rmse_mean.to_string(),
+                r.rmse_se.to_string(),
+                r.mote_rmse_mean.to_string(),
+                r.mote_rmse_se.to_string(),
+            ];
+            let mut raw = raw.to_vec();
+            raw.extend(p(&|v| v.to_string()));
+            let _ = writeln!(csv, "{}", raw.join(","));
+            let cells = [
+                r.method.clone(),
+                r.fields.to_string(),
+                format!("{:.4}", r.rmse_mean),
+                format!("{:.4}", r.rmse_se),
+                format!("{:.4}", r.mote_rmse_mean),
+                format!("{:.4}", r.mote_rmse_se),
+            ];
+            let mut cells = cells.to_vec();
+            cells.extend(p(&|v| format!("{v:.3}")));
+            let _ = writeln!(md, "| {} |", cells.join(" | "));
+        }
+        write(dir, "motes.csv", &csv)?;
+        write(dir, "motes.md", &md)
     }
 
     /// Per method, its calibration pooled over its episodes ([`None`] when

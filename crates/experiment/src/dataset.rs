@@ -103,6 +103,76 @@ pub struct IntelConfig {
     pub grid: GridConfig,
     /// Splits.
     pub split: SplitConfig,
+    /// Motes held out of the grids, their readings kept to score maps.
+    pub holdout: Option<HoldoutConfig>,
+}
+
+/// `holdout = { motes = K, seed = S }` (K of the kept motes drawn by
+/// `StdRng(S)`) or `holdout = { ids = [..] }` (those motes).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoldoutConfig {
+    /// How many motes to draw.
+    pub motes: Option<usize>,
+    /// The draw's seed (with `motes`).
+    pub seed: Option<u64>,
+    /// The motes, by id (instead of `motes` and `seed`).
+    pub ids: Option<Vec<u32>>,
+}
+
+/// The fewest motes a holdout leaves to krige the grids from.
+pub const MIN_KEPT_MOTES: usize = 10;
+
+impl HoldoutConfig {
+    /// The held-out rows of `ids` (the source's motes, in row order),
+    /// ascending, and how they were chosen; errors name the key.
+    fn rows(&self, ids: &[u32], config: &Path) -> Result<(Vec<usize>, serde_json::Value)> {
+        let bad = |m: String| ExperimentError::input(config, format!("holdout: {m}"));
+        let most = ids.len().saturating_sub(MIN_KEPT_MOTES);
+        let (mut rows, chosen) = match (self.motes, self.seed, &self.ids) {
+            (Some(k), Some(seed), None) => {
+                if k == 0 || k > most {
+                    return Err(bad(format!(
+                        "motes = {k}: expected 1 to {most} (the source has {} motes; at least {MIN_KEPT_MOTES} stay for the grids)",
+                        ids.len()
+                    )));
+                }
+                use rand::SeedableRng as _;
+                let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                let rows = rand::seq::index::sample(&mut rng, ids.len(), k).into_vec();
+                (
+                    rows,
+                    json!({"motes": k, "seed": seed, "how": "k of the source's motes (in row order) drawn by rand::seq::index::sample with StdRng(seed)"}),
+                )
+            }
+            (None, None, Some(list)) => {
+                let mut rows = Vec::with_capacity(list.len());
+                for id in list {
+                    let r = ids.iter().position(|m| m == id).ok_or_else(|| {
+                        bad(format!("ids: mote {id} is not among the source's motes"))
+                    })?;
+                    if rows.contains(&r) {
+                        return Err(bad(format!("ids: mote {id} is listed twice")));
+                    }
+                    rows.push(r);
+                }
+                if rows.is_empty() || rows.len() > most {
+                    return Err(bad(format!(
+                        "ids: {} motes, expected 1 to {most} (at least {MIN_KEPT_MOTES} stay for the grids)",
+                        rows.len()
+                    )));
+                }
+                (rows, json!({"given": true}))
+            }
+            _ => {
+                return Err(bad(
+                    "expected { motes = K, seed = S } or { ids = [..] }".to_string()
+                ));
+            }
+        };
+        rows.sort_unstable();
+        Ok((rows, chosen))
+    }
 }
 
 /// `[source]` of the Intel Lab config.
@@ -150,6 +220,8 @@ fn file_entry(path: &Path) -> Result<serde_json::Value> {
 struct Source {
     snapshots: intel::Snapshots,
     mapping: serde_json::Value,
+    /// The motes' ids, in row order.
+    ids: Vec<u32>,
     positions: Vec<[f64; 2]>,
     files: Vec<serde_json::Value>,
 }
@@ -221,6 +293,7 @@ fn read_processed_source(
     Ok(Source {
         snapshots: snaps,
         mapping: m,
+        ids: mapping.mote_ids,
         positions: mapping.positions,
         files: entries,
     })
@@ -258,6 +331,7 @@ fn read_raw_source(
     Ok(Source {
         snapshots: raw.snapshots,
         mapping: m,
+        ids: raw.kept_motes,
         positions,
         files: vec![file_entry(log)?],
     })
@@ -273,9 +347,27 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
     let Source {
         snapshots,
         mapping: mapping_json,
+        ids,
         positions,
         mut files,
     } = read_source(src, config, &locations)?;
+    let held = cfg
+        .holdout
+        .as_ref()
+        .map(|h| h.rows(&ids, config))
+        .transpose()?;
+    // The grids from the kept motes; the held-out motes' readings apart.
+    let (positions, snapshots, held) = match held {
+        None => (positions, snapshots, None),
+        Some((rows, chosen)) => {
+            let split = HeldOutSplit::of(&rows, &ids, &positions, &snapshots);
+            (
+                split.kept_positions.clone(),
+                split.kept.clone(),
+                Some((split, chosen)),
+            )
+        }
+    };
     files.push(file_entry(&src.mote_locations)?);
     // The grid spans every mote of the location file, so it does not move
     // with the drop set (1.29 m x 0.97 m cells for the lab's 54 motes).
@@ -288,9 +380,19 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
     let (humidity, hv) =
         intel::krige_snapshots(&positions, &snapshots.humidity, &lab.grid, "humidity")
             .map_err(input)?;
-    let ds =
+    let mut ds =
         Dataset::new(n, cfg.grid.nx, cfg.grid.ny, temperature, Some(humidity)).map_err(input)?;
     let mut meta = cfg.split.meta(n)?;
+    if let Some((h, chosen)) = &held {
+        ds = ds
+            .with_holdout(h.ids.len(), h.temperature.clone(), Some(h.humidity.clone()))
+            .map_err(input)?;
+        meta.holdout = Some(ipp_fields::dataset::Holdout {
+            ids: h.ids.clone(),
+            chosen: chosen.clone(),
+            positions: h.positions.iter().map(|p| lab.to_cell(*p)).collect(),
+        });
+    }
     let params = |v: &[Variogram]| v.iter().map(|v| v.params().0).collect::<Vec<_>>();
     meta.source = json!({
         "dataset": "Intel Berkeley Research Lab, 54 motes, 28 Feb - 5 Apr 2004",
@@ -323,6 +425,56 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
         meta.train.len(),
         meta.test.len()
     ))
+}
+
+/// A source's motes split into those the grids are kriged from and the
+/// held-out ones (their ids, lab positions and readings, row-major
+/// `[snapshot][held-out mote]`).
+struct HeldOutSplit {
+    kept: intel::Snapshots,
+    kept_positions: Vec<[f64; 2]>,
+    ids: Vec<u32>,
+    positions: Vec<[f64; 2]>,
+    temperature: Vec<f64>,
+    humidity: Vec<f64>,
+}
+
+impl HeldOutSplit {
+    /// `rows` (ascending) held out of `snapshots`.
+    fn of(
+        rows: &[usize],
+        ids: &[u32],
+        positions: &[[f64; 2]],
+        snapshots: &intel::Snapshots,
+    ) -> HeldOutSplit {
+        let keep = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .enumerate()
+                .filter(|(i, _)| !rows.contains(i))
+                .map(|(_, x)| *x)
+                .collect()
+        };
+        let held = |s: &[Vec<f64>]| -> Vec<f64> {
+            s.iter().flat_map(|v| rows.iter().map(|&r| v[r])).collect()
+        };
+        HeldOutSplit {
+            kept: intel::Snapshots {
+                temperature: snapshots.temperature.iter().map(|v| keep(v)).collect(),
+                humidity: snapshots.humidity.iter().map(|v| keep(v)).collect(),
+                labels: snapshots.labels.clone(),
+            },
+            kept_positions: positions
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !rows.contains(i))
+                .map(|(_, p)| *p)
+                .collect(),
+            ids: rows.iter().map(|&r| ids[r]).collect(),
+            positions: rows.iter().map(|&r| positions[r]).collect(),
+            temperature: held(&snapshots.temperature),
+            humidity: held(&snapshots.humidity),
+        }
+    }
 }
 
 /// `configs/dataset/synth.toml`.

@@ -49,12 +49,30 @@ pub(crate) fn load_dataset(
     split: Option<ipp_fields::split::SplitKind>,
     config: &std::path::Path,
 ) -> Result<(ipp_fields::Dataset, Vec<usize>, Vec<usize>)> {
+    let (ds, train, test, _) = load_dataset_with_holdout(dir, attribute, split, config)?;
+    Ok((ds, train, test))
+}
+
+/// [`load_dataset`] with the dataset's held-out sensors (their ids and
+/// positions; their readings of `attribute` in the dataset).
+#[allow(clippy::type_complexity)]
+pub(crate) fn load_dataset_with_holdout(
+    dir: &std::path::Path,
+    attribute: ipp_fields::Attribute,
+    split: Option<ipp_fields::split::SplitKind>,
+    config: &std::path::Path,
+) -> Result<(
+    ipp_fields::Dataset,
+    Vec<usize>,
+    Vec<usize>,
+    Option<ipp_fields::dataset::Holdout>,
+)> {
     let (ds, meta) = ipp_fields::Dataset::load(dir).map_err(error::as_input)?;
     let ds = ds
         .select(attribute)
         .map_err(|e| ExperimentError::input(config, e))?;
     let (train, test) = meta.split_ids(split);
-    Ok((ds, train.to_vec(), test.to_vec()))
+    Ok((ds, train.to_vec(), test.to_vec(), meta.holdout.clone()))
 }
 
 /// The default seed cells of a config: [`ipp_planners::EpisodeConfig`]'s.

@@ -124,6 +124,33 @@ pub struct Meta {
     pub sensors: Vec<[f64; 2]>,
     /// SHA-256 (hex) of each array file.
     pub checksums: BTreeMap<String, String>,
+    /// Sensors held out of the grids, whose readings score maps
+    /// (`holdout_<attribute>.npy`); absent for a dataset built from every
+    /// sensor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<Holdout>,
+}
+
+/// Sensors held out of a dataset's grids: the grids are kriged from the
+/// other sensors, and each held-out sensor's reading per instance and
+/// attribute is kept in `holdout_<attribute>.npy` (shape `[n, k]`,
+/// column `j` the sensor `ids[j]`), to score maps at real readings no
+/// grid has seen.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Holdout {
+    /// The held-out sensors' ids, ascending.
+    pub ids: Vec<u32>,
+    /// How they were chosen (`{"motes": K, "seed": S}`: K drawn at random
+    /// from the kept sensors by `StdRng(S)`; `{"given": true}`: listed).
+    pub chosen: serde_json::Value,
+    /// Their positions in cell coordinates (x, y), in the order of `ids`.
+    pub positions: Vec<[f64; 2]>,
+}
+
+/// The file of the held-out readings of `attribute`.
+pub fn holdout_file(attribute: &str) -> String {
+    format!("holdout_{attribute}.npy")
 }
 
 /// A random split with the seed that made it.
@@ -143,6 +170,15 @@ pub struct Dataset {
     n: usize,
     nx: usize,
     ny: usize,
+    temperature: Vec<f64>,
+    humidity: Option<Vec<f64>>,
+    holdout: Option<HeldOut>,
+}
+
+/// The held-out sensors' readings, row-major `[instance][sensor]`.
+#[derive(Clone, Debug, PartialEq)]
+struct HeldOut {
+    k: usize,
     temperature: Vec<f64>,
     humidity: Option<Vec<f64>>,
 }
@@ -214,7 +250,78 @@ impl Dataset {
             ny,
             temperature,
             humidity,
+            holdout: None,
         })
+    }
+
+    /// This dataset with the readings of `k` held-out sensors, row-major
+    /// `[instance][sensor]` (`n * k` finite values each; humidity exactly
+    /// when the dataset has it). Their ids and positions go in
+    /// [`Meta::holdout`].
+    ///
+    /// ```
+    /// use ipp_fields::{Attribute, Dataset};
+    /// let ds = Dataset::new(2, 2, 1, vec![20.0, 21.0, 22.0, 23.0], None)?
+    ///     .with_holdout(1, vec![20.4, 22.6], None)?;
+    /// assert_eq!(ds.holdout_readings(Attribute::Temperature, 1), Some(&[22.6][..]));
+    /// # Ok::<(), ipp_fields::FieldsError>(())
+    /// ```
+    pub fn with_holdout(
+        mut self,
+        k: usize,
+        temperature: Vec<f64>,
+        humidity: Option<Vec<f64>>,
+    ) -> Result<Self, FieldsError> {
+        if k == 0 {
+            return Err(FieldsError::Setting("holdout: no sensors".into()));
+        }
+        if humidity.is_some() != self.humidity.is_some() {
+            return Err(FieldsError::Setting(
+                "holdout: humidity readings exactly when the dataset has humidity".into(),
+            ));
+        }
+        for (name, data) in [
+            ("temperature", Some(&temperature)),
+            ("humidity", humidity.as_ref()),
+        ] {
+            let Some(d) = data else { continue };
+            if Some(d.len()) != self.n.checked_mul(k) {
+                return Err(FieldsError::Setting(format!(
+                    "holdout {name}: {} values for {} instances x {k} sensors",
+                    d.len(),
+                    self.n
+                )));
+            }
+            if let Some(i) = d.iter().position(|v| !v.is_finite()) {
+                return Err(FieldsError::Setting(format!(
+                    "holdout {name}: value {i} is {}, expected a finite number",
+                    d[i]
+                )));
+            }
+        }
+        self.holdout = Some(HeldOut {
+            k,
+            temperature,
+            humidity,
+        });
+        Ok(self)
+    }
+
+    /// Number of held-out sensors (0 without a holdout).
+    pub fn holdout_len(&self) -> usize {
+        self.holdout.as_ref().map_or(0, |h| h.k)
+    }
+
+    /// The held-out sensors' readings of `attribute` at instance `k`, in
+    /// the order of [`Holdout::ids`] (`None` without a holdout, past the
+    /// end, or for an attribute the dataset does not hold).
+    pub fn holdout_readings(&self, attribute: Attribute, k: usize) -> Option<&[f64]> {
+        let h = self.holdout.as_ref()?;
+        let data = match attribute {
+            Attribute::Temperature => &h.temperature,
+            Attribute::Humidity => h.humidity.as_ref()?,
+        };
+        (k < self.n).then(|| &data[k * h.k..(k + 1) * h.k])
     }
 
     /// Number of instances.
@@ -275,7 +382,15 @@ impl Dataset {
                         "attribute = \"humidity\": the dataset has no humidity.npy".into(),
                     )
                 })?;
-                Dataset::new(self.n, self.nx, self.ny, data, None)
+                let ds = Dataset::new(self.n, self.nx, self.ny, data, None)?;
+                match self.holdout {
+                    Some(HeldOut {
+                        k,
+                        humidity: Some(h),
+                        ..
+                    }) => ds.with_holdout(k, h, None),
+                    _ => Ok(ds),
+                }
             }
         }
     }
@@ -329,6 +444,33 @@ impl Dataset {
                 .insert(format!("{name}.npy"), sha256_hex(&bytes));
             files.push((format!("{name}.npy"), bytes));
         }
+        if let Some(h) = &self.holdout {
+            if meta.holdout.as_ref().map(|m| m.ids.len()) != Some(h.k) {
+                return Err(FieldsError::invalid(
+                    dir.join("meta.json"),
+                    format!(
+                        "holdout: {} sensors' readings but not their ids and positions",
+                        h.k
+                    ),
+                ));
+            }
+            for (name, data) in [
+                ("temperature", Some(&h.temperature)),
+                ("humidity", h.humidity.as_ref()),
+            ] {
+                let Some(data) = data else { continue };
+                let file = holdout_file(name);
+                let bytes = npy_bytes(data, &[self.n as u64, h.k as u64])
+                    .map_err(|e| FieldsError::io(dir.join(&file), e))?;
+                meta.checksums.insert(file.clone(), sha256_hex(&bytes));
+                files.push((file, bytes));
+            }
+        } else if meta.holdout.is_some() {
+            return Err(FieldsError::invalid(
+                dir.join("meta.json"),
+                "holdout: ids without readings",
+            ));
+        }
         let mut json = serde_json::to_vec_pretty(meta)
             .map_err(|e| FieldsError::invalid(dir.join("meta.json"), e.to_string()))?;
         json.push(b'\n');
@@ -344,8 +486,12 @@ impl Dataset {
             // Every file a dataset writes is rewritten or dropped (an old
             // humidity.npy of a dataset that no longer has one); any other
             // file (a user's my_mask.npy, raw/ sources) is carried over.
-            let owned =
-                |n: &str| n == "meta.json" || ATTRIBUTES.iter().any(|a| n == format!("{a}.npy"));
+            let owned = |n: &str| {
+                n == "meta.json"
+                    || ATTRIBUTES
+                        .iter()
+                        .any(|a| n == format!("{a}.npy") || n == holdout_file(a))
+            };
             ipp_atomic::carry_over(dir, &tmp, &owned).map_err(|e| FieldsError::io(e.path, e.source))
         })();
         // On error the temporary folder goes when `tmp` is dropped.
@@ -399,8 +545,39 @@ impl Dataset {
         let temperature = arrays.pop().flatten().ok_or_else(|| {
             FieldsError::invalid(&meta_path, "attributes: temperature is missing")
         })?;
-        let ds = Dataset::new(meta.n_instances, meta.nx, meta.ny, temperature, humidity)
+        let mut ds = Dataset::new(meta.n_instances, meta.nx, meta.ny, temperature, humidity)
             .map_err(|e| FieldsError::invalid(dir, e.to_string()))?;
+        if let Some(h) = &meta.holdout {
+            let shape = [meta.n_instances as u64, h.ids.len() as u64];
+            let mut read = Vec::new();
+            for a in &meta.attributes {
+                let file = holdout_file(a);
+                let path = dir.join(&file);
+                let max = 8 * shape[0] * shape[1] + NPY_HEADER_MAX;
+                let bytes =
+                    ipp_atomic::read_bytes(&path, max).map_err(|e| FieldsError::io(&path, e))?;
+                // Present: Meta::check requires a checksum per holdout file.
+                if let Some(want) = meta.checksums.get(&file) {
+                    let got = sha256_hex(&bytes);
+                    if &got != want {
+                        return Err(FieldsError::invalid(
+                            &path,
+                            format!("SHA-256 {got} does not match meta.json's {want}"),
+                        ));
+                    }
+                }
+                read.push((a.as_str(), read_npy(&path, &bytes, &shape)?));
+            }
+            let take = |name: &str| {
+                read.iter()
+                    .find(|(a, _)| *a == name)
+                    .map(|(_, v)| v.clone())
+            };
+            let t = take("temperature").unwrap_or_default();
+            ds = ds
+                .with_holdout(h.ids.len(), t, take("humidity"))
+                .map_err(|e| FieldsError::invalid(&meta_path, e.to_string()))?;
+        }
         Ok((ds, meta))
     }
 }
@@ -511,6 +688,25 @@ impl Meta {
         if !seen.contains(&"temperature".to_string()) {
             return Err("attributes: temperature is missing".into());
         }
+        if let Some(h) = &self.holdout {
+            if h.ids.is_empty() || h.ids.windows(2).any(|w| w[0] >= w[1]) {
+                return Err("holdout: ids must be distinct, ascending and at least one".into());
+            }
+            if h.positions.len() != h.ids.len()
+                || h.positions.iter().flatten().any(|v| !v.is_finite())
+            {
+                return Err(format!(
+                    "holdout: {} positions for {} ids, expected one finite (x, y) each",
+                    h.positions.len(),
+                    h.ids.len()
+                ));
+            }
+            for a in &self.attributes {
+                if !self.checksums.contains_key(&holdout_file(a)) {
+                    return Err(format!("checksums: no entry for {}", holdout_file(a)));
+                }
+            }
+        }
         Ok(())
     }
 
@@ -536,6 +732,7 @@ impl Meta {
             method: serde_json::Value::Null,
             sensors: Vec::new(),
             checksums: BTreeMap::new(),
+            holdout: None,
         }
     }
 }

@@ -160,6 +160,7 @@ impl<'a> CfReport<'a> {
             references: vec![1],
             test: TTest::Paired,
             results: &self.results,
+            floor: None,
         };
         let dir = out.join("cf_comparison");
         std::fs::create_dir_all(&dir).map_err(|e| ExperimentError::io(&dir, e))?;

@@ -144,6 +144,7 @@ impl EvalPlan {
                     "records": r.records.iter().map(record_json).collect::<Vec<_>>(),
                     "choices": r.choices,
                     "calibration": r.calibration.as_ref().map(calibration_json),
+                    "mote_rmse": r.mote_rmse.map(f64::to_bits),
                 })
             })
             .collect();
@@ -321,6 +322,10 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
             }
             let (records, choices) = f.episode(e, j, &plan)?;
             let calibration = f.calibration(&e["calibration"])?;
+            let mote_rmse = match &e["mote_rmse"] {
+                Value::Null => None,
+                v => Some(f.float(v, "episodes[].mote_rmse")?),
+            };
             results[j] = Some(EpisodeResult {
                 method: j / (fields * runs),
                 field: (j / runs) % fields,
@@ -328,6 +333,7 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(EvalPlan, Vec<EpisodeResult>)> {
                 records,
                 choices,
                 calibration,
+                mote_rmse,
             });
         }
     }

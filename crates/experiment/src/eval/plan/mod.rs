@@ -49,10 +49,46 @@ pub struct EvalPlan {
     /// `belief.json`: the belief and what it was learned from (given a
     /// `belief` key).
     belief_note: Option<serde_json::Value>,
+    /// The held-out sensors of the dataset, their readings per evaluated
+    /// field (`None`: the dataset has none).
+    motes: Option<HeldOutMotes>,
     /// In config order; `None` for CF methods until phase 2.
     methods: Vec<Option<Method>>,
     roles: Vec<Role>,
     references: Vec<usize>,
+}
+
+/// The held-out sensors of `dataset` (`holdout`: their ids and
+/// positions) with their readings at the fields `ids`.
+fn held_out_motes(
+    dataset: &Dataset,
+    holdout: Option<&ipp_fields::dataset::Holdout>,
+    ids: &[usize],
+) -> std::result::Result<Option<HeldOutMotes>, String> {
+    let Some(h) = holdout else {
+        return Ok(None);
+    };
+    let readings = ids
+        .iter()
+        .map(|&k| {
+            dataset
+                .holdout_readings(ipp_fields::Attribute::Temperature, k)
+                .map(<[f64]>::to_vec)
+                .ok_or_else(|| format!("dataset: no held-out readings for instance {k}"))
+        })
+        .collect::<std::result::Result<Vec<_>, String>>()?;
+    Ok(Some(HeldOutMotes {
+        positions: h.positions.clone(),
+        readings,
+    }))
+}
+
+/// The held-out sensors an evaluation scores at.
+struct HeldOutMotes {
+    positions: Vec<[f64; 2]>,
+    /// Per evaluated field, one reading per position (the config's
+    /// attribute).
+    readings: Vec<Vec<f64>>,
 }
 
 impl EvalPlan {
@@ -81,8 +117,8 @@ impl EvalPlan {
                     .ok_or_else(|| bad(format!("references: no method named {r:?}")))
             })
             .collect::<Result<Vec<_>>>()?;
-        let (dataset, train, test) =
-            crate::load_dataset(&cfg.dataset, cfg.attribute, cfg.split, path)?;
+        let (dataset, train, test, holdout) =
+            crate::load_dataset_with_holdout(&cfg.dataset, cfg.attribute, cfg.split, path)?;
         let episode = EpisodeConfig {
             budget: cfg.budget,
             seeds: cfg.seeds.clone(),
@@ -114,6 +150,7 @@ impl EvalPlan {
         if ids.is_empty() {
             return Err(bad("no fields to evaluate".into()));
         }
+        let motes = held_out_motes(&dataset, holdout.as_ref(), &ids).map_err(bad)?;
         let plan = EvalPlan {
             path: path.to_path_buf(),
             cfg,
@@ -124,6 +161,7 @@ impl EvalPlan {
             episode,
             prior_note,
             belief_note,
+            motes,
             methods,
             roles,
             references,

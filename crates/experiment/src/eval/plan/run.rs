@@ -129,7 +129,29 @@ impl EvalPlan {
         Fields {
             ids: &self.ids,
             truths,
+            motes: self.motes.as_ref().map(|m| ipp_eval::Motes {
+                positions: &m.positions,
+                readings: &m.readings,
+            }),
         }
+    }
+
+    /// Per field, the truth grid read at the held-out sensors (as every
+    /// map is) against their readings: the floor of the mote RMSE.
+    pub(super) fn floor(&self) -> Option<Vec<f64>> {
+        let m = self.motes.as_ref()?;
+        let motes = ipp_eval::Motes {
+            positions: &m.positions,
+            readings: &m.readings,
+        };
+        let (nx, ny) = (self.dataset.nx(), self.dataset.ny());
+        Some(
+            self.ids
+                .iter()
+                .enumerate()
+                .map(|(f, &k)| motes.rmse(self.dataset.field(k).unwrap_or_default(), nx, ny, f))
+                .collect(),
+        )
     }
 
     /// Run 0 of `method` on dataset instance `field`, with `observe` seeing

@@ -32,6 +32,7 @@ impl Evaluation<'_> {
             references: plan.references.clone(),
             test: plan.cfg.test.into(),
             results: &self.results,
+            floor: plan.floor(),
         }
     }
 
