@@ -200,6 +200,21 @@ fn bad_dataset_configs_exit_2() {
             good.replace("dir = \"datasets/intel-lab/raw\"", "dir = \"nowhere\""),
             "nowhere",
         ),
+        (
+            "holdout_too_many",
+            format!("holdout = {{ motes = 45, seed = 1 }}\n{good}"),
+            "holdout: motes = 45: expected 1 to 40",
+        ),
+        (
+            "holdout_unknown_mote",
+            format!("holdout = {{ ids = [3, 99] }}\n{good}"),
+            "holdout: ids: mote 99 is not among the source's motes",
+        ),
+        (
+            "holdout_both",
+            format!("holdout = {{ ids = [3], motes = 2, seed = 1 }}\n{good}"),
+            "holdout: expected { motes = K, seed = S } or { ids = [..] }",
+        ),
         // Reliability: a grid beyond the cap, refused before any work.
         (
             "huge_grid",
@@ -349,4 +364,124 @@ fn a_grid_above_the_dense_limit_synthesises_and_plans_low_rank() {
     assert!(
         String::from_utf8_lossy(&r.stderr).contains("--storage sparse: expected dense or low-rank")
     );
+}
+
+/// The held-out motes issue: a dataset built with motes held out keeps
+/// their readings (checksummed) and positions, its grids come from the
+/// other motes, and an evaluation on it scores every map at the held-out
+/// motes (motes.csv with the floor, motes_episodes.csv, ipp compare);
+/// the shipped dataset and its evaluations have none of it.
+#[test]
+fn a_holdout_dataset_scores_maps_at_its_held_out_motes() {
+    let dir = tmpdir("holdout");
+    let out = dir.join("ds");
+    ok(&[
+        "dataset",
+        "build",
+        "--config",
+        "configs/dataset/intel-lab-holdout.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta.json")).unwrap()).unwrap();
+    let ids = meta["holdout"]["ids"].as_array().unwrap();
+    assert_eq!(ids.len(), 10);
+    assert_eq!(meta["holdout"]["positions"].as_array().unwrap().len(), 10);
+    assert_eq!(meta["sensors"].as_array().unwrap().len(), 40);
+    let readings = read_npy_f64(&out.join("holdout_temperature.npy"));
+    assert_eq!(readings.len(), 240 * 10);
+    assert!(meta["checksums"]["holdout_humidity.npy"].is_string());
+    // The grids are not the shipped ones (40 motes, not 50).
+    let grids = read_npy_f64(&out.join("temperature.npy"));
+    let shipped = read_npy_f64(&root().join("datasets/intel-lab/temperature.npy"));
+    assert_eq!(grids.len(), shipped.len());
+    assert!(
+        grids
+            .iter()
+            .zip(&shipped)
+            .any(|(a, b)| (a - b).abs() > 1e-3)
+    );
+    // An evaluation on it: both RMSEs per method, and the floor.
+    let cfg = dir.join("eval.toml");
+    let methods = "[[method]]\nname = \"GS\"\nkind = \"gs\"\n[[method]]\nname = \"LS-2\"\nkind = \"ls\"\nr = 2\n";
+    std::fs::write(
+        &cfg,
+        format!(
+            "dataset = \"{}\"\nfields = \"test\"\nlimit = 5\nruns = 2\nseed = 1\nreferences = [\"GS\"]\n{methods}",
+            out.display()
+        ),
+    )
+    .unwrap();
+    let res = dir.join("res");
+    ok(&[
+        "eval",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        res.to_str().unwrap(),
+    ]);
+    let motes = std::fs::read_to_string(res.join("motes.csv")).unwrap();
+    let lines: Vec<&str> = motes.lines().collect();
+    assert_eq!(
+        lines[0],
+        "method,fields,rmse_mean,rmse_se,mote_rmse_mean,mote_rmse_se,p_mote_rmse_vs_GS"
+    );
+    assert_eq!(lines.len(), 4, "{motes}");
+    assert!(lines[3].starts_with("Truth grid (floor),5,0,0,"), "{motes}");
+    let num = |line: &str, k: usize| line.split(',').nth(k).unwrap().parse::<f64>().unwrap();
+    let floor = num(lines[3], 4);
+    assert!(floor > 0.1 && floor < 3.0, "floor {floor}");
+    for l in &lines[1..3] {
+        let m = num(l, 4);
+        assert!(m.is_finite() && m > 0.0, "{l}");
+    }
+    // The grid RMSE here is summary.csv's.
+    let summary = std::fs::read_to_string(res.join("summary.csv")).unwrap();
+    let gs_summary = summary.lines().find(|l| l.starts_with("GS,")).unwrap();
+    assert_eq!(num(gs_summary, 3), num(lines[1], 2));
+    let episodes = std::fs::read_to_string(res.join("motes_episodes.csv")).unwrap();
+    assert_eq!(episodes.lines().count(), 1 + 2 * 5 * 2);
+    // ipp compare pairs the held-out scores too.
+    let a = format!("{}:GS", res.display());
+    let b = format!("{}:LS-2", res.display());
+    let cmp = ok(&["compare", &a, &b]);
+    let json: serde_json::Value = serde_json::from_str(cmp.lines().last().unwrap()).unwrap();
+    assert!(json["p_mote_rmse"].as_f64().is_some(), "{cmp}");
+    assert!(cmp.contains("at the held-out motes"), "{cmp}");
+    // A tampered holdout file is refused on load.
+    let file = out.join("holdout_temperature.npy");
+    let mut bytes = std::fs::read(&file).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&file, bytes).unwrap();
+    let r = ipp(&[
+        "eval",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        dir.join("res2").to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("holdout_temperature.npy"));
+    // The shipped dataset has no held-out motes: no motes tables.
+    let plain = dir.join("plain.toml");
+    std::fs::write(
+        &plain,
+        std::fs::read_to_string(&cfg).unwrap().replace(
+            &out.display().to_string(),
+            &root().join("datasets/intel-lab").display().to_string(),
+        ),
+    )
+    .unwrap();
+    let res3 = dir.join("res3");
+    ok(&[
+        "eval",
+        "--config",
+        plain.to_str().unwrap(),
+        "--out",
+        res3.to_str().unwrap(),
+    ]);
+    assert!(!res3.join("motes.csv").exists());
+    assert!(!res3.join("motes_episodes.csv").exists());
 }

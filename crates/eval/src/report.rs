@@ -442,7 +442,8 @@ impl Report<'_> {
         Some(rows)
     }
 
-    /// `motes.csv` and `motes.md` (only with held-out sensors): grid RMSE
+    /// `motes.csv`, `motes.md` and `motes_episodes.csv` (each episode's
+    /// score; only with held-out sensors): grid RMSE
     /// and RMSE at the held-out readings per method, with their standard
     /// errors, the p-values of the latter against the references, and the
     /// floor's row.
@@ -500,7 +501,17 @@ impl Report<'_> {
             let _ = writeln!(md, "| {} |", cells.join(" | "));
         }
         write(dir, "motes.csv", &csv)?;
-        write(dir, "motes.md", &md)
+        write(dir, "motes.md", &md)?;
+        // Per episode, for paired comparisons across evaluations (`ipp
+        // compare`).
+        let mut ep = String::from("method,field,run,mote_rmse\n");
+        for r in self.results {
+            if let Some(v) = r.mote_rmse {
+                let name = &self.methods[r.method].name;
+                let _ = writeln!(ep, "{name},{},{},{v}", self.field_ids[r.field], r.run);
+            }
+        }
+        write(dir, "motes_episodes.csv", &ep)
     }
 
     /// Per method, its calibration pooled over its episodes ([`None`] when

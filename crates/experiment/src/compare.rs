@@ -54,6 +54,42 @@ pub struct Comparison {
     pub p_rmse: f64,
     /// See `p_rmse`.
     pub p_distance: f64,
+    /// With held-out sensors in both (`motes_episodes.csv`): the mean final
+    /// RMSE at their readings of each side and its paired p-value.
+    pub motes: Option<([f64; 2], f64)>,
+}
+
+/// The final RMSE at the held-out sensors per (field, run) of `side`, from
+/// `motes_episodes.csv` (`None` when the folder has none).
+fn mote_finals(side: &Side) -> Result<Option<BTreeMap<(usize, usize), f64>>> {
+    let path = side.dir.join("motes_episodes.csv");
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let text = ipp_atomic::read_text(&path, ipp_atomic::MAX_DATA_FILE)
+        .map_err(|e| ExperimentError::input(&path, format!("cannot read: {e}")))?;
+    let mut out = BTreeMap::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 4 || f[0] != side.method {
+            continue;
+        }
+        let bad = || {
+            ExperimentError::input(
+                &path,
+                format!("line {}: expected method,field,run,mote_rmse", i + 1),
+            )
+        };
+        let field: usize = f[1].parse().map_err(|_| bad())?;
+        let run: usize = f[2].parse().map_err(|_| bad())?;
+        let v: f64 = f[3]
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .ok_or_else(bad)?;
+        out.insert((field, run), v);
+    }
+    Ok(Some(out))
 }
 
 /// (last step, its RMSE, its distance) per (field, run).
@@ -142,12 +178,21 @@ pub fn compare(a: &Side, b: &Side) -> Result<Comparison> {
     };
     let (ra, rb, da, db) = (pick(&fa, 0), pick(&fb, 0), pick(&fa, 1), pick(&fb, 1));
     use ipp_eval::stats::{TTest, mean, p_value};
+    let motes = match (mote_finals(a)?, mote_finals(b)?) {
+        (Some(ma), Some(mb)) if ma.keys().eq(fa.keys()) && mb.keys().eq(fb.keys()) => {
+            let (xa, xb): (Vec<f64>, Vec<f64>) =
+                (ma.into_values().collect(), mb.into_values().collect());
+            Some(([mean(&xa), mean(&xb)], p_value(&xa, &xb, TTest::Paired)))
+        }
+        _ => None,
+    };
     Ok(Comparison {
         pairs: ra.len(),
         rmse: [mean(&ra), mean(&rb)],
         distance: [mean(&da), mean(&db)],
         p_rmse: p_value(&ra, &rb, TTest::Paired),
         p_distance: p_value(&da, &db, TTest::Paired),
+        motes,
     })
 }
 
@@ -163,9 +208,35 @@ pub fn run(a: &Side, b: &Side) -> Result<Vec<String>> {
             format!("{v:.2e}")
         }
     };
+    let pf = |v: f64| {
+        if v < 1e-16 {
+            p(v)
+        } else {
+            format!("= {}", p(v))
+        }
+    };
+    let motes = c.motes.map_or(String::new(), |(m, pm)| {
+        format!(
+            "; at the held-out motes {:.4} vs {:.4} ({:+.1}%, paired p {})",
+            m[0],
+            m[1],
+            100.0 * (m[0] / m[1] - 1.0),
+            pf(pm)
+        )
+    });
+    let mut json = serde_json::json!({
+        "a": name(a), "b": name(b), "pairs": c.pairs,
+        "rmse_a": c.rmse[0], "rmse_b": c.rmse[1], "p_rmse": c.p_rmse,
+        "distance_a": c.distance[0], "distance_b": c.distance[1], "p_distance": c.p_distance,
+    });
+    if let Some((m, pm)) = c.motes {
+        json["mote_rmse_a"] = m[0].into();
+        json["mote_rmse_b"] = m[1].into();
+        json["p_mote_rmse"] = pm.into();
+    }
     Ok(vec![
         format!(
-            "{} vs {}, {} paired episodes: final RMSE {:.4} vs {:.4} ({:+.1}%, paired p {}), distance {:.1} vs {:.1} (p {})",
+            "{} vs {}, {} paired episodes: final RMSE {:.4} vs {:.4} ({:+.1}%, paired p {}), distance {:.1} vs {:.1} (p {}){motes}",
             name(a),
             name(b),
             c.pairs,
@@ -185,11 +256,6 @@ pub fn run(a: &Side, b: &Side) -> Result<Vec<String>> {
                 format!("= {}", p(c.p_distance))
             }
         ),
-        serde_json::json!({
-            "a": name(a), "b": name(b), "pairs": c.pairs,
-            "rmse_a": c.rmse[0], "rmse_b": c.rmse[1], "p_rmse": c.p_rmse,
-            "distance_a": c.distance[0], "distance_b": c.distance[1], "p_distance": c.p_distance,
-        })
-        .to_string(),
+        json.to_string(),
     ])
 }
