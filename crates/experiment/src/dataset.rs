@@ -351,23 +351,8 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
         positions,
         mut files,
     } = read_source(src, config, &locations)?;
-    let held = cfg
-        .holdout
-        .as_ref()
-        .map(|h| h.rows(&ids, config))
-        .transpose()?;
-    // The grids from the kept motes; the held-out motes' readings apart.
-    let (positions, snapshots, held) = match held {
-        None => (positions, snapshots, None),
-        Some((rows, chosen)) => {
-            let split = HeldOutSplit::of(&rows, &ids, &positions, &snapshots);
-            (
-                split.kept_positions.clone(),
-                split.kept.clone(),
-                Some((split, chosen)),
-            )
-        }
-    };
+    let (positions, snapshots, held) =
+        hold_out(cfg.holdout.as_ref(), &ids, positions, snapshots, config)?;
     files.push(file_entry(&src.mote_locations)?);
     // The grid spans every mote of the location file, so it does not move
     // with the drop set (1.29 m x 0.97 m cells for the lab's 54 motes).
@@ -383,13 +368,13 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
     let mut ds =
         Dataset::new(n, cfg.grid.nx, cfg.grid.ny, temperature, Some(humidity)).map_err(input)?;
     let mut meta = cfg.split.meta(n)?;
-    if let Some((h, chosen)) = &held {
+    if let Some((h, chosen)) = held {
         ds = ds
-            .with_holdout(h.ids.len(), h.temperature.clone(), Some(h.humidity.clone()))
+            .with_holdout(h.ids.len(), h.temperature, Some(h.humidity))
             .map_err(input)?;
         meta.holdout = Some(ipp_fields::dataset::Holdout {
-            ids: h.ids.clone(),
-            chosen: chosen.clone(),
+            ids: h.ids,
+            chosen,
             positions: h.positions.iter().map(|p| lab.to_cell(*p)).collect(),
         });
     }
@@ -425,6 +410,37 @@ pub fn build(config: &Path, out: &Path) -> Result<String> {
         meta.train.len(),
         meta.test.len()
     ))
+}
+
+/// The motes the grids are kriged from (positions, snapshots) and, given a
+/// `holdout`, the held-out ones and how they were chosen.
+#[allow(clippy::type_complexity)]
+fn hold_out(
+    holdout: Option<&HoldoutConfig>,
+    ids: &[u32],
+    positions: Vec<[f64; 2]>,
+    snapshots: intel::Snapshots,
+    config: &Path,
+) -> Result<(
+    Vec<[f64; 2]>,
+    intel::Snapshots,
+    Option<(HeldOutSplit, serde_json::Value)>,
+)> {
+    let Some(h) = holdout else {
+        return Ok((positions, snapshots, None));
+    };
+    let (rows, chosen) = h.rows(ids, config)?;
+    let mut split = HeldOutSplit::of(&rows, ids, &positions, &snapshots);
+    let kept = std::mem::replace(
+        &mut split.kept,
+        intel::Snapshots {
+            temperature: Vec::new(),
+            humidity: Vec::new(),
+            labels: Vec::new(),
+        },
+    );
+    let kept_positions = std::mem::take(&mut split.kept_positions);
+    Ok((kept_positions, kept, Some((split, chosen))))
 }
 
 /// A source's motes split into those the grids are kriged from and the

@@ -444,33 +444,7 @@ impl Dataset {
                 .insert(format!("{name}.npy"), sha256_hex(&bytes));
             files.push((format!("{name}.npy"), bytes));
         }
-        if let Some(h) = &self.holdout {
-            if meta.holdout.as_ref().map(|m| m.ids.len()) != Some(h.k) {
-                return Err(FieldsError::invalid(
-                    dir.join("meta.json"),
-                    format!(
-                        "holdout: {} sensors' readings but not their ids and positions",
-                        h.k
-                    ),
-                ));
-            }
-            for (name, data) in [
-                ("temperature", Some(&h.temperature)),
-                ("humidity", h.humidity.as_ref()),
-            ] {
-                let Some(data) = data else { continue };
-                let file = holdout_file(name);
-                let bytes = npy_bytes(data, &[self.n as u64, h.k as u64])
-                    .map_err(|e| FieldsError::io(dir.join(&file), e))?;
-                meta.checksums.insert(file.clone(), sha256_hex(&bytes));
-                files.push((file, bytes));
-            }
-        } else if meta.holdout.is_some() {
-            return Err(FieldsError::invalid(
-                dir.join("meta.json"),
-                "holdout: ids without readings",
-            ));
-        }
+        files.extend(self.holdout_files(dir, meta)?);
         let mut json = serde_json::to_vec_pretty(meta)
             .map_err(|e| FieldsError::invalid(dir.join("meta.json"), e.to_string()))?;
         json.push(b'\n');
@@ -497,6 +471,47 @@ impl Dataset {
         // On error the temporary folder goes when `tmp` is dropped.
         filled?;
         ipp_atomic::replace_dir(tmp, dir).map_err(|e| FieldsError::io(e.path, e.source))
+    }
+
+    /// The held-out readings' files (`holdout_<attribute>.npy`), their
+    /// checksums put in `meta`; none without a holdout. The readings and
+    /// `meta.holdout` must come together.
+    fn holdout_files(
+        &self,
+        dir: &Path,
+        meta: &mut Meta,
+    ) -> Result<Vec<(String, Vec<u8>)>, FieldsError> {
+        let Some(h) = &self.holdout else {
+            if meta.holdout.is_some() {
+                return Err(FieldsError::invalid(
+                    dir.join("meta.json"),
+                    "holdout: ids without readings",
+                ));
+            }
+            return Ok(Vec::new());
+        };
+        if meta.holdout.as_ref().map(|m| m.ids.len()) != Some(h.k) {
+            return Err(FieldsError::invalid(
+                dir.join("meta.json"),
+                format!(
+                    "holdout: {} sensors' readings but not their ids and positions",
+                    h.k
+                ),
+            ));
+        }
+        let mut files = Vec::new();
+        for (name, data) in [
+            ("temperature", Some(&h.temperature)),
+            ("humidity", h.humidity.as_ref()),
+        ] {
+            let Some(data) = data else { continue };
+            let file = holdout_file(name);
+            let bytes = npy_bytes(data, &[self.n as u64, h.k as u64])
+                .map_err(|e| FieldsError::io(dir.join(&file), e))?;
+            meta.checksums.insert(file.clone(), sha256_hex(&bytes));
+            files.push((file, bytes));
+        }
+        Ok(files)
     }
 
     /// Reads a dataset folder written by [`Dataset::save`], checking shapes
