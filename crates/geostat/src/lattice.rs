@@ -17,7 +17,7 @@
 //! exactly (Dietrich and Newsam, 1997). Negative spectrum entries at
 //! rounding level are set to 0; larger ones are refused.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -60,6 +60,9 @@ pub struct Lattice {
     inv_x: Arc<dyn Fft<f64>>,
     inv_y: Arc<dyn Fft<f64>>,
     scratch_len: usize,
+    /// Buffers kept between products (a product allocates only when
+    /// another holds them).
+    pool: Mutex<Vec<Work>>,
 }
 
 impl std::fmt::Debug for Lattice {
@@ -152,6 +155,7 @@ impl Lattice {
             inv_x,
             inv_y,
             scratch_len,
+            pool: Mutex::new(Vec::new()),
         })
     }
 
@@ -177,6 +181,21 @@ impl Lattice {
             tmp: vec![zero; self.lx * self.ly],
             scratch: vec![zero; self.scratch_len],
         }
+    }
+
+    /// `f` on buffers from the pool (or new ones), returned after.
+    fn with_work<R>(&self, f: impl FnOnce(&mut Work) -> R) -> R {
+        let mut w = self
+            .pool
+            .lock()
+            .ok()
+            .and_then(|mut p| p.pop())
+            .unwrap_or_else(|| self.work());
+        let out = f(&mut w);
+        if let Ok(mut p) = self.pool.lock() {
+            p.push(w);
+        }
+        out
     }
 
     /// `w.buf` (rows of `lx`) to its 2-D transform in `w.tmp` (rows of
@@ -221,24 +240,26 @@ impl Lattice {
         out_a: &mut [f64],
         out_b: Option<&mut [f64]>,
     ) {
-        let mut w = self.work();
-        for (k, &t) in self.index.iter().enumerate() {
-            w.buf[t] = Complex::new(a[k], b.map_or(0.0, |b| b[k]));
-        }
-        self.forward(&mut w);
-        for (c, &s) in w.tmp.iter_mut().zip(&spectrum.0) {
-            *c *= s;
-        }
-        self.inverse(&mut w);
-        let norm = 1.0 / (self.lx * self.ly) as f64;
-        for (o, &t) in out_a.iter_mut().zip(&self.index) {
-            *o = w.buf[t].re * norm;
-        }
-        if let Some(out_b) = out_b {
-            for (o, &t) in out_b.iter_mut().zip(&self.index) {
-                *o = w.buf[t].im * norm;
+        self.with_work(|w| {
+            w.buf.fill(Complex::new(0.0, 0.0));
+            for (k, &t) in self.index.iter().enumerate() {
+                w.buf[t] = Complex::new(a[k], b.map_or(0.0, |b| b[k]));
             }
-        }
+            self.forward(w);
+            for (c, &s) in w.tmp.iter_mut().zip(&spectrum.0) {
+                *c *= s;
+            }
+            self.inverse(w);
+            let norm = 1.0 / (self.lx * self.ly) as f64;
+            for (o, &t) in out_a.iter_mut().zip(&self.index) {
+                *o = w.buf[t].re * norm;
+            }
+            if let Some(out_b) = out_b {
+                for (o, &t) in out_b.iter_mut().zip(&self.index) {
+                    *o = w.buf[t].im * norm;
+                }
+            }
+        })
     }
 
     /// Two independent draws of the zero-mean field of covariance
