@@ -320,9 +320,11 @@ enum BenchCommand {
     /// The learned belief's build, one design's plan and its episode's
     /// maps, timed on one thread (the belief issue's planning time).
     Design {
-        /// Dataset folder.
+        /// Dataset folder (repeat: each measured in turn, its lines beside
+        /// the others', e.g. the lab's 32 x 32 and a 128 x 128 synthetic
+        /// set).
         #[arg(long, default_value = "datasets/intel-lab")]
-        dataset: PathBuf,
+        dataset: Vec<PathBuf>,
         /// `random` or `blocked` (default: the dataset's default split).
         #[arg(long)]
         split: Option<String>,
@@ -526,12 +528,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     storage,
                     reps,
                 },
-        } => say_all(&bench::design(
-            &dataset,
-            split.as_deref(),
-            storage.as_deref(),
-            reps,
-        )?),
+        } => {
+            for d in &dataset {
+                say_all(&bench::design(
+                    d,
+                    split.as_deref(),
+                    storage.as_deref(),
+                    reps,
+                )?);
+            }
+        }
         Command::Bench {
             what:
                 BenchCommand::Episode {

@@ -288,7 +288,7 @@ fn random_design(
 /// no plan cached) and the episode that visits it (its final map), each
 /// timed on the calling thread: the first plan (which also makes the
 /// model's one-off products) and the best of `reps`, with the design's
-/// RMSE on the first test field and the process's peak resident memory.
+/// RMSE on the first test field and the peak resident memory since its run began (Linux; what an earlier dataset's run still holds included).
 /// Lines: what, then a JSON line.
 pub fn design(
     dataset: &Path,
@@ -313,6 +313,7 @@ pub fn design(
             "--reps {reps}: expected 1 to 100"
         )));
     }
+    reset_peak_resident();
     let (ds, meta) = ipp_fields::Dataset::load(dataset).map_err(as_input)?;
     let (train, test) = meta.split_ids(split);
     let (nx, ny) = (ds.nx(), ds.ny());
@@ -386,6 +387,13 @@ fn time_design(
     }
     let rec = last.ok_or_else(|| ExperimentError::Input("no episode ran".into()))?;
     Ok((first_plan_s.unwrap_or(plan_s), plan_s, map_s, rec))
+}
+
+/// Resets the process's peak resident memory to what it holds now (Linux:
+/// `5` into `/proc/self/clear_refs`; elsewhere nothing), so that
+/// [`peak_resident_mb`] tells the peak of what follows.
+fn reset_peak_resident() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
 /// The process's peak resident memory in MB (`VmHWM`; `None` where
