@@ -99,6 +99,21 @@ def test_bad_settings_raise_value_error():
     env.reset(seed=0)
     with pytest.raises(ValueError):
         env.step(5)
+    # Every bad count names itself; seeds outside [0, 2**64) are refused.
+    for kwargs, name in [
+        ({"budget": -1}, "budget = -1"),
+        ({"budget": 2.5}, "budget = 2.5"),
+        ({"budget": True}, "budget = True"),
+        ({"seeds": [(1, 1), (-2, 2)]}, r"seeds\[1\]\[0\] = -2"),
+        ({"seed": -3}, "seed = -3"),
+    ]:
+        with pytest.raises(ValueError, match=name):
+            PlannerSelectionEnv(dataset=DATASET, **kwargs)
+    for bad in (-1, 2**64, 1.5):
+        with pytest.raises(ValueError, match="seed = "):
+            env.reset(seed=bad)
+    assert env.reset(seed=2**64 - 1)[1]["episode_seed"] == 2**64 - 1
+    assert env.reset(seed=15.0)[1]["episode_seed"] == 15
 
 
 def test_datasets_load():

@@ -216,6 +216,8 @@ def test_unsupported_and_bad_input():
         OrdinaryKriging(x, y, z, variogram_model="cubic")
     with pytest.raises(ValueError, match="n_closest_points"):
         ok.execute("grid", np.arange(3.0), np.arange(3.0), n_closest_points=0)
+    with pytest.raises(ValueError, match="at least two"):
+        ok.execute("grid", np.arange(3.0), np.arange(3.0), n_closest_points=1)
     with pytest.raises(ValueError):
         OrdinaryKriging(x, y, z, "spherical", {"sill": 1.0, "range": -2.0, "nugget": 0.0})
 

@@ -46,6 +46,25 @@ __all__ = ["PlannerSelectionEnv", "ENV_ID", "register"]
 ENV_ID = "ipp/PlannerSelection-v0"
 
 
+def _count(name: str, value, limit: int = 2**64) -> int:
+    """``value`` as an integer in ``[0, limit)``, or a ValueError naming
+    ``name`` (an integral float such as ``15.0`` is taken; a bool is not)."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name} = {value!r}: expected an integer, not a bool")
+    try:
+        v = int(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {value!r}: expected an integer") from None
+    if v != value:
+        raise ValueError(f"{name} = {value!r}: expected an integer")
+    if v < 0:
+        raise ValueError(f"{name} = {v}: expected a non-negative integer")
+    if v >= limit:
+        bound = "2**64" if limit == 2**64 else str(limit)
+        raise ValueError(f"{name} = {v}: expected an integer below {bound}")
+    return v
+
+
 class PlannerSelectionEnv(gym.Env):
     """The planner-selection environment over one split of a dataset.
 
@@ -62,6 +81,9 @@ class PlannerSelectionEnv(gym.Env):
     """
 
     metadata = {"render_modes": []}
+
+    #: Episode seeds are unsigned 64-bit integers: ``0 <= seed < 2**64``.
+    SEED_LIMIT = 2**64
 
     def __init__(
         self,
@@ -91,8 +113,8 @@ class PlannerSelectionEnv(gym.Env):
             split_kind,
             [float(a) for a in actions],
             dict(reward),
-            int(budget),
-            [(int(x), int(y)) for x, y in seeds],
+            _count("budget", budget),
+            [(_count(f"seeds[{i}][0]", x), _count(f"seeds[{i}][1]", y)) for i, (x, y) in enumerate(seeds)],
             bool(extra_scalars),
             dict(belief),
         )
@@ -116,9 +138,11 @@ class PlannerSelectionEnv(gym.Env):
             self.reset(seed=seed)
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            seed = _count("seed", seed, self.SEED_LIMIT)
         super().reset(seed=seed)
         if seed is not None:
-            episode_seed = int(seed) % 2**64
+            episode_seed = seed
         else:
             episode_seed = int(self.np_random.integers(0, 2**63))
         planes, scalars = self._env.reset(episode_seed)

@@ -226,11 +226,13 @@ class OrdinaryKriging:
         if n_closest_points is not None:
             if isinstance(n_closest_points, bool) or int(n_closest_points) != n_closest_points:
                 raise ValueError(
-                    f"n_closest_points: {n_closest_points!r}, expected an integer >= 1"
+                    f"n_closest_points: {n_closest_points!r}, expected an integer >= 2"
                 )
-            if n_closest_points < 1:
+            if n_closest_points < 2:
+                # As PyKrige: a moving window of one sample is no kriging.
                 raise ValueError(
-                    f"n_closest_points: {n_closest_points!r}, expected an integer >= 1"
+                    f"n_closest_points: {n_closest_points!r}, expected an integer >= 2 "
+                    "(PyKrige: n_closest_points has to be at least two)"
                 )
             k = int(n_closest_points)
         xp = _vector(xpoints, "xpoints")
