@@ -554,5 +554,11 @@ fn _ipp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(load_dataset, m)?)?;
     m.add("MAX_GLOBAL_POINTS", MAX_GLOBAL_POINTS)?;
+    // The `datasets/` folder of the checkout this extension was built
+    // from (`ipp.datasets.resolve` looks there last).
+    m.add(
+        "SOURCE_DATASETS",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets"),
+    )?;
     Ok(())
 }

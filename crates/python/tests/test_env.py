@@ -5,6 +5,7 @@ crates/experiment/tests/python_episodes.rs); ipp.datasets.load."""
 
 import hashlib
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -126,3 +127,26 @@ def test_datasets_load():
     assert ds.sensors.shape[1] == 2
     with pytest.raises(ValueError, match="meta.json"):
         ipp.datasets.load(DATASET / "missing")
+
+
+def test_the_shipped_dataset_is_found_from_any_folder(tmp_path, monkeypatch):
+    """From a folder without datasets/, the default dataset (and the env on
+    it) is found in the checkout the package was built from, or where
+    IPP_DATASETS says; anything else names every place looked in."""
+    import gymnasium as gym
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("IPP_DATASETS", raising=False)
+    assert ipp.datasets.resolve() == Path(ipp._ipp.SOURCE_DATASETS) / "intel-lab"
+    assert ipp.datasets.load().temperature.shape == (240, 32, 32)
+    env = gym.make("ipp/PlannerSelection-v0")
+    env.reset(seed=0)
+    # IPP_DATASETS comes first: a copy of the dataset there is the one read.
+    copy = tmp_path / "elsewhere" / "intel-lab"
+    copy.mkdir(parents=True)
+    for f in ("meta.json", "temperature.npy", "humidity.npy"):
+        (copy / f).write_bytes((DATASET / f).read_bytes())
+    monkeypatch.setenv("IPP_DATASETS", str(tmp_path / "elsewhere"))
+    assert ipp.datasets.resolve("datasets/intel-lab") == copy
+    with pytest.raises(ValueError, match="IPP_DATASETS"):
+        ipp.datasets.resolve("datasets/no-such-dataset")

@@ -1,15 +1,47 @@
 """Dataset folders (``meta.json`` + ``.npy``, the format ``ipp dataset``
 writes) as numpy arrays."""
 
+import os
 from dataclasses import dataclass, field
 from os import PathLike
+from pathlib import Path
 from typing import Dict, Optional, Union
 
 import numpy as np
 
 from . import _ipp
 
-__all__ = ["Dataset", "load"]
+__all__ = ["Dataset", "load", "resolve"]
+
+
+def resolve(path: Union[str, PathLike] = "datasets/intel-lab") -> Path:
+    """The dataset folder ``path`` names, so that the shipped dataset is
+    found from any working directory, and nothing is downloaded: ``path``
+    itself when it holds a ``meta.json``; else, for a relative path under
+    ``datasets/`` (``datasets/intel-lab``, say), the same name in the folder
+    the environment variable ``IPP_DATASETS`` names, then in the
+    ``datasets/`` folder of the checkout the package was built from. A
+    ``ValueError`` lists every place looked in.
+    """
+    p = Path(path)
+    if (p / "meta.json").is_file() or p.is_absolute():
+        return p
+    parts = p.parts
+    name = Path(*parts[1:]) if parts and parts[0] == "datasets" and len(parts) > 1 else p
+    tried = [p]
+    roots = [os.environ.get("IPP_DATASETS"), _ipp.SOURCE_DATASETS]
+    for root in roots:
+        if not root:
+            continue
+        candidate = Path(root) / name
+        if (candidate / "meta.json").is_file():
+            return candidate
+        tried.append(candidate)
+    raise ValueError(
+        f"dataset {str(path)!r}: no meta.json in "
+        + ", ".join(str(t) for t in tried)
+        + " (set IPP_DATASETS to the folder that holds the dataset folders)"
+    )
 
 
 @dataclass(frozen=True)
@@ -53,7 +85,7 @@ def load(path: Union[str, PathLike] = "datasets/intel-lab") -> Dataset:
     >>> ds.temperature.shape, len(ds.train)  # doctest: +SKIP
     ((240, 32, 32), 120)
     """
-    d = _ipp.load_dataset(str(path))
+    d = _ipp.load_dataset(str(resolve(path)))
     return Dataset(
         temperature=d["temperature"],
         humidity=d.get("humidity"),

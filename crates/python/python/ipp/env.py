@@ -40,6 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _ipp
+from .datasets import resolve
 
 __all__ = ["PlannerSelectionEnv", "ENV_ID", "register"]
 
@@ -108,7 +109,7 @@ class PlannerSelectionEnv(gym.Env):
         elif not isinstance(reward, dict):
             raise ValueError(f"reward: expected a kind name or a dict, got {type(reward).__name__}")
         self._env = _ipp.Env(
-            str(dataset),
+            str(resolve(dataset)),
             split,
             split_kind,
             [float(a) for a in actions],
