@@ -331,6 +331,30 @@ impl OrdinaryKriging {
             && targets.saturating_mul(per_target) >= PARALLEL_WORK
     }
 
+    /// The checks [`OrdinaryKriging::with_options`] makes of its samples
+    /// before any work (equal lengths, enough points for `variogram`: 1
+    /// given, 2 to fit; finite values; coordinates in range), alone: how a
+    /// caller refuses bad samples before it defers a fit.
+    ///
+    /// ```
+    /// use ipp_geostat::{FitOptions, ModelKind, OrdinaryKriging, VariogramSpec};
+    /// let fit = VariogramSpec::Fit(FitOptions::new(ModelKind::Spherical));
+    /// assert!(OrdinaryKriging::check_samples(&[0.0, 1.0], &[0.0, 1.0], &[1.0, 2.0], &fit).is_ok());
+    /// assert!(OrdinaryKriging::check_samples(&[0.0, 1.0], &[0.0, 1.0], &[1.0, f64::NAN], &fit).is_err());
+    /// ```
+    pub fn check_samples(
+        xs: &[f64],
+        ys: &[f64],
+        zs: &[f64],
+        variogram: &VariogramSpec,
+    ) -> Result<(), GeostatError> {
+        let needed = match variogram {
+            VariogramSpec::Fit(_) => 2,
+            VariogramSpec::Given(_) => 1,
+        };
+        validate_samples(xs, ys, zs, needed, "kriging")
+    }
+
     /// Builds the model from samples `(xs[i], ys[i], zs[i])` and a fitted or
     /// given variogram, and factors the kriging system.
     ///
@@ -360,11 +384,7 @@ impl OrdinaryKriging {
         options: &KrigingOptions,
     ) -> Result<Self, GeostatError> {
         let spec = variogram.into();
-        let needed = match spec {
-            VariogramSpec::Fit(_) => 2,
-            VariogramSpec::Given(_) => 1,
-        };
-        validate_samples(xs, ys, zs, needed, "kriging")?;
+        Self::check_samples(xs, ys, zs, &spec)?;
         let local_k = options.check(xs.len())?;
         let transform = options.anisotropy.map(|a| Transform::of(a, xs, ys));
         let (oxs, oys) = (xs, ys);

@@ -60,24 +60,67 @@ fn model_kind(name: &str) -> PyResult<ModelKind> {
 
 /// Ordinary Kriging of one set of samples (the model behind
 /// `ipp.kriging.OrdinaryKriging`): the variogram fitted (or given) once at
-/// construction; the global system factored then (up to
-/// [`MAX_GLOBAL_POINTS`] samples); local models for `n_closest_points`
-/// built on first use from the same variogram and kept for the next call
-/// with the same `k`.
+/// construction and the global system factored then, up to
+/// [`MAX_GLOBAL_POINTS`] samples; above it the samples are checked at
+/// construction and the variogram fitted on first need (a local model's,
+/// or an attribute's), so that a global call is refused before any fit.
+/// Local models for `n_closest_points` are built on first use from the
+/// same variogram and kept for the next call with the same `k`.
 #[pyclass(frozen, module = "ipp._ipp", name = "OrdinaryKriging")]
 pub struct OrdinaryKriging {
     xs: Vec<f64>,
     ys: Vec<f64>,
     zs: Vec<f64>,
     options: KrigingOptions,
-    variogram: Variogram,
+    spec: VariogramSpec,
+    nlags: usize,
+    fitted: OnceLock<Result<Fitted, String>>,
     global: Option<RustKriging>,
     local: Mutex<Option<(usize, std::sync::Arc<RustKriging>)>>,
+}
+
+/// The variogram and the experimental variogram of a model.
+struct Fitted {
+    variogram: Variogram,
     lags: Vec<f64>,
     semivariance: Vec<f64>,
 }
 
+impl Fitted {
+    /// Of `m`: its variogram, and the experimental one it was fitted to (or,
+    /// for a given variogram, `nlags` lags of it, as PyKrige).
+    fn of(m: &RustKriging, nlags: usize) -> PyResult<Fitted> {
+        let ev = match m.fit_report() {
+            Some(f) => f.experimental.clone(),
+            None => m.experimental_variogram(nlags).map_err(value_error)?,
+        };
+        Ok(Fitted {
+            variogram: *m.variogram(),
+            lags: ev.lags,
+            semivariance: ev.semivariance,
+        })
+    }
+}
+
 impl OrdinaryKriging {
+    /// The variogram, fitted now if it was deferred (the samples are
+    /// above [`MAX_GLOBAL_POINTS`]: by a local model, which needs no n x n
+    /// system).
+    fn fitted(&self) -> PyResult<&Fitted> {
+        self.fitted
+            .get_or_init(|| {
+                let first = KrigingOptions {
+                    neighbors: Some(1),
+                    ..self.options.clone()
+                };
+                RustKriging::with_options(&self.xs, &self.ys, &self.zs, self.spec.clone(), &first)
+                    .map_err(|e| e.to_string())
+                    .and_then(|m| Fitted::of(&m, self.nlags).map_err(|e| e.to_string()))
+            })
+            .as_ref()
+            .map_err(|e| value_error(e.clone()))
+    }
+
     /// The model that krigs with `k` neighbours (`None`: global).
     fn model(&self, k: Option<usize>) -> PyResult<ModelRef<'_>> {
         let n = self.xs.len();
@@ -105,8 +148,9 @@ impl OrdinaryKriging {
                     neighbors: Some(k),
                     ..self.options.clone()
                 };
+                let variogram = self.fitted()?.variogram;
                 let m = std::sync::Arc::new(
-                    RustKriging::with_options(&self.xs, &self.ys, &self.zs, self.variogram, &opts)
+                    RustKriging::with_options(&self.xs, &self.ys, &self.zs, variogram, &opts)
                         .map_err(value_error)?,
                 );
                 *slot = Some((k, m.clone()));
@@ -178,33 +222,28 @@ impl OrdinaryKriging {
         };
         py.detach(move || {
             let n = xs.len();
-            // Above the global limit the variogram is fitted by a local
-            // model, which needs no n x n system.
-            let first = if n > MAX_GLOBAL_POINTS {
-                KrigingOptions {
-                    neighbors: Some(1),
-                    ..options.clone()
-                }
+            let fitted = OnceLock::new();
+            let global = if n > MAX_GLOBAL_POINTS {
+                // Checked now; fitted on first need (`fitted`).
+                RustKriging::check_samples(&xs, &ys, &zs, &spec).map_err(value_error)?;
+                options.check(n).map_err(value_error)?;
+                None
             } else {
-                options.clone()
+                let m = RustKriging::with_options(&xs, &ys, &zs, spec.clone(), &options)
+                    .map_err(value_error)?;
+                let _ = fitted.set(Ok(Fitted::of(&m, nlags)?));
+                Some(m)
             };
-            let m = RustKriging::with_options(&xs, &ys, &zs, spec, &first).map_err(value_error)?;
-            let variogram = *m.variogram();
-            let ev = match m.fit_report() {
-                Some(f) => f.experimental.clone(),
-                None => m.experimental_variogram(nlags).map_err(value_error)?,
-            };
-            let global = (n <= MAX_GLOBAL_POINTS).then_some(m);
             Ok(OrdinaryKriging {
                 xs,
                 ys,
                 zs,
                 options,
-                variogram,
+                spec,
+                nlags,
+                fitted,
                 global,
                 local: Mutex::new(None),
-                lags: ev.lags,
-                semivariance: ev.semivariance,
             })
         })
     }
@@ -212,29 +251,44 @@ impl OrdinaryKriging {
     /// The variogram model's name.
     #[getter]
     fn variogram_model(&self) -> &'static str {
-        self.variogram.kind().name()
+        match &self.spec {
+            VariogramSpec::Given(v) => v.kind().name(),
+            VariogramSpec::Fit(f) => f.kind().name(),
+        }
     }
 
-    /// The variogram's parameters in PyKrige's internal order.
+    /// Whether the variogram is fitted yet (always, up to
+    /// `MAX_GLOBAL_POINTS` samples).
     #[getter]
-    fn variogram_model_parameters(&self) -> Vec<f64> {
-        self.variogram
+    fn is_fitted(&self) -> bool {
+        self.fitted.get().is_some()
+    }
+
+    /// The variogram's parameters in PyKrige's internal order (fitted now
+    /// if deferred).
+    #[getter]
+    fn variogram_model_parameters(&self, py: Python<'_>) -> PyResult<Vec<f64>> {
+        let f = py.detach(|| self.fitted())?;
+        Ok(f.variogram
             .named_params()
             .into_iter()
             .map(|(_, v)| v)
-            .collect()
+            .collect())
     }
 
-    /// The experimental variogram's lag centres.
+    /// The experimental variogram's lag centres (fitted now if deferred).
     #[getter]
-    fn lags<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.lags)
+    fn lags<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let f = py.detach(|| self.fitted())?;
+        Ok(PyArray1::from_slice(py, &f.lags))
     }
 
-    /// The experimental variogram's semivariances.
+    /// The experimental variogram's semivariances (fitted now if
+    /// deferred).
     #[getter]
-    fn semivariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.semivariance)
+    fn semivariance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let f = py.detach(|| self.fitted())?;
+        Ok(PyArray1::from_slice(py, &f.semivariance))
     }
 
     /// Mean and variance on the grid of axes `gx` (fastest) and `gy`,
@@ -249,7 +303,7 @@ impl OrdinaryKriging {
         n_closest_points: Option<usize>,
     ) -> PyResult<Arrays<'py>> {
         let (gx, gy) = (slice(&gx, "xpoints")?, slice(&gy, "ypoints")?);
-        let model = self.model(n_closest_points)?;
+        let model = py.detach(|| self.model(n_closest_points))?;
         let (mean, variance) = py.detach(|| match Grid::from_axes(gx, gy) {
             Ok(grid) => {
                 let p = model.predict_grid(&grid);
@@ -279,7 +333,7 @@ impl OrdinaryKriging {
         n_closest_points: Option<usize>,
     ) -> PyResult<Arrays<'py>> {
         let (xp, yp) = (slice(&xp, "xpoints")?, slice(&yp, "ypoints")?);
-        let model = self.model(n_closest_points)?;
+        let model = py.detach(|| self.model(n_closest_points))?;
         let (mean, variance) = py.detach(|| model.predict_points(xp, yp).map_err(value_error))?;
         Ok((
             PyArray1::from_vec(py, mean),

@@ -229,3 +229,30 @@ def test_inputs_of_other_dtypes_and_shapes():
     ref = OrdinaryKriging(x, y, z, "exponential").execute("grid", np.arange(8.0), np.arange(4.0))[0]
     alt = OrdinaryKriging(list(x), y.reshape(-1, 1), z.astype(np.float32), "exponential")
     np.testing.assert_array_equal(alt.execute("grid", list(np.arange(8.0)), np.arange(4.0))[0], ref)
+
+
+def test_a_global_call_over_the_cap_is_refused_before_any_fit():
+    """Above MAX_GLOBAL_POINTS the samples are checked at construction and
+    the variogram fitted only on first need: a global execute is refused
+    without fitting, a local one fits, and the attributes fit on access."""
+    from ipp import _ipp
+
+    n = _ipp.MAX_GLOBAL_POINTS + 500
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(0, 100, n), rng.uniform(0, 100, n)
+    z = np.sin(x / 20) + np.cos(y / 15)
+    bad = z.copy()
+    bad[7] = np.nan
+    with pytest.raises(ValueError, match="finite|NaN"):
+        OrdinaryKriging(x, y, bad, "spherical")
+    ok = OrdinaryKriging(x, y, z, "spherical")
+    assert not ok._model.is_fitted
+    with pytest.raises(ValueError, match="n_closest_points"):
+        ok.execute("grid", np.arange(3.0), np.arange(3.0))
+    assert not ok._model.is_fitted
+    zz, _ = ok.execute("points", np.array([50.0]), np.array([50.0]), n_closest_points=12)
+    assert ok._model.is_fitted and np.isfinite(zz[0])
+    assert ok.variogram_model_parameters.shape == (3,) and len(ok.lags) == 6
+    # Below the cap nothing changes: fitted at construction.
+    small = OrdinaryKriging(x[:50], y[:50], z[:50], "spherical")
+    assert small._model.is_fitted and "variogram_model_parameters" in small.__dict__

@@ -192,9 +192,25 @@ class OrdinaryKriging:
             self.anisotropy_angle,
             exact_values,
         )
+        # Above ipp._ipp.MAX_GLOBAL_POINTS samples the variogram is fitted on
+        # first need (a local execute, or one of these attributes:
+        # __getattr__), so a global execute is refused before any fit.
+        if self._model.is_fitted:
+            self._take_variogram()
+
+    _DEFERRED = ("variogram_model_parameters", "lags", "semivariance")
+
+    def _take_variogram(self):
         self.variogram_model_parameters = np.asarray(self._model.variogram_model_parameters)
         self.lags = self._model.lags
         self.semivariance = self._model.semivariance
+
+    def __getattr__(self, name):
+        # Called only when the attribute is not set: a deferred variogram.
+        if name in OrdinaryKriging._DEFERRED and "_model" in self.__dict__:
+            self._take_variogram()
+            return self.__dict__[name]
+        raise AttributeError(f"'OrdinaryKriging' object has no attribute {name!r}")
 
     def execute(
         self,
