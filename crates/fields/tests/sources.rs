@@ -444,3 +444,110 @@ fn implausible_sensor_values_are_refused_or_skipped() {
             .all(|t| (-40.0..=100.0).contains(t))
     );
 }
+
+/// Held-out sensors (the real-readings issue): their readings round-trip
+/// with the dataset (checksummed, `select` keeps an attribute's), a
+/// dataset without them writes no holdout file, and every inconsistency
+/// is refused naming the key.
+#[test]
+fn held_out_readings_round_trip_and_are_checked() {
+    use ipp_fields::Attribute;
+    use ipp_fields::dataset::Holdout;
+    let guard = tmp("holdout");
+    let dir = guard.path().join("ds");
+    let n = 4;
+    let t: Vec<f64> = (0..n * 6).map(|i| 20.0 + i as f64 * 0.1).collect();
+    let h: Vec<f64> = (0..n * 6).map(|i| 40.0 - i as f64 * 0.1).collect();
+    let random = Split::random(n, 2, 1).unwrap();
+    let meta = || {
+        Meta::new(
+            SplitKind::Random,
+            RandomSplit {
+                seed: 1,
+                train: random.train.clone(),
+                test: random.test.clone(),
+            },
+            Split::blocked(n, 2).unwrap(),
+        )
+    };
+    let held_t: Vec<f64> = (0..n * 2).map(|i| 21.0 + i as f64).collect();
+    let held_h: Vec<f64> = (0..n * 2).map(|i| 41.0 + i as f64).collect();
+    let ds = Dataset::new(n, 3, 2, t.clone(), Some(h.clone()))
+        .unwrap()
+        .with_holdout(2, held_t.clone(), Some(held_h.clone()))
+        .unwrap();
+    let mut m = meta();
+    m.holdout = Some(Holdout {
+        ids: vec![3, 8],
+        chosen: serde_json::json!({"given": true}),
+        positions: vec![[0.5, 0.5], [1.5, 1.0]],
+    });
+    ds.save(&dir, &mut m).unwrap();
+    assert!(m.checksums.contains_key("holdout_temperature.npy"));
+    assert!(m.checksums.contains_key("holdout_humidity.npy"));
+    let (back, m2) = Dataset::load(&dir).unwrap();
+    assert_eq!(back, ds);
+    assert_eq!(m2, m);
+    assert_eq!(back.holdout_len(), 2);
+    assert_eq!(
+        back.holdout_readings(Attribute::Temperature, 1),
+        Some(&held_t[2..4])
+    );
+    let hum = back.clone().select(Attribute::Humidity).unwrap();
+    assert_eq!(
+        hum.holdout_readings(Attribute::Temperature, 3),
+        Some(&held_h[6..8])
+    );
+    assert_eq!(back.holdout_readings(Attribute::Temperature, n), None);
+    // A tampered readings file is refused, naming it.
+    let file = dir.join("holdout_humidity.npy");
+    let mut bytes = std::fs::read(&file).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&file, &bytes).unwrap();
+    let e = Dataset::load(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("holdout_humidity.npy") && e.contains("SHA-256"),
+        "{e}"
+    );
+    // Saved again without a holdout: the holdout files go.
+    let plain = Dataset::new(n, 3, 2, t.clone(), Some(h.clone())).unwrap();
+    plain.save(&dir, &mut meta()).unwrap();
+    assert!(!dir.join("holdout_temperature.npy").exists());
+    assert_eq!(Dataset::load(&dir).unwrap().0.holdout_len(), 0);
+    // Readings without ids (or ids without readings) are refused.
+    let e = ds.save(&guard.path().join("a"), &mut meta()).unwrap_err();
+    assert!(e.to_string().contains("holdout"), "{e}");
+    let mut m3 = m.clone();
+    let e = plain.save(&guard.path().join("b"), &mut m3).unwrap_err();
+    assert!(
+        e.to_string().contains("holdout: ids without readings"),
+        "{e}"
+    );
+    // Bad shapes and values.
+    let base = || Dataset::new(n, 3, 2, t.clone(), Some(h.clone())).unwrap();
+    for (k, tv, hv, want) in [
+        (0, held_t.clone(), Some(held_h.clone()), "no sensors"),
+        (
+            2,
+            held_t[..3].to_vec(),
+            Some(held_h.clone()),
+            "3 values for 4 instances x 2 sensors",
+        ),
+        (2, held_t.clone(), None, "humidity readings exactly when"),
+        (2, vec![f64::NAN; 8], Some(held_h.clone()), "value 0 is NaN"),
+    ] {
+        let e = base().with_holdout(k, tv, hv).unwrap_err().to_string();
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    // meta.json's holdout is checked: ids ascending, one position each.
+    let mut bad = m.clone();
+    bad.holdout.as_mut().unwrap().ids = vec![8, 3];
+    assert!(bad.check().unwrap_err().contains("ascending"));
+    let mut bad = m.clone();
+    bad.holdout.as_mut().unwrap().positions.pop();
+    assert!(bad.check().unwrap_err().contains("1 positions for 2 ids"));
+    let mut bad = m;
+    bad.checksums.remove("holdout_temperature.npy");
+    assert!(bad.check().unwrap_err().contains("holdout_temperature.npy"));
+}
