@@ -470,34 +470,23 @@ impl Report<'_> {
             " --- |".repeat(head.len())
         );
         for r in &rows {
-            let p = |fmt: &dyn Fn(f64) -> String| -> Vec<String> {
+            // The floor has no p-values: empty cells.
+            let p = |fmt: fn(f64) -> String| -> Vec<String> {
                 if r.p.is_empty() {
                     vec![String::new(); refs.len()]
                 } else {
                     r.p.iter().map(|(_, v)| fmt(*v)).collect()
                 }
             };
-            let raw = [
-                r.method.clone(),
-                r.fields.to_string(),
-                r.rmse_mean.to_string(),
-                r.rmse_se.to_string(),
-                r.mote_rmse_mean.to_string(),
-                r.mote_rmse_se.to_string(),
-            ];
-            let mut raw = raw.to_vec();
-            raw.extend(p(&|v| v.to_string()));
+            let (name, fields) = (r.method.clone(), r.fields.to_string());
+            let values = [r.rmse_mean, r.rmse_se, r.mote_rmse_mean, r.mote_rmse_se];
+            let mut raw = vec![name.clone(), fields.clone()];
+            raw.extend(values.iter().map(f64::to_string));
+            raw.extend(p(|v| v.to_string()));
             let _ = writeln!(csv, "{}", raw.join(","));
-            let cells = [
-                r.method.clone(),
-                r.fields.to_string(),
-                format!("{:.4}", r.rmse_mean),
-                format!("{:.4}", r.rmse_se),
-                format!("{:.4}", r.mote_rmse_mean),
-                format!("{:.4}", r.mote_rmse_se),
-            ];
-            let mut cells = cells.to_vec();
-            cells.extend(p(&|v| format!("{v:.3}")));
+            let mut cells = vec![name, fields];
+            cells.extend(values.iter().map(|v| format!("{v:.4}")));
+            cells.extend(p(|v| format!("{v:.3}")));
             let _ = writeln!(md, "| {} |", cells.join(" | "));
         }
         write(dir, "motes.csv", &csv)?;

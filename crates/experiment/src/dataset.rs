@@ -424,73 +424,50 @@ fn hold_out(
 ) -> Result<(
     Vec<[f64; 2]>,
     intel::Snapshots,
-    Option<(HeldOutSplit, serde_json::Value)>,
+    Option<(HeldOut, serde_json::Value)>,
 )> {
     let Some(h) = holdout else {
         return Ok((positions, snapshots, None));
     };
     let (rows, chosen) = h.rows(ids, config)?;
-    let mut split = HeldOutSplit::of(&rows, ids, &positions, &snapshots);
-    let kept = std::mem::replace(
-        &mut split.kept,
-        intel::Snapshots {
-            temperature: Vec::new(),
-            humidity: Vec::new(),
-            labels: Vec::new(),
-        },
-    );
-    let kept_positions = std::mem::take(&mut split.kept_positions);
-    Ok((kept_positions, kept, Some((split, chosen))))
+    let kept = |i: usize| !rows.contains(&i);
+    let keep = |v: &Vec<f64>| -> Vec<f64> {
+        v.iter()
+            .enumerate()
+            .filter(|&(i, _)| kept(i))
+            .map(|(_, x)| *x)
+            .collect()
+    };
+    let held = |s: &[Vec<f64>]| -> Vec<f64> {
+        s.iter().flat_map(|v| rows.iter().map(|&r| v[r])).collect()
+    };
+    let out = HeldOut {
+        ids: rows.iter().map(|&r| ids[r]).collect(),
+        positions: rows.iter().map(|&r| positions[r]).collect(),
+        temperature: held(&snapshots.temperature),
+        humidity: held(&snapshots.humidity),
+    };
+    let kept_snapshots = intel::Snapshots {
+        temperature: snapshots.temperature.iter().map(keep).collect(),
+        humidity: snapshots.humidity.iter().map(keep).collect(),
+        labels: snapshots.labels,
+    };
+    let kept_positions = positions
+        .into_iter()
+        .enumerate()
+        .filter(|&(i, _)| kept(i))
+        .map(|(_, p)| p)
+        .collect();
+    Ok((kept_positions, kept_snapshots, Some((out, chosen))))
 }
 
-/// A source's motes split into those the grids are kriged from and the
-/// held-out ones (their ids, lab positions and readings, row-major
-/// `[snapshot][held-out mote]`).
-struct HeldOutSplit {
-    kept: intel::Snapshots,
-    kept_positions: Vec<[f64; 2]>,
+/// The held-out motes of a source: their ids, lab positions and readings,
+/// row-major `[snapshot][held-out mote]`.
+struct HeldOut {
     ids: Vec<u32>,
     positions: Vec<[f64; 2]>,
     temperature: Vec<f64>,
     humidity: Vec<f64>,
-}
-
-impl HeldOutSplit {
-    /// `rows` (ascending) held out of `snapshots`.
-    fn of(
-        rows: &[usize],
-        ids: &[u32],
-        positions: &[[f64; 2]],
-        snapshots: &intel::Snapshots,
-    ) -> HeldOutSplit {
-        let keep = |v: &[f64]| -> Vec<f64> {
-            v.iter()
-                .enumerate()
-                .filter(|(i, _)| !rows.contains(i))
-                .map(|(_, x)| *x)
-                .collect()
-        };
-        let held = |s: &[Vec<f64>]| -> Vec<f64> {
-            s.iter().flat_map(|v| rows.iter().map(|&r| v[r])).collect()
-        };
-        HeldOutSplit {
-            kept: intel::Snapshots {
-                temperature: snapshots.temperature.iter().map(|v| keep(v)).collect(),
-                humidity: snapshots.humidity.iter().map(|v| keep(v)).collect(),
-                labels: snapshots.labels.clone(),
-            },
-            kept_positions: positions
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| !rows.contains(i))
-                .map(|(_, p)| *p)
-                .collect(),
-            ids: rows.iter().map(|&r| ids[r]).collect(),
-            positions: rows.iter().map(|&r| positions[r]).collect(),
-            temperature: held(&snapshots.temperature),
-            humidity: held(&snapshots.humidity),
-        }
-    }
 }
 
 /// `configs/dataset/synth.toml`.

@@ -230,18 +230,7 @@ impl Dataset {
             ("humidity", humidity.as_ref()),
         ] {
             if let Some(d) = data {
-                if d.len() != len {
-                    return Err(FieldsError::Setting(format!(
-                        "{name}: {} values for shape [{n}, {ny}, {nx}]",
-                        d.len()
-                    )));
-                }
-                if let Some(i) = d.iter().position(|v| !v.is_finite()) {
-                    return Err(FieldsError::Setting(format!(
-                        "{name}: value {i} is {}, expected a finite number",
-                        d[i]
-                    )));
-                }
+                check_values(name, d, Some(len), &format!("shape [{n}, {ny}, {nx}]"))?;
             }
         }
         Ok(Dataset {
@@ -284,19 +273,9 @@ impl Dataset {
             ("temperature", Some(&temperature)),
             ("humidity", humidity.as_ref()),
         ] {
-            let Some(d) = data else { continue };
-            if Some(d.len()) != self.n.checked_mul(k) {
-                return Err(FieldsError::Setting(format!(
-                    "holdout {name}: {} values for {} instances x {k} sensors",
-                    d.len(),
-                    self.n
-                )));
-            }
-            if let Some(i) = d.iter().position(|v| !v.is_finite()) {
-                return Err(FieldsError::Setting(format!(
-                    "holdout {name}: value {i} is {}, expected a finite number",
-                    d[i]
-                )));
+            if let Some(d) = data {
+                let shape = format!("{} instances x {k} sensors", self.n);
+                check_values(&format!("holdout {name}"), d, self.n.checked_mul(k), &shape)?;
             }
         }
         self.holdout = Some(HeldOut {
@@ -438,11 +417,8 @@ impl Dataset {
             ("humidity", self.humidity.as_ref()),
         ] {
             let Some(data) = data else { continue };
-            let bytes = npy_bytes(data, &[self.n as u64, self.ny as u64, self.nx as u64])
-                .map_err(|e| FieldsError::io(dir.join(format!("{name}.npy")), e))?;
-            meta.checksums
-                .insert(format!("{name}.npy"), sha256_hex(&bytes));
-            files.push((format!("{name}.npy"), bytes));
+            let shape = [self.n as u64, self.ny as u64, self.nx as u64];
+            files.push(encode(dir, format!("{name}.npy"), data, &shape, meta)?);
         }
         files.extend(self.holdout_files(dir, meta)?);
         let mut json = serde_json::to_vec_pretty(meta)
@@ -505,11 +481,8 @@ impl Dataset {
             ("humidity", h.humidity.as_ref()),
         ] {
             let Some(data) = data else { continue };
-            let file = holdout_file(name);
-            let bytes = npy_bytes(data, &[self.n as u64, h.k as u64])
-                .map_err(|e| FieldsError::io(dir.join(&file), e))?;
-            meta.checksums.insert(file.clone(), sha256_hex(&bytes));
-            files.push((file, bytes));
+            let shape = [self.n as u64, h.k as u64];
+            files.push(encode(dir, holdout_file(name), data, &shape, meta)?);
         }
         Ok(files)
     }
@@ -534,27 +507,12 @@ impl Dataset {
                 arrays.push(None);
                 continue;
             }
-            let path = dir.join(format!("{name}.npy"));
-            // The array meta.json describes, 8 bytes a value, and a header:
-            // a larger file is refused by its size before it is read.
-            let max = shape
-                .iter()
-                .try_fold(8u64, |a, &d| a.checked_mul(d))
-                .and_then(|b| b.checked_add(NPY_HEADER_MAX))
-                .unwrap_or(u64::MAX);
-            let bytes =
-                ipp_atomic::read_bytes(&path, max).map_err(|e| FieldsError::io(&path, e))?;
-            // Present: Meta::check requires a checksum per attribute file.
-            if let Some(want) = meta.checksums.get(&format!("{name}.npy")) {
-                let got = sha256_hex(&bytes);
-                if &got != want {
-                    return Err(FieldsError::invalid(
-                        &path,
-                        format!("SHA-256 {got} does not match meta.json's {want}"),
-                    ));
-                }
-            }
-            arrays.push(Some(read_npy(&path, &bytes, &shape)?));
+            arrays.push(Some(read_array(
+                dir,
+                &format!("{name}.npy"),
+                &shape,
+                &meta,
+            )?));
         }
         let humidity = arrays.pop().flatten();
         let temperature = arrays.pop().flatten().ok_or_else(|| {
@@ -563,34 +521,16 @@ impl Dataset {
         let mut ds = Dataset::new(meta.n_instances, meta.nx, meta.ny, temperature, humidity)
             .map_err(|e| FieldsError::invalid(dir, e.to_string()))?;
         if let Some(h) = &meta.holdout {
+            // Meta::check requires a holdout file per attribute.
             let shape = [meta.n_instances as u64, h.ids.len() as u64];
-            let mut read = Vec::new();
-            for a in &meta.attributes {
-                let file = holdout_file(a);
-                let path = dir.join(&file);
-                let max = 8 * shape[0] * shape[1] + NPY_HEADER_MAX;
-                let bytes =
-                    ipp_atomic::read_bytes(&path, max).map_err(|e| FieldsError::io(&path, e))?;
-                // Present: Meta::check requires a checksum per holdout file.
-                if let Some(want) = meta.checksums.get(&file) {
-                    let got = sha256_hex(&bytes);
-                    if &got != want {
-                        return Err(FieldsError::invalid(
-                            &path,
-                            format!("SHA-256 {got} does not match meta.json's {want}"),
-                        ));
-                    }
-                }
-                read.push((a.as_str(), read_npy(&path, &bytes, &shape)?));
-            }
-            let take = |name: &str| {
-                read.iter()
-                    .find(|(a, _)| *a == name)
-                    .map(|(_, v)| v.clone())
-            };
-            let t = take("temperature").unwrap_or_default();
+            let read = |name: &str| read_array(dir, &holdout_file(name), &shape, &meta);
+            let humidity = ds
+                .humidity
+                .is_some()
+                .then(|| read("humidity"))
+                .transpose()?;
             ds = ds
-                .with_holdout(h.ids.len(), t, take("humidity"))
+                .with_holdout(h.ids.len(), read("temperature")?, humidity)
                 .map_err(|e| FieldsError::invalid(&meta_path, e.to_string()))?;
         }
         Ok((ds, meta))
@@ -773,6 +713,63 @@ fn npy_bytes(data: &[f64], shape: &[u64]) -> std::io::Result<Vec<u8>> {
         w.finish()?;
     }
     Ok(out)
+}
+
+/// `name: L values for SHAPE` unless `d` has `len` values (`None`: the
+/// shape overflows), then `name: value i is v` at the first value that is
+/// not finite.
+fn check_values(name: &str, d: &[f64], len: Option<usize>, shape: &str) -> Result<(), FieldsError> {
+    if Some(d.len()) != len {
+        return Err(FieldsError::Setting(format!(
+            "{name}: {} values for {shape}",
+            d.len()
+        )));
+    }
+    if let Some(i) = d.iter().position(|v| !v.is_finite()) {
+        return Err(FieldsError::Setting(format!(
+            "{name}: value {i} is {}, expected a finite number",
+            d[i]
+        )));
+    }
+    Ok(())
+}
+
+/// `data` of `shape` as the `.npy` file `file` of the folder `dir`, its
+/// checksum put in `meta`.
+fn encode(
+    dir: &Path,
+    file: String,
+    data: &[f64],
+    shape: &[u64],
+    meta: &mut Meta,
+) -> Result<(String, Vec<u8>), FieldsError> {
+    let bytes = npy_bytes(data, shape).map_err(|e| FieldsError::io(dir.join(&file), e))?;
+    meta.checksums.insert(file.clone(), sha256_hex(&bytes));
+    Ok((file, bytes))
+}
+
+/// The `.npy` file `file` of `dir`, of `shape`: refused by its size before
+/// it is read when larger than the array and a header, and when its
+/// SHA-256 is not `meta`'s.
+fn read_array(dir: &Path, file: &str, shape: &[u64], meta: &Meta) -> Result<Vec<f64>, FieldsError> {
+    let path = dir.join(file);
+    let max = shape
+        .iter()
+        .try_fold(8u64, |a, &d| a.checked_mul(d))
+        .and_then(|b| b.checked_add(NPY_HEADER_MAX))
+        .unwrap_or(u64::MAX);
+    let bytes = ipp_atomic::read_bytes(&path, max).map_err(|e| FieldsError::io(&path, e))?;
+    // Present: Meta::check requires a checksum per array file.
+    if let Some(want) = meta.checksums.get(file) {
+        let got = sha256_hex(&bytes);
+        if &got != want {
+            return Err(FieldsError::invalid(
+                &path,
+                format!("SHA-256 {got} does not match meta.json's {want}"),
+            ));
+        }
+    }
+    read_npy(&path, &bytes, shape)
 }
 
 fn read_npy(path: &Path, bytes: &[u8], shape: &[u64]) -> Result<Vec<f64>, FieldsError> {
