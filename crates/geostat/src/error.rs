@@ -166,6 +166,10 @@ pub enum GeostatError {
     /// covariance that is not positive definite).
     #[error("simulation: {0}")]
     Simulation(String),
+    /// Given variogram or drift matrices that do not fit (see
+    /// [`matrix`](crate::matrix)), or a singular system.
+    #[error("{0}")]
+    Matrix(String),
     /// An invalid grid (zero size, non-finite or non-positive spacing).
     #[error("invalid grid: {0}")]
     InvalidGrid(&'static str),

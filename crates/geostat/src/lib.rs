@@ -25,6 +25,8 @@
 //! * [`LearnedGp`] / [`Belief`]: a Gaussian process learned from past
 //!   fields on a fixed set of locations, conditioned one reading at a time
 //!   (see [`learned`]; dense, or [`Storage::LowRank`] for large grids);
+//! * [`matrix`]: kriging on given variogram matrices (any distance, a
+//!   variogram given as a function, PyKrige's pseudo-inverse);
 //! * [`lattice`]: stationary covariances on a regular lattice by the fast
 //!   Fourier transform: products without the matrix, exact draws by
 //!   circulant embedding.
@@ -69,6 +71,7 @@ pub mod lattice;
 pub mod learned;
 pub mod local;
 mod lowrank;
+pub mod matrix;
 pub mod options;
 mod simd;
 pub mod simulate;

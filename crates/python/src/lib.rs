@@ -12,6 +12,8 @@
 //! Nothing here panics on user input: every failure reaches Python as an
 //! exception whose message is ipp's.
 
+mod general;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
@@ -34,18 +36,18 @@ use pyo3::types::PyDict;
 /// `n^2`: 800 MB here); above it only local kriging (`n_closest_points`).
 pub const MAX_GLOBAL_POINTS: usize = 10_000;
 
-fn value_error(e: impl std::fmt::Display) -> PyErr {
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
 /// A contiguous view of a float64 array (the Python layer passes
 /// contiguous arrays, so this is no copy).
-fn slice<'a>(a: &'a PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
+pub(crate) fn slice<'a>(a: &'a PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<&'a [f64]> {
     a.as_slice()
         .map_err(|_| value_error(format!("{name}: expected a contiguous float64 array")))
 }
 
-fn model_kind(name: &str) -> PyResult<ModelKind> {
+pub(crate) fn model_kind(name: &str) -> PyResult<ModelKind> {
     ModelKind::ALL
         .into_iter()
         .find(|k| k.name() == name)
@@ -175,7 +177,7 @@ impl std::ops::Deref for ModelRef<'_> {
     }
 }
 
-type Arrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+pub(crate) type Arrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
 
 #[pymethods]
 impl OrdinaryKriging {
@@ -606,6 +608,11 @@ fn dict_config<T: serde::de::DeserializeOwned>(
 fn _ipp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<OrdinaryKriging>()?;
     m.add_class::<Env>()?;
+    m.add_class::<general::UniversalKriging>()?;
+    m.add_class::<general::PyMatrixKriging>()?;
+    m.add_function(wrap_pyfunction!(general::matrix_local, m)?)?;
+    m.add_function(wrap_pyfunction!(general::matrix_statistics, m)?)?;
+    m.add_function(wrap_pyfunction!(general::fit_pairs, m)?)?;
     m.add_function(wrap_pyfunction!(load_dataset, m)?)?;
     m.add("MAX_GLOBAL_POINTS", MAX_GLOBAL_POINTS)?;
     // The `datasets/` folder of the checkout this extension was built

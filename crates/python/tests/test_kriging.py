@@ -193,15 +193,16 @@ def test_parameter_conventions():
 
 def test_unsupported_and_bad_input():
     x, y, z = smooth_case(5, 10)
-    for kw, name in [({"weight": True}, "weight"), ({"variogram_model": "hole-effect"}, "hole-effect"),
-                     ({"coordinates_type": "geographic"}, "coordinates_type"),
-                     ({"pseudo_inv": True}, "pseudo_inv"), ({"enable_statistics": True}, "enable_statistics"),
-                     ({"variogram_function": lambda p, d: d}, "variogram_function")]:
+    for kw, name in [({"weight": True}, "weight"), ({"variogram_model": "hole-effect"}, "hole-effect")]:
         with pytest.raises(NotImplementedError, match=name):
             OrdinaryKriging(x, y, z, **kw)
     ok = OrdinaryKriging(x, y, z)
-    with pytest.raises(NotImplementedError, match="masked"):
-        ok.execute("masked", np.arange(3.0), np.arange(3.0), mask=np.zeros((3, 3), bool))
+    with pytest.raises(IOError, match="mask"):
+        ok.execute("masked", np.arange(3.0), np.arange(3.0))
+    with pytest.raises(ValueError, match="custom"):
+        OrdinaryKriging(x, y, z, variogram_model="custom", variogram_function=0)
+    with pytest.raises(ValueError, match="pseudo_inv_type"):
+        OrdinaryKriging(x, y, z, pseudo_inv=True, pseudo_inv_type="svd")
     with pytest.raises(ValueError, match="style"):
         ok.execute("nodes", np.arange(3.0), np.arange(3.0))
     bad = z.copy()
