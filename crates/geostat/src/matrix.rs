@@ -137,6 +137,37 @@ fn system(gamma: &[f64], drift: &[f64], n: usize, p: usize) -> Mat<f64> {
     })
 }
 
+/// A factored system whose solution of a generic right-hand side grows
+/// beyond this (relative to `|A| / |b|`, a lower bound on the condition
+/// number) is singular to double precision.
+const SINGULAR_GROWTH: f64 = 1e15;
+
+/// `max|x| max|A| / max|b|` for `A x = b`, `b` a fixed generic vector: a
+/// lower bound on `A`'s condition number (infinite or NaN when a pivot is
+/// 0).
+fn growth(a: &Mat<f64>, lblt: &faer::linalg::solvers::Lblt<f64>) -> f64 {
+    let q = a.nrows();
+    let b = Mat::from_fn(q, 1, |i, _| {
+        1.0 + 0.5 * ((i as f64) * 0.7548776662466927).sin()
+    });
+    let mut x = b.clone();
+    lblt.solve_in_place(x.as_mut());
+    let top = |m: &Mat<f64>| {
+        let mut t = 0.0f64;
+        for j in 0..m.ncols() {
+            for i in 0..m.nrows() {
+                let v = m[(i, j)].abs();
+                if v.is_nan() {
+                    return f64::NAN;
+                }
+                t = t.max(v);
+            }
+        }
+        t
+    };
+    top(&x) * top(a) / top(&b)
+}
+
 /// scipy's cutoff: values below `max(rows, cols) * eps` times the largest
 /// are dropped.
 fn cutoff(q: usize, largest: f64) -> f64 {
@@ -226,25 +257,12 @@ impl MatrixKriging {
         let solver = match inverse {
             Inverse::Factor => {
                 let lblt = a.lblt(Side::Lower);
-                // A singular system gives non-finite weights: probe it
-                // with a column of A (its solution is exact, e_k).
-                let mut probe =
-                    Mat::from_fn(a.nrows(), 1, |i, _| a[(i, 0)] + a[(i, a.ncols() - 1)]);
-                lblt.solve_in_place(probe.as_mut());
-                let off = (0..a.nrows())
-                    .map(|i| {
-                        let want = if i == 0 || i == a.nrows() - 1 {
-                            1.0
-                        } else {
-                            0.0
-                        };
-                        (probe[(i, 0)] - want).abs()
-                    })
-                    .fold(0.0f64, f64::max);
-                if !off.is_finite() || off > 1e-3 {
+                let growth = growth(&a, &lblt);
+                if !growth.is_finite() || growth > SINGULAR_GROWTH {
                     return Err(GeostatError::Matrix(format!(
                         "the kriging system of {n} samples and {p} drift terms is singular \
-                         (samples at one place, or dependent drift terms): use a pseudo-inverse"
+                         (samples at one place, or dependent drift terms; condition above {growth:.1e}): \
+                         use a pseudo-inverse"
                     )));
                 }
                 Solver::Lblt(Box::new(lblt))

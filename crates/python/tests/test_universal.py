@@ -239,19 +239,24 @@ def test_ok_statistics_and_update_match_pykrige():
     assert plain.variogram_model == "exponential"
 
 
-def test_plots_need_matplotlib():
+def test_plots_need_matplotlib(monkeypatch):
+    """Without matplotlib: an ImportError that says what needs it; with
+    it (CI installs it), the plots draw (on Agg)."""
+    import sys
+
     x, y, z = case(10, 12)
     ok = OrdinaryKriging(x, y, z, enable_statistics=True)
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
+    with monkeypatch.context() as m:
+        m.setitem(sys.modules, "matplotlib", None)
+        m.setitem(sys.modules, "matplotlib.pyplot", None)
         for f in (ok.display_variogram_model, ok.plot_epsilon_residuals):
             with pytest.raises(ImportError, match="matplotlib"):
                 f()
-        return
+    matplotlib = pytest.importorskip("matplotlib")
     matplotlib.use("Agg")
     ok.display_variogram_model()
     ok.plot_epsilon_residuals()
+    UniversalKriging(x, y, z, enable_plotting=True)
 
 
 def test_gstools_model_when_installed():
