@@ -69,6 +69,7 @@ _EMPTY = np.zeros(0)
 _BLOCK_ENTRIES = 1 << 22
 _STATS = ("delta", "sigma", "epsilon", "Q1", "Q2", "cR")
 _DEFERRED = ("variogram_model_parameters", "lags", "semivariance")
+_ADJUSTED = ("XCENTER", "YCENTER", "X_ADJUSTED", "Y_ADJUSTED")
 
 
 def _nomask(a, shape=None):
@@ -137,14 +138,13 @@ class _Kriging:
         return model, function, param_list(model, params), gstools, float(scaling), float(angle)
 
     def _set_anisotropy(self, scaling, angle):
+        for k in _ADJUSTED:
+            self.__dict__.pop(k, None)
         if self.coordinates_type == "euclidean":
-            self.XCENTER = (np.amax(self.X_ORIG) + np.amin(self.X_ORIG)) / 2.0
-            self.YCENTER = (np.amax(self.Y_ORIG) + np.amin(self.Y_ORIG)) / 2.0
+            # XCENTER, YCENTER, X_ADJUSTED and Y_ADJUSTED are computed on
+            # first access (__getattr__): the fast path does not need them.
             self.anisotropy_scaling = scaling
             self.anisotropy_angle = angle
-            self.X_ADJUSTED, self.Y_ADJUSTED = adjust_for_anisotropy(
-                self.X_ORIG, self.Y_ORIG, (self.XCENTER, self.YCENTER), scaling, angle
-            )
         else:
             if scaling != 1.0:
                 warnings.warn(
@@ -158,6 +158,14 @@ class _Kriging:
             self.anisotropy_angle = 0.0
             self.X_ADJUSTED = self.X_ORIG
             self.Y_ADJUSTED = self.Y_ORIG
+
+    def _compute_adjusted(self):
+        d = self.__dict__
+        d["XCENTER"] = (np.amax(self.X_ORIG) + np.amin(self.X_ORIG)) / 2.0
+        d["YCENTER"] = (np.amax(self.Y_ORIG) + np.amin(self.Y_ORIG)) / 2.0
+        d["X_ADJUSTED"], d["Y_ADJUSTED"] = adjust_for_anisotropy(
+            self.X_ORIG, self.Y_ORIG, (d["XCENTER"], d["YCENTER"]), self.anisotropy_scaling, self.anisotropy_angle
+        )
 
     def _adjust(self, x, y):
         """Targets in the samples' (anisotropy-adjusted) space."""
@@ -192,6 +200,9 @@ class _Kriging:
             if not d["_statistics_enabled"]:
                 return None
             self._compute_statistics()
+            return d[name]
+        if name in _ADJUSTED and "anisotropy_angle" in d:
+            self._compute_adjusted()
             return d[name]
         if name in _DEFERRED and d.get("_model") is not None and hasattr(d["_model"], "is_fitted"):
             self._take_variogram()
