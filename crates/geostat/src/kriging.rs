@@ -326,9 +326,11 @@ impl OrdinaryKriging {
             Solver::Local(l) => l.work_per_target(),
             _ => self.xs.len().pow(2) / 2,
         };
+        // The work first: asking rayon its thread count starts its pool,
+        // which a small prediction never needs.
         self.parallelism == Parallelism::Rayon
-            && rayon::current_num_threads() > 1
             && targets.saturating_mul(per_target) >= PARALLEL_WORK
+            && rayon::current_num_threads() > 1
     }
 
     /// The checks [`OrdinaryKriging::with_options`] makes of its samples

@@ -494,7 +494,7 @@ impl UniversalKriging {
             }
         };
         let parallel =
-            rayon::current_num_threads() > 1 && len.saturating_mul(size * size) >= 1 << 24;
+            len.saturating_mul(size * size) >= 1 << 24 && rayon::current_num_threads() > 1;
         if parallel {
             mean.par_chunks_mut(BLOCK)
                 .zip(variance.par_chunks_mut(BLOCK))

@@ -256,4 +256,4 @@ def test_a_global_call_over_the_cap_is_refused_before_any_fit():
     assert ok.variogram_model_parameters.shape == (3,) and len(ok.lags) == 6
     # Below the cap nothing changes: fitted at construction.
     small = OrdinaryKriging(x[:50], y[:50], z[:50], "spherical")
-    assert small._model.is_fitted and "variogram_model_parameters" in small.__dict__
+    assert small._model.is_fitted and small.variogram_model_parameters.shape == (3,)

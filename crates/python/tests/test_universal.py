@@ -279,3 +279,15 @@ def test_geographic_ignores_anisotropy_with_a_warning():
     assert ok.anisotropy_scaling == 1.0 and ok.XCENTER == 0.0
     with pytest.raises(ValueError, match="coordinates"):
         OrdinaryKriging(lon, lat, z, coordinates_type="polar")
+
+
+def test_result_types_follow_pykrige_backends():
+    """PyKrige's vectorized backend returns masked arrays, its loop and C
+    backends plain ones (points: masked whatever the backend)."""
+    x, y, z = case(13, 8)
+    for cls, ref, backends in ((OrdinaryKriging, pykrige_ok.OrdinaryKriging, ("vectorized", "loop", "C")),
+                               (UniversalKriging, pykrige_uk.UniversalKriging, ("vectorized", "loop"))):
+        ours, theirs = cls(x, y, z), ref(x, y, z)
+        for b in backends:
+            assert type(ours.execute("grid", GX, GY, backend=b)[0]) is type(theirs.execute("grid", GX, GY, backend=b)[0])
+        assert type(ours.execute("points", x, y)[0]) is type(theirs.execute("points", x, y)[0])

@@ -72,12 +72,14 @@ _DEFERRED = ("variogram_model_parameters", "lags", "semivariance")
 _ADJUSTED = ("XCENTER", "YCENTER", "X_ADJUSTED", "Y_ADJUSTED")
 
 
-def _nomask(a, shape=None):
-    """PyKrige returns masked arrays with nothing masked; this one's mask is
-    ``np.ma.nomask`` (a view, no copy)."""
+def _nomask(a, shape=None, backend="vectorized"):
+    """PyKrige's vectorized backend returns masked arrays with nothing
+    masked (this one's mask is ``np.ma.nomask``: a view, no copy); its
+    loop and C backends return plain arrays (and so does this: a masked
+    view costs 5 us, 25 us with cold caches)."""
     if shape is not None:
         a = a.reshape(shape)
-    return a.view(np.ma.MaskedArray)
+    return a.view(np.ma.MaskedArray) if backend == "vectorized" else a
 
 
 def _flat(a):
@@ -367,9 +369,9 @@ def _targets(style, xpoints, ypoints, mask):
     return gx.ravel(), gy.ravel(), (yp.size, xp.size), flat_mask
 
 
-def _result(z, ss, shape, flat_mask):
+def _result(z, ss, shape, flat_mask, backend="vectorized"):
     if flat_mask is None:
-        return _nomask(z, shape), _nomask(ss, shape)
+        return _nomask(z, shape, backend), _nomask(ss, shape, backend)
     m = flat_mask.reshape(shape)
     return np.ma.array(z.reshape(shape), mask=m), np.ma.array(ss.reshape(shape), mask=m)
 
@@ -418,6 +420,44 @@ class OrdinaryKriging(_Kriging):
         pseudo_inv=False,
         pseudo_inv_type="pinv",
     ):
+        if (
+            type(variogram_model) is str
+            and variogram_model in RUST_MODELS
+            and coordinates_type == "euclidean"
+            and not pseudo_inv
+            and not weight
+            and not verbose
+            and not enable_plotting
+            and pseudo_inv_type in PSEUDO_INV_TYPES
+            and type(exact_values) is bool
+            and type(nlags) is int
+            and nlags >= 1
+        ):
+            # The common case in one frame (what an episode's refit calls):
+            # the same as the general set-up below, with fewer Python calls
+            # (each costs microseconds when the caches are cold).
+            self.pseudo_inv = False
+            self.pseudo_inv_type = pseudo_inv_type
+            self.exact_values = exact_values
+            self.X_ORIG = vector(x, "x")
+            self.Y_ORIG = vector(y, "y")
+            self.Z = vector(z, "z")
+            self.verbose = verbose
+            self.enable_plotting = False
+            self.coordinates_type = "euclidean"
+            self.variogram_model = variogram_model
+            self.variogram_function = VARIOGRAM_DICT[variogram_model]
+            self.model = None
+            self.anisotropy_scaling = float(anisotropy_scaling)
+            self.anisotropy_angle = float(anisotropy_angle)
+            self._general_model = None
+            self._statistics_enabled = bool(enable_statistics)
+            self._model = _ipp.OrdinaryKriging(
+                self.X_ORIG, self.Y_ORIG, self.Z, variogram_model,
+                None if variogram_parameters is None else param_list(variogram_model, variogram_parameters),
+                nlags, self.anisotropy_scaling, self.anisotropy_angle, exact_values,
+            )
+            return
         self._init_common(x, y, z, exact_values, pseudo_inv, pseudo_inv_type, verbose, enable_plotting)
         if weight:
             raise NotImplementedError("ipp.kriging.OrdinaryKriging does not support: weight=True")
@@ -449,12 +489,11 @@ class OrdinaryKriging(_Kriging):
                 self.X_ORIG, self.Y_ORIG, self.Z, model, vp, nlags,
                 self.anisotropy_scaling, self.anisotropy_angle, self.exact_values,
             )
-            # Above ipp._ipp.MAX_GLOBAL_POINTS samples the variogram is
-            # fitted on first need (a local execute, or one of the variogram
-            # attributes: __getattr__), so a global execute is refused
+            # The variogram attributes are read from the model on first
+            # access (__getattr__). Above ipp._ipp.MAX_GLOBAL_POINTS samples
+            # the variogram is also fitted on first need (a local execute,
+            # or one of those attributes), so a global execute is refused
             # before any fit.
-            if self._model.is_fitted:
-                self._take_variogram()
         else:
             self._model = None
             self.lags, self.semivariance, self.variogram_model_parameters = initialize_variogram(
@@ -509,26 +548,29 @@ class OrdinaryKriging(_Kriging):
         """
         if backend not in ("vectorized", "loop", "C"):
             raise ValueError(f"backend: Specified backend {backend} is not supported.")
-        k = _closest(n_closest_points)
+        k = None if n_closest_points is None else _closest(n_closest_points)
         if style in ("grid", "points") and self._model is not None:
-            xp, yp = vector(xpoints, "xpoints"), vector(ypoints, "ypoints")
+            xp = xpoints if type(xpoints) is np.ndarray and xpoints.dtype == np.float64 and xpoints.ndim == 1 \
+                and xpoints.flags.c_contiguous else vector(xpoints, "xpoints")
+            yp = ypoints if type(ypoints) is np.ndarray and ypoints.dtype == np.float64 and ypoints.ndim == 1 \
+                and ypoints.flags.c_contiguous else vector(ypoints, "ypoints")
             if style == "grid":
                 z, ss = self._model.grid(xp, yp, k)
                 shape = (yp.size, xp.size)
-                return _nomask(z, shape), _nomask(ss, shape)
+                return _nomask(z, shape, backend), _nomask(ss, shape, backend)
             if xp.size != yp.size:
                 raise ValueError(
                     "xpoints and ypoints must have same dimensions when treated as listing discrete points."
                 )
             z, ss = self._model.points(xp, yp, k)
-            return _nomask(z), _nomask(ss)
+            return _nomask(z), _nomask(ss)  # PyKrige: masked for every backend
         tx, ty, shape, flat_mask = _targets(style, xpoints, ypoints, mask)
         if self._model is not None:
             # Masked: the grid path, then the mask.
             z, ss = self._model.grid(vector(xpoints, "xpoints"), vector(ypoints, "ypoints"), k)
         else:
             z, ss = self._general_predict(tx, ty, k=k)
-        return _result(z, ss, shape, flat_mask)
+        return _result(z, ss, shape, flat_mask, "vectorized" if style == "points" else backend)
 
     def __repr__(self):
         p = ", ".join(f"{v:.6g}" for v in np.atleast_1d(self.variogram_model_parameters))
@@ -899,7 +941,7 @@ class UniversalKriging(_Kriging):
             z, ss = self._model.points(np.ascontiguousarray(ax), np.ascontiguousarray(ay), cols)
         else:
             z, ss = self._general_predict(tx, ty, drift_at=drift_at)
-        return _result(z, ss, shape, flat_mask)
+        return _result(z, ss, shape, flat_mask, "vectorized" if style == "points" else backend)
 
     def __repr__(self):
         p = ", ".join(f"{v:.6g}" for v in np.atleast_1d(self.variogram_model_parameters))
