@@ -67,6 +67,9 @@ pub enum Parallelism {
     Rayon,
     /// This thread only.
     Sequential,
+    /// Split every prediction over rayon's current pool, however small
+    /// (what `examples/stages.rs` uses to measure where a split pays).
+    Split,
 }
 
 /// Where the variogram comes from.
@@ -328,9 +331,14 @@ impl OrdinaryKriging {
         };
         // The work first: asking rayon its thread count starts its pool,
         // which a small prediction never needs.
-        self.parallelism == Parallelism::Rayon
-            && targets.saturating_mul(per_target) >= PARALLEL_WORK
-            && rayon::current_num_threads() > 1
+        match self.parallelism {
+            Parallelism::Sequential => false,
+            Parallelism::Split => true,
+            Parallelism::Rayon => {
+                targets.saturating_mul(per_target) >= PARALLEL_WORK
+                    && rayon::current_num_threads() > 1
+            }
+        }
     }
 
     /// The checks [`OrdinaryKriging::with_options`] makes of its samples

@@ -347,7 +347,26 @@ fn predictions_are_bit_identical_across_threads_and_blocks() {
                 .num_threads(threads)
                 .build()
                 .unwrap();
+            let split = ok.clone().with_parallelism(Parallelism::Split);
             let got = pool.install(|| ok.predict_grid(&grid));
+            // Split whatever the size, on a small grid too.
+            let small = Grid::cells(20, 15);
+            let (a, b) = (
+                seq.predict_grid(&small),
+                pool.install(|| split.predict_grid(&small)),
+            );
+            assert!(
+                a.mean
+                    .iter()
+                    .zip(&b.mean)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
+            assert!(
+                a.variance
+                    .iter()
+                    .zip(&b.variance)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
             assert!(
                 want.mean
                     .iter()

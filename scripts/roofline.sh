@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# The roofline table of docs/benchmarks.md: each stage of "fit a spherical
+# variogram, predict the grid" (n = 5, 15, 50 on 32 x 32; n = 1000 on
+# 200 x 200) with its operation count, its bound at this machine's
+# measured rates (scripts/fma_peak.c: FMA peak, square-root throughput,
+# bandwidth), the measured time and the fraction of the bound; and, with a
+# Python that has ipp installed, the Python layer's own cost.
+#
+# Usage: scripts/roofline.sh [python-with-ipp] [threads]
+# (threads: the split prediction's, default 2.) Needs gcc. Prints Markdown.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${1:-}
+T=${2:-2}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+gcc -O3 -march=native -funroll-all-loops scripts/fma_peak.c -o "$tmp/fma"
+"$tmp/fma" > "$tmp/bounds" 2>/dev/null
+cargo build --release -q -p ipp-geostat --example stages
+for c in "5 32 3000" "15 32 3000" "50 32 2000" "1000 200 5"; do
+  # shellcheck disable=SC2086
+  RAYON_NUM_THREADS=$T ./target/release/examples/stages $c >> "$tmp/stages"
+done
+if [ -n "$PY" ] && "$PY" -c "import ipp.kriging" 2>/dev/null; then
+  "$PY" - > "$tmp/python" <<'PY'
+import json, time
+import numpy as np
+from ipp import _ipp
+from ipp.kriging import OrdinaryKriging
+def med(f, reps=2000):
+    for _ in range(200): f()
+    t = []
+    for _ in range(reps):
+        s = time.perf_counter(); f(); t.append(time.perf_counter() - s)
+    t.sort(); return t[len(t) // 2]
+rng = np.random.default_rng(0)
+g = np.arange(32.0)
+for n in (5, 15, 50):
+    cells = rng.choice(1024, size=n, replace=False)
+    x, y = (cells % 32).astype(float), (cells // 32).astype(float)
+    z = 20 + 2 * np.sin(x / 6) * np.cos(y / 7) + 0.05 * x
+    whole = med(lambda: OrdinaryKriging(x, y, z, variogram_model="spherical").execute("grid", g, g))
+    raw = med(lambda: _ipp.OrdinaryKriging(x, y, z, "spherical", None, 6, 1.0, 0.0, True).grid(g, g, None))
+    print(json.dumps({"n": n, "whole_us": whole * 1e6, "rust_us": raw * 1e6}))
+PY
+fi
+python3 - "$tmp/bounds" "$tmp/stages" "$tmp/python" "$T" <<'PY'
+import json, os, sys
+bounds = dict(l.split() for l in open(sys.argv[1]))
+fma = float(bounds.get("zmm_fma_per_ns", bounds["ymm_fma_per_ns"]))
+sqrt = float(bounds["ymm_sqrt_per_ns"])
+threads = int(sys.argv[4])
+rows = [json.loads(l) for l in open(sys.argv[2])]
+py = {}
+if os.path.exists(sys.argv[3]):
+    py = {d["n"]: d for d in map(json.loads, open(sys.argv[3]))}
+print(f"Bounds (one core): {fma:.2f} double FMA per ns, {sqrt:.3f} square roots per ns, "
+      f"{float(bounds['mem_read_gb_s']):.1f} GB/s from memory, {float(bounds['l2_read_gb_s']):.1f} GB/s from L2; "
+      f"the split prediction on {threads} threads.\n")
+print("| n, grid | stage | operations | bound | measured | fraction of the bound |")
+print("| --- | --- | --- | --- | --- | --- |")
+for r in rows:
+    stage, us, ops = r["stage"], r["median_us"], r["ops"]
+    bound = None
+    if r["unit"] == "multiply-adds":
+        cores = threads if "split" in stage else 1
+        bound = ops / (fma * cores) / 1e3
+    elif r["unit"] == "pairs":
+        bound = ops / sqrt / 1e3  # one square root per pair (its distance)
+    opstr = f"{ops:,.0f} {r['unit']}" if r["unit"] != "-" else "-"
+    b = f"{bound:,.2f} us" if bound is not None else "-"
+    frac = f"{100 * bound / us:.0f}%" if bound is not None else "-"
+    print(f"| {r['n']}, {r['grid']} x {r['grid']} | {stage} | {opstr} | {b} | {us:,.2f} us | {frac} |")
+    if stage.startswith("fit + grid") and r["n"] in py:
+        d = py[r["n"]]
+        print(f"| {r['n']}, {r['grid']} x {r['grid']} | Python layer (whole call {d['whole_us']:.1f} us "
+              f"minus the extension's {d['rust_us']:.1f} us) | - | - | {d['whole_us'] - d['rust_us']:.2f} us | - |")
+PY
