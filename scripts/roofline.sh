@@ -17,7 +17,7 @@ trap 'rm -rf "$tmp"' EXIT
 gcc -O3 -march=native -funroll-all-loops scripts/fma_peak.c -o "$tmp/fma"
 "$tmp/fma" > "$tmp/bounds" 2>/dev/null
 cargo build --release -q -p ipp-geostat --example stages
-for c in "5 32 3000" "15 32 3000" "50 32 2000" "1000 200 5"; do
+for c in "5 32 4000" "15 32 4000" "50 32 2000" "1000 200 20"; do
   # shellcheck disable=SC2086
   RAYON_NUM_THREADS=$T ./target/release/examples/stages $c >> "$tmp/stages"
 done
@@ -57,20 +57,22 @@ if os.path.exists(sys.argv[3]):
 print(f"Bounds (one core): {fma:.2f} double FMA per ns, {sqrt:.3f} square roots per ns, "
       f"{float(bounds['mem_read_gb_s']):.1f} GB/s from memory, {float(bounds['l2_read_gb_s']):.1f} GB/s from L2; "
       f"the split prediction on {threads} threads.\n")
-print("| n, grid | stage | operations | bound | measured | fraction of the bound |")
+print("| n, grid | stage | operations | bound | measured (median / best round) | fraction of the bound (best) |")
 print("| --- | --- | --- | --- | --- | --- |")
 for r in rows:
-    stage, us, ops = r["stage"], r["median_us"], r["ops"]
+    stage, us, best, ops = r["stage"], r["median_us"], r["min_us"], r["ops"]
     bound = None
     if r["unit"] == "multiply-adds":
-        cores = threads if "split" in stage else 1
+        # The model splits a prediction above 2^24 multiply-adds.
+        split = "split" in stage or ("auto" in stage and ops >= 2**24)
+        cores = threads if split else 1
         bound = ops / (fma * cores) / 1e3
     elif r["unit"] == "pairs":
         bound = ops / sqrt / 1e3  # one square root per pair (its distance)
     opstr = f"{ops:,.0f} {r['unit']}" if r["unit"] != "-" else "-"
     b = f"{bound:,.2f} us" if bound is not None else "-"
-    frac = f"{100 * bound / us:.0f}%" if bound is not None else "-"
-    print(f"| {r['n']}, {r['grid']} x {r['grid']} | {stage} | {opstr} | {b} | {us:,.2f} us | {frac} |")
+    frac = f"{100 * bound / best:.0f}%" if bound is not None else "-"
+    print(f"| {r['n']}, {r['grid']} x {r['grid']} | {stage} | {opstr} | {b} | {us:,.2f} / {best:,.2f} us | {frac} |")
     if stage.startswith("fit + grid") and r["n"] in py:
         d = py[r["n"]]
         print(f"| {r['n']}, {r['grid']} x {r['grid']} | Python layer (whole call {d['whole_us']:.1f} us "

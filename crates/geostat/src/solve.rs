@@ -140,6 +140,29 @@ pub(crate) fn rhs_column(f: &Factor, v: Variogram, exact: bool, tx: f64, ty: f64
     col[f.constraint] = 1.0;
 }
 
+thread_local! {
+    /// Each pool thread's block buffer, kept between blocks and calls: a
+    /// buffer made per block (or per rayon split) was a fresh allocation,
+    /// page faults and cold cache each time (at n = 300 on 200 x 200, the
+    /// split path on one thread was 10% slower than the sequential one).
+    static BUFFER: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` on this thread's buffer of at least `len` values (their
+/// contents left from earlier use; callers write what they read), or on a
+/// fresh one if the buffer is in use (never, as the solves do not nest).
+pub(crate) fn with_buffer<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    BUFFER.with(|cell| match cell.try_borrow_mut() {
+        Ok(mut buf) => {
+            if buf.len() < len {
+                buf.resize(len, 0.0);
+            }
+            f(&mut buf[..len])
+        }
+        Err(_) => f(&mut vec![0.0; len]),
+    })
+}
+
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
 /// permuted right-hand side into `col`; mean and variance come out. With
 /// `parallel`, the blocks are shared out on rayon's pool.
@@ -160,12 +183,12 @@ pub(crate) fn solve_blocks(
         mean.par_chunks_mut(BLOCK)
             .zip(variance.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each_init(
-                || (vec![0.0; ld * n1], vec![0.0; n1]),
-                |(y, col), (b, (mc, vc))| {
+            .for_each(|(b, (mc, vc))| {
+                with_buffer(ld * n1 + n1, |buf| {
+                    let (y, col) = buf.split_at_mut(ld * n1);
                     solve_block(&kernel, ld, b * BLOCK, mc, vc, y, col, &fill);
-                },
-            );
+                })
+            });
     } else {
         let mut y = vec![0.0; ld * n1];
         let mut col = vec![0.0; n1];
@@ -260,10 +283,9 @@ pub(crate) fn solve_grid_rows(
             .par_chunks_mut(cap)
             .zip(variance[..len].par_chunks_mut(cap))
             .enumerate()
-            .for_each_init(
-                || vec![0.0; ld * n1],
-                |rhs, (b, (mc, vc))| solve(b * rows_per_block, mc, vc, rhs),
-            );
+            .for_each(|(b, (mc, vc))| {
+                with_buffer(ld * n1, |rhs| solve(b * rows_per_block, mc, vc, rhs))
+            });
     } else {
         rhs.resize(ld * n1, 0.0);
         for (b, (mc, vc)) in mean[..len]
