@@ -47,13 +47,23 @@ impl ExperimentalVariogram {
         if n * (n - 1) / 2 > STREAM_PAIRS {
             return Ok(Self::streamed(xs, ys, zs, n_lags));
         }
-        let mut d = Vec::with_capacity(n * (n - 1) / 2);
-        let mut g = Vec::with_capacity(n * (n - 1) / 2);
+        // Row by row into slices (no push): the distances' square roots
+        // vectorise.
+        let pairs = n * (n - 1) / 2;
+        let (mut d, mut g) = (vec![0.0; pairs], vec![0.0; pairs]);
+        let mut k = 0;
         for i in 0..n {
-            for j in i + 1..n {
-                d.push(((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt());
-                g.push(0.5 * (zs[i] - zs[j]).powi(2));
+            let (xi, yi, zi) = (xs[i], ys[i], zs[i]);
+            let len = n - 1 - i;
+            let rows = d[k..k + len].iter_mut().zip(&mut g[k..k + len]);
+            for ((dv, gv), ((&xj, &yj), &zj)) in
+                rows.zip(xs[i + 1..].iter().zip(&ys[i + 1..]).zip(&zs[i + 1..]))
+            {
+                let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
+                *dv = (dx * dx + dy * dy).sqrt();
+                *gv = 0.5 * (dz * dz);
             }
+            k += len;
         }
         Self::from_pairs(&d, &g, n_lags)
     }
@@ -164,12 +174,11 @@ impl ExperimentalVariogram {
         let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
         let dmax = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let bins = Bins::new(dmin, dmax, n_lags);
-        let mut bin = Vec::with_capacity(d.len());
+        let mut bin = vec![0usize; d.len()];
         let mut count = vec![0usize; n_lags + 1];
-        for &di in d {
-            let b = bins.of(di);
-            count[b] += 1;
-            bin.push(b);
+        for (b, &di) in bin.iter_mut().zip(d) {
+            *b = bins.of(di);
+            count[*b] += 1;
         }
         // Counting sort by bin (order kept within a bin, as numpy's masks
         // keep it), then numpy's pairwise sum over each bin.
@@ -247,6 +256,10 @@ impl Bins {
     fn of(&self, di: f64) -> usize {
         let (edges, n_lags) = (&self.edges, self.n_lags);
         let mut k = (((di - self.dmin) * self.inv) as usize).min(n_lags - 1);
+        // The guess is almost always right.
+        if di >= edges[k] && di < edges[k + 1] {
+            return k;
+        }
         while k > 0 && di < edges[k] {
             k -= 1;
         }
