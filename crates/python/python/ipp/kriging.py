@@ -243,6 +243,26 @@ class _Kriging:
         if self.enable_plotting:
             self.display_variogram_model()
 
+    def update_variogram_model(
+        self,
+        variogram_model,
+        variogram_parameters=None,
+        variogram_function=None,
+        nlags=6,
+        weight=False,
+        anisotropy_scaling=1.0,
+        anisotropy_angle=0.0,
+    ):
+        """Changes the variogram (model, parameters or fit, anisotropy), as
+        PyKrige's; the statistics are computed from then on."""
+        if weight:
+            raise NotImplementedError(f"ipp.kriging.{type(self).__name__} does not support: weight=True")
+        self._update(
+            variogram_model, variogram_parameters, variogram_function, nlags, anisotropy_scaling, anisotropy_angle
+        )
+        self._reset_statistics(True)
+        self._after_variogram()
+
     def display_variogram_model(self):
         """Plots the experimental variogram and the model (matplotlib)."""
         plt = pyplot("display_variogram_model")
@@ -505,25 +525,8 @@ class OrdinaryKriging(_Kriging):
             self._general_model = _ipp.MatrixKriging(self._sample_gamma(), _EMPTY, 0, self.Z, self._inverse())
         return self._general_model
 
-    def update_variogram_model(
-        self,
-        variogram_model,
-        variogram_parameters=None,
-        variogram_function=None,
-        nlags=6,
-        weight=False,
-        anisotropy_scaling=1.0,
-        anisotropy_angle=0.0,
-    ):
-        """Changes the variogram (model, parameters or fit, anisotropy), as
-        PyKrige's; the statistics are computed from then on."""
-        if weight:
-            raise NotImplementedError("ipp.kriging.OrdinaryKriging does not support: weight=True")
-        self._set_variogram(
-            variogram_model, variogram_parameters, variogram_function, nlags, anisotropy_scaling, anisotropy_angle
-        )
-        self._reset_statistics(True)
-        self._after_variogram()
+    def _update(self, model, params, function, nlags, scaling, angle):
+        self._set_variogram(model, params, function, nlags, scaling, angle)
 
     def execute(
         self,
@@ -845,23 +848,8 @@ class UniversalKriging(_Kriging):
     def _matrix(self):
         return self._general_model
 
-    def update_variogram_model(
-        self,
-        variogram_model,
-        variogram_parameters=None,
-        variogram_function=None,
-        nlags=6,
-        weight=False,
-        anisotropy_scaling=1.0,
-        anisotropy_angle=0.0,
-    ):
-        """Changes the variogram (model, parameters or fit, anisotropy), as
-        PyKrige's."""
-        if weight:
-            raise NotImplementedError("ipp.kriging.UniversalKriging does not support: weight=True")
-        model, function, vp, gstools, scaling, angle = self._resolve_model(
-            variogram_model, variogram_parameters, variogram_function, anisotropy_scaling, anisotropy_angle
-        )
+    def _update(self, model, params, function, nlags, scaling, angle):
+        model, function, vp, gstools, scaling, angle = self._resolve_model(model, params, function, scaling, angle)
         if (scaling, angle) != (self.anisotropy_scaling, self.anisotropy_angle):
             self._set_anisotropy(scaling, angle)
             if self.point_log_drift:
@@ -869,8 +857,6 @@ class UniversalKriging(_Kriging):
                 # ipp moves them into the samples' new space.
                 self._adjust_wells()
         self._set_variogram(model, function, vp, gstools, nlags)
-        self._reset_statistics(True)
-        self._after_variogram()
 
     def _specified_at(self, style, arrays, shape, m):
         """The specified terms' values at the targets, PyKrige's checks."""
