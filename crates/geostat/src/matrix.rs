@@ -377,18 +377,23 @@ pub fn predict_local(
     check_finite("the targets' variogram", gamma_t)?;
     let m = neighbors.len() / k;
     let (mut mean, mut var) = (Vec::with_capacity(m), Vec::with_capacity(m));
+    let inverse = if pseudo {
+        Inverse::Pinv
+    } else {
+        Inverse::Factor
+    };
+    // Each target's system is its own (k + 1) x (k + 1) solve; the
+    // neighbours' values are gathered into buffers kept across targets.
+    let (mut sub, mut z) = (Vec::with_capacity(k * k), Vec::with_capacity(k));
     for t in 0..m {
         let idx = &neighbors[t * k..(t + 1) * k];
-        let sub: Vec<f64> = idx
-            .iter()
-            .flat_map(|&i| idx.iter().map(move |&j| gamma[i * n + j]))
-            .collect();
-        let z: Vec<f64> = idx.iter().map(|&i| zs[i]).collect();
-        let inverse = if pseudo {
-            Inverse::Pinv
-        } else {
-            Inverse::Factor
-        };
+        sub.clear();
+        sub.extend(
+            idx.iter()
+                .flat_map(|&i| idx.iter().map(move |&j| gamma[i * n + j])),
+        );
+        z.clear();
+        z.extend(idx.iter().map(|&i| zs[i]));
         let model = MatrixKriging::new(&sub, &[], 0, &z, inverse)?;
         let (mu, s2) = model.predict(&gamma_t[t * k..(t + 1) * k], &[])?;
         mean.push(mu[0]);

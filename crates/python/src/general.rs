@@ -7,8 +7,7 @@
 
 use ipp_geostat::matrix::{self, Inverse, MatrixKriging};
 use ipp_geostat::{
-    ExperimentalVariogram, FitOptions, UniversalKriging as RustUk, UniversalOptions, VariogramSpec,
-    fit_variogram,
+    ExperimentalVariogram, FitOptions, UniversalKriging as RustUk, UniversalOptions, fit_variogram,
 };
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -157,23 +156,22 @@ pub fn fit_pairs<'py>(
 }
 
 /// Universal kriging on PyKrige's conventions (the model behind
-/// `ipp.kriging.UniversalKriging`): every drift term given as values at the
-/// samples (the Python layer computes PyKrige's regional linear,
-/// point-logarithmic, external, specified and functional terms), the
-/// variogram fitted to the values (PyKrige's choice) or given.
+/// `ipp.kriging.UniversalKriging`'s fast path): every drift term given as
+/// values at the samples (the Python layer computes PyKrige's regional
+/// linear, point-logarithmic, external, specified and functional terms)
+/// and the variogram given (the Python layer fits it to the values, as
+/// PyKrige, with [`fit_pairs`], whose experimental variogram it keeps).
 #[pyclass(frozen, module = "ipp._ipp", name = "UniversalKriging")]
 pub struct UniversalKriging {
     inner: RustUk,
-    lags: Vec<f64>,
-    semivariance: Vec<f64>,
 }
 
 #[pymethods]
 impl UniversalKriging {
-    /// Fits (or takes) the variogram and factors the system; `drift` the
-    /// values of each term at the samples.
+    /// Factors the system of the samples, the variogram `model` with
+    /// `params` (PyKrige's internal order) and `drift` (each term's values
+    /// at the samples).
     #[new]
-    #[pyo3(signature = (x, y, z, model, params, nlags, drift, exact_values))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -181,64 +179,27 @@ impl UniversalKriging {
         y: PyReadonlyArray1<'_, f64>,
         z: PyReadonlyArray1<'_, f64>,
         model: &str,
-        params: Option<Vec<f64>>,
-        nlags: usize,
+        params: Vec<f64>,
         drift: Vec<PyReadonlyArray1<'_, f64>>,
         exact_values: bool,
     ) -> PyResult<Self> {
-        let kind = model_kind(model)?;
+        let variogram = model_kind(model)?
+            .with_params(&params)
+            .map_err(|e| value_error(format!("variogram_parameters: {e}")))?;
         let (xs, ys, zs) = (slice(&x, "x")?, slice(&y, "y")?, slice(&z, "z")?);
         let terms: Vec<&[f64]> = drift
             .iter()
             .map(|d| slice(d, "drift"))
             .collect::<PyResult<_>>()?;
-        let spec = match params {
-            Some(p) => VariogramSpec::Given(
-                kind.with_params(&p)
-                    .map_err(|e| value_error(format!("variogram_parameters: {e}")))?,
-            ),
-            None => VariogramSpec::Fit(FitOptions::new(kind).n_lags(nlags)),
-        };
         let options = UniversalOptions {
             regional_linear: false,
             exact_values,
             fit_to_values: true,
         };
-        py.detach(move || {
-            let inner = RustUk::new(xs, ys, zs, &terms, spec, &options).map_err(value_error)?;
-            let ev = match inner.fit_report() {
-                Some(f) => f.experimental.clone(),
-                None => ExperimentalVariogram::new(xs, ys, zs, nlags).map_err(value_error)?,
-            };
-            Ok(UniversalKriging {
-                inner,
-                lags: ev.lags,
-                semivariance: ev.semivariance,
-            })
-        })
-    }
-
-    /// The variogram's parameters in PyKrige's internal order.
-    #[getter]
-    fn variogram_model_parameters(&self) -> Vec<f64> {
-        self.inner
-            .variogram()
-            .named_params()
-            .into_iter()
-            .map(|(_, v)| v)
-            .collect()
-    }
-
-    /// The experimental variogram's lag centres.
-    #[getter]
-    fn lags<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.lags)
-    }
-
-    /// The experimental variogram's semivariances.
-    #[getter]
-    fn semivariance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.semivariance)
+        let inner = py.detach(move || {
+            RustUk::new(xs, ys, zs, &terms, variogram, &options).map_err(value_error)
+        })?;
+        Ok(UniversalKriging { inner })
     }
 
     /// Whether the drift explains the values exactly (the Rust model then

@@ -343,13 +343,15 @@ class _Kriging:
         mean, var = np.empty(m), np.empty(m)
         n = self.Z.size
         local = k is not None and k < n
+        # The samples' semivariances, once for every block.
+        gamma = self._sample_gamma() if local else None
         for a, b in self._blocks(m):
             g, bd = self._target_gamma(ax[a:b], ay[a:b])
             if local:
                 idx = np.argsort(bd, axis=1, kind="stable")[:, :k]
                 gl = np.take_along_axis(g, idx, axis=1)
                 mean[a:b], var[a:b] = _ipp.matrix_local(
-                    self._sample_gamma(), self.Z, np.ascontiguousarray(idx.ravel(), dtype=np.int64), k,
+                    gamma, self.Z, np.ascontiguousarray(idx.ravel(), dtype=np.int64), k,
                     _flat(gl), self.pseudo_inv,
                 )
             else:
@@ -789,7 +791,7 @@ class UniversalKriging(_Kriging):
             cols.append(-well[2] * log_dist)
         return cols
 
-    def _drift_columns(self, ox, oy, ax, ay, specified, functional=True):
+    def _drift_columns(self, ox, oy, ax, ay, specified):
         """The drift terms' values, PyKrige's order, at points given in
         original (``ox``, ``oy``) and adjusted (``ax``, ``ay``)
         coordinates; ``specified`` the specified terms' values there."""
@@ -825,7 +827,7 @@ class UniversalKriging(_Kriging):
             try:
                 rust = _ipp.UniversalKriging(
                     self.X_ADJUSTED, self.Y_ADJUSTED, self.Z, model,
-                    [float(v) for v in self.variogram_model_parameters], nlags, cols, self.exact_values,
+                    [float(v) for v in self.variogram_model_parameters], cols, self.exact_values,
                 )
                 # Where the drift explains the values exactly the Rust model
                 # maps the drift with variance 0; PyKrige still krigs.
