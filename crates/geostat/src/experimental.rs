@@ -171,8 +171,7 @@ impl ExperimentalVariogram {
                 got: usize::from(!d.is_empty()),
             });
         }
-        let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
-        let dmax = d.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (dmin, dmax) = extremes(d);
         let bins = Bins::new(dmin, dmax, n_lags);
         let mut bin = vec![0usize; d.len()];
         let mut count = vec![0usize; n_lags + 1];
@@ -214,6 +213,30 @@ impl ExperimentalVariogram {
         }
         Ok(ev)
     }
+}
+
+/// The smallest and largest of `d` (no NaN), in four lanes so that the
+/// comparisons vectorise (a single running minimum is one long chain).
+fn extremes(d: &[f64]) -> (f64, f64) {
+    let mut lo = [f64::INFINITY; 4];
+    let mut hi = [f64::NEG_INFINITY; 4];
+    let chunks = d.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            lo[k] = if c[k] < lo[k] { c[k] } else { lo[k] };
+            hi[k] = if c[k] > hi[k] { c[k] } else { hi[k] };
+        }
+    }
+    let (mut l, mut h) = (
+        lo[0].min(lo[1]).min(lo[2].min(lo[3])),
+        hi[0].max(hi[1]).max(hi[2].max(hi[3])),
+    );
+    for &v in rest {
+        l = l.min(v);
+        h = h.max(v);
+    }
+    (l, h)
 }
 
 /// Number of pairs above which [`ExperimentalVariogram::new`] bins the

@@ -34,8 +34,7 @@
 //! everywhere, weights `1/n`. With a *given* variogram, constant values are
 //! kriged as usual (the mean is the constant, the variance that of the model).
 
-use faer::linalg::solvers::Solve;
-use faer::{Mat, Par, Side};
+use faer::{Mat, Par};
 
 use crate::error::GeostatError;
 use crate::experimental::ExperimentalVariogram;
@@ -50,10 +49,21 @@ use crate::solve::{
     Factor, Scratch, invert_b, pair_distances, rhs_column, solve_blocks, solve_grid_rows,
 };
 
-/// Multiply-adds (targets x samples^2 / 2) above which a prediction is
-/// split over threads: about 5 ms of work on one core; below it, threads
-/// cost more than they give (a 32 x 32 grid from 15 samples stays on one).
+/// Multiply-adds (targets x samples^2 / 2) above which a prediction called
+/// from outside rayon's pool is split over it: about 5 ms of work on one
+/// core. Such a call hands its blocks to the pool's threads and sleeps
+/// until they finish (two cross-core wake-ups, tens of microseconds on a
+/// VM); below this, that costs more than the split gives.
 const PARALLEL_WORK: usize = 1 << 24;
+
+/// The same threshold for a call made on one of the pool's threads (inside
+/// a `ThreadPool::install`, as `ipp bench krige --threads` and the
+/// evaluation's episodes run): that thread takes its share of the blocks
+/// at once and only the other threads wake, so the split pays from about
+/// 2^17 multiply-adds (measured: fit + 32 x 32 grid, two threads against
+/// one, n = 15 83 -> 67-77 us, n = 25 153 -> 108-110 us, n = 50 376 ->
+/// 243 us; n = 10, 51k, is not split).
+const IN_POOL_WORK: usize = 1 << 16;
 
 /// How a prediction uses threads. Results are bit-identical either way
 /// (every target takes the same arithmetic, whichever block and thread
@@ -335,8 +345,12 @@ impl OrdinaryKriging {
             Parallelism::Sequential => false,
             Parallelism::Split => true,
             Parallelism::Rayon => {
-                targets.saturating_mul(per_target) >= PARALLEL_WORK
-                    && rayon::current_num_threads() > 1
+                let threshold = if rayon::current_thread_index().is_some() {
+                    IN_POOL_WORK
+                } else {
+                    PARALLEL_WORK
+                };
+                targets.saturating_mul(per_target) >= threshold && rayon::current_num_threads() > 1
             }
         }
     }
@@ -501,22 +515,23 @@ impl OrdinaryKriging {
     ) -> Result<Factor, usize> {
         let n = xs.len();
         let n1 = n + 1;
-        let mut gd = vec![0.0; d.len()];
-        v.gamma_into(d, &mut gd);
-        // Lower triangle only: the factorization reads no more.
-        let mut a = Mat::<f64>::zeros(n1, n1);
+        // The lower triangle, column-major (column i: the samples after i,
+        // then the border's 1): the factorization reads no more.
+        let mut a = vec![0.0; n1 * n1];
         let mut k = 0;
         for i in 0..n {
-            for j in i + 1..n {
-                a[(j, i)] = -gd[k];
-                k += 1;
+            let col = &mut a[i * n1 + i + 1..(i + 1) * n1];
+            v.gamma_into(&d[k..k + n - 1 - i], &mut col[..n - 1 - i]);
+            for x in &mut col[..n - 1 - i] {
+                *x = -*x;
             }
-            a[(n, i)] = 1.0;
+            col[n - 1 - i] = 1.0;
+            k += n - 1 - i;
         }
-        let scale = a.norm_max();
-        let lblt = a.lblt(Side::Lower);
-        let (binv_diag, binv_off) = invert_b(&lblt, scale)?;
-        let (fwd, _) = lblt.P().arrays();
+        let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let parts = crate::lblt::factor_any(a, n1);
+        let (binv_diag, binv_off) = invert_b(&parts.diag, &parts.sub, scale)?;
+        let fwd = &parts.fwd;
         let mut px = vec![0.0; n1];
         let mut py = vec![0.0; n1];
         let mut orig = vec![usize::MAX; n1];
@@ -532,8 +547,15 @@ impl OrdinaryKriging {
                 zp[(r, 0)] = zs[o];
             }
         }
+        // faer's solve reads the strict lower part only (unit diagonal).
+        let mut l = Mat::<f64>::zeros(n1, n1);
+        for (j, src) in parts.l.chunks_exact(n1).enumerate() {
+            if let Some(dst) = l.col_mut(j).try_as_col_major_mut() {
+                dst.as_slice_mut()[j + 1..].copy_from_slice(&src[j + 1..]);
+            }
+        }
         faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
-            lblt.L(),
+            l.as_ref(),
             zp.as_mut(),
             Par::Seq,
         );
@@ -551,16 +573,9 @@ impl OrdinaryKriging {
         if !w.iter().all(|v| v.is_finite()) {
             return Err(0);
         }
-        let l = lblt.L();
-        let mut lpack = Vec::with_capacity(n1 * n / 2);
-        for r in 0..n1 {
-            for c in 0..r {
-                lpack.push(-l[(r, c)]);
-            }
-        }
+        let lpack = parts.negated_packed();
         Ok(Factor {
             lpack,
-            lblt,
             px,
             py,
             constraint,
@@ -825,22 +840,19 @@ impl OrdinaryKriging {
                 Ok(Weights { weights, lagrange })
             }
             Solver::Lblt(f) => {
-                let mut b = Mat::<f64>::zeros(n + 1, 1);
-                let (sx, sy) = self.space_samples();
                 let (x, y) = self.target(x, y);
-                for i in 0..n {
-                    let d = ((x - sx[i]).powi(2) + (y - sy[i]).powi(2)).sqrt();
-                    b[(i, 0)] = if self.exact && d <= EXACT_EPS {
-                        0.0
-                    } else {
-                        -self.variogram.gamma(d)
-                    };
+                let mut col = vec![0.0; n + 1];
+                rhs_column(f, self.variogram, self.exact, x, y, &mut col);
+                f.solve(&mut col);
+                let mut weights = vec![0.0; n];
+                for (r, &o) in f.orig.iter().enumerate() {
+                    if o != usize::MAX {
+                        weights[o] = col[r];
+                    }
                 }
-                b[(n, 0)] = 1.0;
-                f.lblt.solve_in_place(b.as_mut());
                 Ok(Weights {
-                    weights: (0..n).map(|i| b[(i, 0)]).collect(),
-                    lagrange: b[(n, 0)],
+                    weights,
+                    lagrange: col[f.constraint],
                 })
             }
         }
@@ -912,11 +924,14 @@ fn fit_to(
         ExperimentalVariogram::streamed(xs, ys, zs, opts.lags())
     } else {
         let n = xs.len();
-        let mut g = Vec::with_capacity(d.len());
+        let mut g = vec![0.0; d.len()];
+        let mut k = 0;
         for i in 0..n {
-            for j in i + 1..n {
-                g.push(0.5 * (zs[i] - zs[j]).powi(2));
+            let zi = zs[i];
+            for (gv, &zj) in g[k..k + n - 1 - i].iter_mut().zip(&zs[i + 1..]) {
+                *gv = 0.5 * (zi - zj).powi(2);
             }
+            k += n - 1 - i;
         }
         ExperimentalVariogram::from_pairs(d, &g, opts.lags())?
     };

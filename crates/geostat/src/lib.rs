@@ -68,6 +68,7 @@ pub mod fit;
 mod grid;
 pub mod kriging;
 pub mod lattice;
+mod lblt;
 pub mod learned;
 pub mod local;
 mod lowrank;

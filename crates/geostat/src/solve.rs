@@ -29,8 +29,6 @@ impl std::fmt::Debug for Scratch {
 /// The factored kriging system and what each target's solve reads.
 #[derive(Clone)]
 pub(crate) struct Factor {
-    /// The factorization, for whole solves (weights).
-    pub(crate) lblt: faer::linalg::solvers::Lblt<f64>,
     /// Sample coordinates in pivot order; the row `constraint` is the border.
     pub(crate) px: Vec<f64>,
     pub(crate) py: Vec<f64>,
@@ -55,6 +53,35 @@ impl std::fmt::Debug for Factor {
 }
 
 impl Factor {
+    /// `A^-1 b` for the right-hand side `col` in pivot order (as
+    /// [`rhs_column`] writes it), in place, in pivot order: `L^-1`, `B^-1`,
+    /// then `L^-T` (a forward and a backward substitution with `lpack`).
+    pub(crate) fn solve(&self, col: &mut [f64]) {
+        let n1 = col.len();
+        let row = |r: usize| &self.lpack[r * r.saturating_sub(1) / 2..][..r];
+        for r in 1..n1 {
+            let s: f64 = row(r).iter().zip(&col[..r]).map(|(l, y)| l * y).sum();
+            col[r] += s;
+        }
+        let y = col.to_vec();
+        for r in 0..n1 {
+            let mut z = self.binv_diag[r] * y[r];
+            if r + 1 < n1 {
+                z += self.binv_off[r] * y[r + 1];
+            }
+            if r > 0 {
+                z += self.binv_off[r - 1] * y[r - 1];
+            }
+            col[r] = z;
+        }
+        for r in (1..n1).rev() {
+            let x = col[r];
+            for (c, l) in row(r).iter().enumerate() {
+                col[c] += l * x;
+            }
+        }
+    }
+
     pub(crate) fn kernel(&self) -> crate::simd::Kernel<'_> {
         crate::simd::Kernel {
             lpack: &self.lpack,
@@ -69,29 +96,35 @@ impl Factor {
 /// for the first pair within [`EXACT_EPS`] (a duplicate sample).
 pub(crate) fn pair_distances(xs: &[f64], ys: &[f64]) -> Result<Vec<f64>, (usize, usize)> {
     let n = xs.len();
-    let mut d = Vec::with_capacity(n * n.saturating_sub(1) / 2);
+    let mut d = vec![0.0; n * n.saturating_sub(1) / 2];
+    // Row by row into slices (the square roots vectorise), then the
+    // duplicates' test on the row.
+    let mut k = 0;
     for i in 0..n {
-        for j in i + 1..n {
-            let dij = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
-            if dij <= EXACT_EPS {
-                return Err((i, j));
-            }
-            d.push(dij);
+        let (xi, yi) = (xs[i], ys[i]);
+        let row = &mut d[k..k + n - 1 - i];
+        for ((dv, &xj), &yj) in row.iter_mut().zip(&xs[i + 1..]).zip(&ys[i + 1..]) {
+            *dv = ((xi - xj).powi(2) + (yi - yj).powi(2)).sqrt();
         }
+        if row.iter().fold(f64::INFINITY, |m, &v| m.min(v)) <= EXACT_EPS {
+            let j = row.iter().position(|&v| v <= EXACT_EPS).unwrap_or(0);
+            return Err((i, i + 1 + j));
+        }
+        k += n - 1 - i;
     }
     Ok(d)
 }
 
-/// `B^-1` of an `LBL^T` factorization as its diagonal and first
-/// superdiagonal; `Err(pivot)` where a 1x1 pivot or a 2x2 block's
-/// determinant is at rounding level of the matrix's largest entry `scale`
-/// (the system is singular there).
+/// `B^-1` of an `LBL^T` factorization (`B` as its diagonal and
+/// subdiagonal) as its diagonal and first superdiagonal; `Err(pivot)` where
+/// a 1x1 pivot or a 2x2 block's determinant is at rounding level of the
+/// matrix's largest entry `scale` (the system is singular there).
 pub(crate) fn invert_b(
-    lblt: &faer::linalg::solvers::Lblt<f64>,
+    diag: &[f64],
+    sub: &[f64],
     scale: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), usize> {
-    let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
-    let n1 = diag.dim();
+    let n1 = diag.len();
     let mut binv_diag = vec![0.0; n1];
     let mut binv_off = vec![0.0; n1];
     let tol = n1 as f64 * f64::EPSILON * scale;
@@ -163,6 +196,21 @@ pub(crate) fn with_buffer<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
     })
 }
 
+/// Runs `solve(b, mean_chunk, variance_chunk)` on every chunk of `chunk`
+/// targets, shared out on rayon's pool.
+fn split_chunks(
+    mean: &mut [f64],
+    variance: &mut [f64],
+    chunk: usize,
+    solve: impl Fn(usize, &mut [f64], &mut [f64]) + Sync,
+) {
+    use rayon::prelude::*;
+    mean.par_chunks_mut(chunk)
+        .zip(variance.par_chunks_mut(chunk))
+        .enumerate()
+        .for_each(|(b, (mc, vc))| solve(b, mc, vc));
+}
+
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
 /// permuted right-hand side into `col`; mean and variance come out. With
 /// `parallel`, the blocks are shared out on rayon's pool.
@@ -174,21 +222,17 @@ pub(crate) fn solve_blocks(
     parallel: bool,
     fill: impl Fn(usize, &mut [f64]) + Sync,
 ) {
-    use rayon::prelude::*;
     let n1 = f.px.len();
     let block = BLOCK.min(m.max(1));
     let ld = crate::simd::stride(block);
     let kernel = f.kernel();
     if parallel {
-        mean.par_chunks_mut(BLOCK)
-            .zip(variance.par_chunks_mut(BLOCK))
-            .enumerate()
-            .for_each(|(b, (mc, vc))| {
-                with_buffer(ld * n1 + n1, |buf| {
-                    let (y, col) = buf.split_at_mut(ld * n1);
-                    solve_block(&kernel, ld, b * BLOCK, mc, vc, y, col, &fill);
-                })
-            });
+        split_chunks(&mut mean[..m], &mut variance[..m], BLOCK, |b, mc, vc| {
+            with_buffer(ld * n1 + n1, |buf| {
+                let (y, col) = buf.split_at_mut(ld * n1);
+                solve_block(&kernel, ld, b * BLOCK, mc, vc, y, col, &fill);
+            })
+        });
     } else {
         let mut y = vec![0.0; ld * n1];
         let mut col = vec![0.0; n1];
@@ -243,7 +287,6 @@ pub(crate) fn solve_grid_rows(
     mean: &mut [f64],
     variance: &mut [f64],
 ) {
-    use rayon::prelude::*;
     // A block of targets small enough to stay in L2 and below the size
     // at which the allocator maps fresh pages.
     const TARGETS: usize = 256;
@@ -279,13 +322,9 @@ pub(crate) fn solve_grid_rows(
     };
     let len = nx * ny;
     if parallel {
-        mean[..len]
-            .par_chunks_mut(cap)
-            .zip(variance[..len].par_chunks_mut(cap))
-            .enumerate()
-            .for_each(|(b, (mc, vc))| {
-                with_buffer(ld * n1, |rhs| solve(b * rows_per_block, mc, vc, rhs))
-            });
+        split_chunks(&mut mean[..len], &mut variance[..len], cap, |b, mc, vc| {
+            with_buffer(ld * n1, |rhs| solve(b * rows_per_block, mc, vc, rhs))
+        });
     } else {
         rhs.resize(ld * n1, 0.0);
         for (b, (mc, vc)) in mean[..len]

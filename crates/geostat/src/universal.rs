@@ -289,7 +289,10 @@ impl UniversalKriging {
                 let scale = a.norm_max();
                 let lblt = a.lblt(Side::Lower);
                 // The ordinary model's pivot test.
-                crate::solve::invert_b(&lblt, scale).map_err(|pivot| {
+                let (diag, sub) = (lblt.B_diag(), lblt.B_subdiag());
+                let diag: Vec<f64> = (0..diag.dim()).map(|i| diag[i]).collect();
+                let sub: Vec<f64> = (0..sub.dim()).map(|i| sub[i]).collect();
+                crate::solve::invert_b(&diag, &sub, scale).map_err(|pivot| {
                     GeostatError::SingularSystem {
                         pivot,
                         size,
