@@ -50,11 +50,14 @@ use crate::solve::{
 };
 
 /// Multiply-adds (targets x samples^2 / 2) above which a prediction called
-/// from outside rayon's pool is split over it: about 5 ms of work on one
-/// core. Such a call hands its blocks to the pool's threads and sleeps
-/// until they finish (two cross-core wake-ups, tens of microseconds on a
-/// VM); below this, that costs more than the split gives.
-const PARALLEL_WORK: usize = 1 << 24;
+/// from outside rayon's pool is split over it. The calling thread works
+/// from the start and the pool threads it wakes join late (a cross-core
+/// wake-up, tens of microseconds on a VM), so the split's gain varies:
+/// measured from a main thread, two cores, 32 x 32: n = 50 (1.3M) 297 ->
+/// 165 us best, 315 -> 300 us median; n = 30 (0.46M) 128 -> 76 best, 135 ->
+/// 125 median; n = 15 (0.12M) 48 -> 38 best, 56 -> 52 median. From 2^20
+/// the median no longer loses.
+const PARALLEL_WORK: usize = 1 << 20;
 
 /// The same threshold for a call made on one of the pool's threads (inside
 /// a `ThreadPool::install`, as `ipp bench krige --threads` and the

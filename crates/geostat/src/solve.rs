@@ -197,7 +197,14 @@ pub(crate) fn with_buffer<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
 }
 
 /// Runs `solve(b, mean_chunk, variance_chunk)` on every chunk of `chunk`
-/// targets, shared out on rayon's pool.
+/// targets, split over rayon's pool. On one of the pool's threads, by
+/// rayon's work stealing. From outside the pool (a program's main thread,
+/// Python's) the calling thread works too: it takes chunks from a shared
+/// counter from the start, as do the pool threads it wakes (in an
+/// `in_place_scope`), so a thread that wakes late takes fewer chunks
+/// instead of holding the others up; a plain parallel iterator would hand
+/// every chunk to the pool and sleep until it finished. Each chunk's
+/// arithmetic is the same whichever thread runs it.
 fn split_chunks(
     mean: &mut [f64],
     variance: &mut [f64],
@@ -205,10 +212,41 @@ fn split_chunks(
     solve: impl Fn(usize, &mut [f64], &mut [f64]) + Sync,
 ) {
     use rayon::prelude::*;
-    mean.par_chunks_mut(chunk)
-        .zip(variance.par_chunks_mut(chunk))
-        .enumerate()
-        .for_each(|(b, (mc, vc))| solve(b, mc, vc));
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    if rayon::current_thread_index().is_some() {
+        mean.par_chunks_mut(chunk)
+            .zip(variance.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(b, (mc, vc))| solve(b, mc, vc));
+        return;
+    }
+    // Each chunk behind its own lock, taken once by the thread that
+    // claims its index (never contended).
+    let chunks: Vec<Mutex<(&mut [f64], &mut [f64])>> = mean
+        .chunks_mut(chunk)
+        .zip(variance.chunks_mut(chunk))
+        .map(Mutex::new)
+        .collect();
+    let next = AtomicUsize::new(0);
+    let work = || {
+        loop {
+            let b = next.fetch_add(1, Ordering::Relaxed);
+            let Some(c) = chunks.get(b) else { break };
+            let mut guard = c.lock().unwrap_or_else(|e| e.into_inner());
+            let (mc, vc) = &mut *guard;
+            solve(b, mc, vc);
+        }
+    };
+    let helpers = rayon::current_num_threads()
+        .min(chunks.len())
+        .saturating_sub(1);
+    rayon::in_place_scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|_| work());
+        }
+        work();
+    });
 }
 
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s

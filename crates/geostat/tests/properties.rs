@@ -342,6 +342,15 @@ fn predictions_are_bit_identical_across_threads_and_blocks() {
         let ok = OrdinaryKriging::new(xs, ys, zs, v).unwrap();
         let seq = ok.clone().with_parallelism(Parallelism::Sequential);
         let want = seq.predict_grid(&grid);
+        // From outside any pool (this thread takes blocks with the global
+        // pool's threads), whatever the size.
+        let outside = ok.clone().with_parallelism(Parallelism::Split);
+        for g in [&grid, &Grid::cells(20, 15)] {
+            let (a, b) = (seq.predict_grid(g), outside.predict_grid(g));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.mean), bits(&b.mean));
+            assert_eq!(bits(&a.variance), bits(&b.variance));
+        }
         for threads in [1, 2, 3] {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
