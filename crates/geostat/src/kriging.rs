@@ -62,10 +62,10 @@ const PARALLEL_WORK: usize = 1 << 20;
 /// The same threshold for a call made on one of the pool's threads (inside
 /// a `ThreadPool::install`, as `ipp bench krige --threads` and the
 /// evaluation's episodes run): that thread takes its share of the blocks
-/// at once and only the other threads wake, so the split pays from about
-/// 2^17 multiply-adds (measured: fit + 32 x 32 grid, two threads against
-/// one, n = 15 83 -> 67-77 us, n = 25 153 -> 108-110 us, n = 50 376 ->
-/// 243 us; n = 10, 51k, is not split).
+/// at once and only the other threads wake, so the split pays early
+/// (measured: fit + 32 x 32 grid, two threads against one, n = 15 (115k)
+/// 83 -> 67-77 us, n = 25 153 -> 108-110 us, n = 50 376 -> 243 us; n = 10,
+/// 51k, stays on one thread).
 const IN_POOL_WORK: usize = 1 << 16;
 
 /// How a prediction uses threads. Results are bit-identical either way

@@ -3,8 +3,9 @@
 //! Bunch-Kaufman (its default partial pivoting with the diagonal search),
 //! the same pivots and the same operations in the same order, so the factor
 //! is bit-identical to `faer::Mat::lblt`'s, without its per-column
-//! dispatch, views and checks (which dominate at these sizes: 30 us of a
-//! 51-equation system of 22k multiply-adds). One vector dispatch per
+//! dispatch, views and checks (measured on a Zen 1 VM: building a
+//! 51-equation Ordinary Kriging model, 22k multiply-adds of factorisation,
+//! took 63-69 us with faer's and 51-55 us with this one). One vector dispatch per
 //! factorization; each rank-1 or rank-2 update is a vectorised multiply-add
 //! per entry (fused where the CPU has FMA, as faer's `mul_add_e`).
 //!

@@ -63,16 +63,19 @@ impl Factor {
             let s: f64 = row(r).iter().zip(&col[..r]).map(|(l, y)| l * y).sum();
             col[r] += s;
         }
-        let y = col.to_vec();
+        // B^-1 in place: `prev` keeps the row above's y.
+        let mut prev = 0.0;
         for r in 0..n1 {
-            let mut z = self.binv_diag[r] * y[r];
+            let y = col[r];
+            let mut z = self.binv_diag[r] * y;
             if r + 1 < n1 {
-                z += self.binv_off[r] * y[r + 1];
+                z += self.binv_off[r] * col[r + 1];
             }
             if r > 0 {
-                z += self.binv_off[r - 1] * y[r - 1];
+                z += self.binv_off[r - 1] * prev;
             }
             col[r] = z;
+            prev = y;
         }
         for r in (1..n1).rev() {
             let x = col[r];
@@ -106,8 +109,7 @@ pub(crate) fn pair_distances(xs: &[f64], ys: &[f64]) -> Result<Vec<f64>, (usize,
         for ((dv, &xj), &yj) in row.iter_mut().zip(&xs[i + 1..]).zip(&ys[i + 1..]) {
             *dv = ((xi - xj).powi(2) + (yi - yj).powi(2)).sqrt();
         }
-        if row.iter().fold(f64::INFINITY, |m, &v| m.min(v)) <= EXACT_EPS {
-            let j = row.iter().position(|&v| v <= EXACT_EPS).unwrap_or(0);
+        if let Some(j) = row.iter().position(|&v| v <= EXACT_EPS) {
             return Err((i, i + 1 + j));
         }
         k += n - 1 - i;
