@@ -59,154 +59,232 @@ pub(crate) fn solve_reduce(
     });
 }
 
-const V: usize = 8;
-
 impl WithSimd for Run<'_, '_> {
     type Output = ();
 
-    // Long: a numeric kernel, the forward substitution fused with the mean and variance sums, one body for every vector width.
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
-        let Run {
+        let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
+        // Two rows of V vectors of accumulators, two broadcasts and a load
+        // must fit the register file: 32 vector registers with AVX-512 (8
+        // lanes), 16 with AVX2. With V = 8 on AVX2 the inner loop spilled
+        // its accumulators to the stack (measured on a Zen 1 VM, one core,
+        // 32 x 32 lattice: n = 15 52 -> 42 us, n = 50 297 -> 227 us with
+        // V = 4; 2, 3 and 6 were slower). The arithmetic of each target is
+        // the same at every V.
+        if lanes >= 8 {
+            block::<S, 8>(self, simd, lanes)
+        } else {
+            block::<S, 4>(self, simd, lanes)
+        }
+    }
+}
+
+/// [`solve_reduce`] in blocks of `V` vectors of targets.
+// Long: a numeric kernel, the forward substitution fused with the mean and variance sums, one body for every vector width.
+#[inline(always)]
+fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
+    let Run {
+        k,
+        y,
+        ld,
+        cols,
+        mean,
+        variance,
+    } = run;
+    let n1 = k.w.len();
+    let width = V * lanes;
+    // Whole vectors need rows that start on a vector boundary; the last
+    // partial block runs whole when the stride leaves room for it (its
+    // extra columns are scratch), so no target takes the scalar path.
+    let vector = ld % lanes == 0;
+    let full = if !vector {
+        0
+    } else if ld >= cols.next_multiple_of(width) {
+        cols.next_multiple_of(width)
+    } else {
+        cols - cols % width
+    };
+    let zero = simd.splat_f64s(0.0);
+    let mut tail_mean = [0.0f64; MAX_WIDTH];
+    let mut tail_var = [0.0f64; MAX_WIDTH];
+    let mut c0 = 0;
+    while c0 < full {
+        let mut m = [zero; V];
+        let mut q = [zero; V];
+        let mut x = [zero; V];
+        let mut prev = [zero; V];
+        // Rows two at a time: each earlier row of the block, loaded once,
+        // feeds both rows' accumulators (half the loads per FMA). The
+        // operations on each entry are those of one row at a time, in the
+        // same order, so the results are bit-identical.
+        let stride = ld / lanes;
+        let mut r = 0;
+        while r < n1 {
+            let pair = r + 1 < n1;
+            let (all, _) = S::as_simd_f64s(&y[c0..]);
+            let mut a0 = [zero; V];
+            let mut a1 = [zero; V];
+            a0.copy_from_slice(&all[r * stride..r * stride + V]);
+            let l0 = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+            if pair {
+                a1.copy_from_slice(&all[(r + 1) * stride..(r + 1) * stride + V]);
+                let l1 = &k.lpack[(r + 1) * r / 2..][..r + 1];
+                for ((yc, &x0), &x1) in all.chunks(stride).zip(l0).zip(l1) {
+                    let (n0, n1v) = (simd.splat_f64s(x0), simd.splat_f64s(x1));
+                    for v in 0..V {
+                        a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+                        a1[v] = simd.mul_add_f64s(n1v, yc[v], a1[v]);
+                    }
+                }
+                let nl = simd.splat_f64s(l1[r]);
+                for v in 0..V {
+                    a1[v] = simd.mul_add_f64s(nl, a0[v], a1[v]);
+                }
+            } else {
+                for (yc, &x0) in all.chunks(stride).zip(l0) {
+                    let n0 = simd.splat_f64s(x0);
+                    for v in 0..V {
+                        a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+                    }
+                }
+            }
+            let rows = if pair { 2 } else { 1 };
+            for (i, acc) in [a0, a1].iter().take(rows).enumerate() {
+                let ri = r + i;
+                {
+                    let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
+                    row[..V].copy_from_slice(acc);
+                }
+                let wr = simd.splat_f64s(k.w[ri]);
+                let bd = simd.splat_f64s(k.bd[ri]);
+                for v in 0..V {
+                    m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
+                    q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
+                }
+                if ri > 0 && k.bo[ri - 1] != 0.0 {
+                    let bo = simd.splat_f64s(k.bo[ri - 1]);
+                    for v in 0..V {
+                        x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+                    }
+                }
+                prev = *acc;
+            }
+            r += rows;
+        }
+        let two = simd.splat_f64s(-2.0);
+        let neg = simd.splat_f64s(-1.0);
+        let whole = c0 + width <= cols;
+        {
+            let dst = if whole {
+                &mut mean[c0..c0 + width]
+            } else {
+                &mut tail_mean[..width]
+            };
+            let (mo, _) = S::as_mut_simd_f64s(dst);
+            mo[..V].copy_from_slice(&m);
+        }
+        {
+            let dst = if whole {
+                &mut variance[c0..c0 + width]
+            } else {
+                &mut tail_var[..width]
+            };
+            let (vo, _) = S::as_mut_simd_f64s(dst);
+            for v in 0..V {
+                vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
+            }
+        }
+        if !whole {
+            let k = cols - c0;
+            mean[c0..cols].copy_from_slice(&tail_mean[..k]);
+            variance[c0..cols].copy_from_slice(&tail_var[..k]);
+        }
+        c0 += width;
+    }
+    // Remaining targets (only without room for a whole last block), one
+    // at a time.
+    for t in full.min(cols)..cols {
+        let (mut m, mut q, mut x, mut prev) = (0.0, 0.0, 0.0, 0.0);
+        for r in 0..n1 {
+            let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+            let mut acc = y[r * ld + t];
+            for (c, &l) in lr.iter().enumerate() {
+                acc += l * y[c * ld + t];
+            }
+            y[r * ld + t] = acc;
+            m += k.w[r] * acc;
+            q += k.bd[r] * acc * acc;
+            if r > 0 {
+                x += k.bo[r - 1] * prev * acc;
+            }
+            prev = acc;
+        }
+        mean[t] = m;
+        variance[t] = -(q + 2.0 * x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+    /// Runs [`block`] with `V` vectors on this CPU's widest vectors.
+    struct Width<'a, 'b, const V: usize>(Run<'a, 'b>);
+
+    impl<const V: usize> WithSimd for Width<'_, '_, V> {
+        type Output = ();
+        fn with_simd<S: Simd>(self, simd: S) {
+            let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
+            block::<S, V>(self.0, simd, lanes);
+        }
+    }
+
+    fn run<const V: usize>(k: &Kernel<'_>, y: &[f64], ld: usize, cols: usize) -> Vec<u64> {
+        let (mut y, mut mean, mut variance) = (y.to_vec(), vec![0.0; cols], vec![0.0; cols]);
+        Arch::new().dispatch(Width::<V>(Run {
             k,
-            y,
+            y: &mut y,
             ld,
             cols,
-            mean,
-            variance,
-        } = self;
-        let n1 = k.w.len();
-        let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
-        let width = V * lanes;
-        // Whole vectors need rows that start on a vector boundary; the last
-        // partial block runs whole when the stride leaves room for it (its
-        // extra columns are scratch), so no target takes the scalar path.
-        let vector = ld % lanes == 0;
-        let full = if !vector {
-            0
-        } else if ld >= cols.next_multiple_of(width) {
-            cols.next_multiple_of(width)
-        } else {
-            cols - cols % width
-        };
-        let zero = simd.splat_f64s(0.0);
-        let mut tail_mean = [0.0f64; MAX_WIDTH];
-        let mut tail_var = [0.0f64; MAX_WIDTH];
-        let mut c0 = 0;
-        while c0 < full {
-            let mut m = [zero; V];
-            let mut q = [zero; V];
-            let mut x = [zero; V];
-            let mut prev = [zero; V];
-            // Rows two at a time: each earlier row of the block, loaded once,
-            // feeds both rows' accumulators (half the loads per FMA). The
-            // operations on each entry are those of one row at a time, in the
-            // same order, so the results are bit-identical.
-            let stride = ld / lanes;
-            let mut r = 0;
-            while r < n1 {
-                let pair = r + 1 < n1;
-                let (all, _) = S::as_simd_f64s(&y[c0..]);
-                let mut a0 = [zero; V];
-                let mut a1 = [zero; V];
-                a0.copy_from_slice(&all[r * stride..r * stride + V]);
-                let l0 = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
-                if pair {
-                    a1.copy_from_slice(&all[(r + 1) * stride..(r + 1) * stride + V]);
-                    let l1 = &k.lpack[(r + 1) * r / 2..][..r + 1];
-                    for ((yc, &x0), &x1) in all.chunks(stride).zip(l0).zip(l1) {
-                        let (n0, n1v) = (simd.splat_f64s(x0), simd.splat_f64s(x1));
-                        for v in 0..V {
-                            a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
-                            a1[v] = simd.mul_add_f64s(n1v, yc[v], a1[v]);
-                        }
+            mean: &mut mean,
+            variance: &mut variance,
+        }));
+        mean.iter().chain(&variance).map(|v| v.to_bits()).collect()
+    }
+
+    /// The block width is chosen by the CPU's register file; every width
+    /// gives every target the same bits (odd sizes, 2x2 pivots, tails).
+    #[test]
+    fn every_width_same_bits() {
+        let mut rng = StdRng::seed_from_u64(3);
+        for (n1, cols) in [(1, 1), (2, 7), (6, 33), (16, 256), (17, 100), (51, 129)] {
+            let lpack: Vec<f64> = (0..n1 * (n1 - 1) / 2)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect();
+            let w: Vec<f64> = (0..n1).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let bd: Vec<f64> = (0..n1).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let bo: Vec<f64> = (0..n1)
+                .map(|i| {
+                    if i % 3 == 1 {
+                        rng.random_range(-1.0..1.0)
+                    } else {
+                        0.0
                     }
-                    let nl = simd.splat_f64s(l1[r]);
-                    for v in 0..V {
-                        a1[v] = simd.mul_add_f64s(nl, a0[v], a1[v]);
-                    }
-                } else {
-                    for (yc, &x0) in all.chunks(stride).zip(l0) {
-                        let n0 = simd.splat_f64s(x0);
-                        for v in 0..V {
-                            a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
-                        }
-                    }
-                }
-                let rows = if pair { 2 } else { 1 };
-                for (i, acc) in [a0, a1].iter().take(rows).enumerate() {
-                    let ri = r + i;
-                    {
-                        let (row, _) =
-                            S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
-                        row[..V].copy_from_slice(acc);
-                    }
-                    let wr = simd.splat_f64s(k.w[ri]);
-                    let bd = simd.splat_f64s(k.bd[ri]);
-                    for v in 0..V {
-                        m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
-                        q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
-                    }
-                    if ri > 0 && k.bo[ri - 1] != 0.0 {
-                        let bo = simd.splat_f64s(k.bo[ri - 1]);
-                        for v in 0..V {
-                            x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
-                        }
-                    }
-                    prev = *acc;
-                }
-                r += rows;
-            }
-            let two = simd.splat_f64s(-2.0);
-            let neg = simd.splat_f64s(-1.0);
-            let whole = c0 + width <= cols;
-            {
-                let dst = if whole {
-                    &mut mean[c0..c0 + width]
-                } else {
-                    &mut tail_mean[..width]
-                };
-                let (mo, _) = S::as_mut_simd_f64s(dst);
-                mo[..V].copy_from_slice(&m);
-            }
-            {
-                let dst = if whole {
-                    &mut variance[c0..c0 + width]
-                } else {
-                    &mut tail_var[..width]
-                };
-                let (vo, _) = S::as_mut_simd_f64s(dst);
-                for v in 0..V {
-                    vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
-                }
-            }
-            if !whole {
-                let k = cols - c0;
-                mean[c0..cols].copy_from_slice(&tail_mean[..k]);
-                variance[c0..cols].copy_from_slice(&tail_var[..k]);
-            }
-            c0 += width;
-        }
-        // Remaining targets (only without room for a whole last block), one
-        // at a time.
-        for t in full.min(cols)..cols {
-            let (mut m, mut q, mut x, mut prev) = (0.0, 0.0, 0.0, 0.0);
-            for r in 0..n1 {
-                let lr = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
-                let mut acc = y[r * ld + t];
-                for (c, &l) in lr.iter().enumerate() {
-                    acc += l * y[c * ld + t];
-                }
-                y[r * ld + t] = acc;
-                m += k.w[r] * acc;
-                q += k.bd[r] * acc * acc;
-                if r > 0 {
-                    x += k.bo[r - 1] * prev * acc;
-                }
-                prev = acc;
-            }
-            mean[t] = m;
-            variance[t] = -(q + 2.0 * x);
+                })
+                .collect();
+            let k = Kernel {
+                lpack: &lpack,
+                w: &w,
+                bd: &bd,
+                bo: &bo,
+            };
+            let ld = stride(cols);
+            let y: Vec<f64> = (0..n1 * ld).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let (a, b) = (run::<8>(&k, &y, ld, cols), run::<4>(&k, &y, ld, cols));
+            assert_eq!(a, b, "{n1} rows, {cols} targets");
+            assert_eq!(a, run::<2>(&k, &y, ld, cols), "{n1} rows, {cols} targets");
         }
     }
 }
