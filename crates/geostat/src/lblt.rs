@@ -117,33 +117,65 @@ fn fuses<S: Simd>(simd: S) -> bool {
 }
 
 /// `dst[i] += x[i] * s`, rounded once (`fused`) or twice, as faer's
-/// update: plain loops the compiler vectorises with the dispatched target
-/// features (no masked tail calls on columns of a few dozen entries).
+/// update: whole vectors, then the last few entries one by one (the same
+/// rounding: a scalar `mul_add` is fused too). Columns here are a few
+/// dozen entries, so the compiler's own vectorised loop (unrolled by 16)
+/// left most of them to its scalar remainder.
 #[inline(always)]
-fn axpy(fused: bool, dst: &mut [f64], x: &[f64], s: f64) {
+fn axpy<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x: &[f64], s: f64) {
+    let (dh, dt) = S::as_mut_simd_f64s(dst);
+    let (xh, xt) = S::as_simd_f64s(&x[..dh.len() * lanes::<S>() + dt.len()]);
+    let sv = simd.splat_f64s(s);
     if fused {
-        for (d, &x) in dst.iter_mut().zip(x) {
+        for (d, &x) in dh.iter_mut().zip(xh) {
+            *d = simd.mul_add_e_f64s(x, sv, *d);
+        }
+        for (d, &x) in dt.iter_mut().zip(xt) {
             *d = x.mul_add(s, *d);
         }
     } else {
-        for (d, &x) in dst.iter_mut().zip(x) {
+        for (d, &x) in dh.iter_mut().zip(xh) {
+            *d = simd.add_f64s(*d, simd.mul_f64s(x, sv));
+        }
+        for (d, &x) in dt.iter_mut().zip(xt) {
             *d += x * s;
         }
     }
 }
 
-/// `dst[i] = (dst[i] + x0[i] * s0) + x1[i] * s1`, as faer's rank-2 update.
+/// `dst[i] = (dst[i] + x0[i] * s0) + x1[i] * s1`, as faer's rank-2 update,
+/// vectorised as [`axpy`].
 #[inline(always)]
-fn axpy2(fused: bool, dst: &mut [f64], x0: &[f64], s0: f64, x1: &[f64], s1: f64) {
+fn axpy2<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x0: &[f64], s0: f64, x1: &[f64], s1: f64) {
+    let len = dst.len();
+    let (dh, dt) = S::as_mut_simd_f64s(dst);
+    let (ah, at) = S::as_simd_f64s(&x0[..len]);
+    let (bh, bt) = S::as_simd_f64s(&x1[..len]);
+    let (v0, v1) = (simd.splat_f64s(s0), simd.splat_f64s(s1));
     if fused {
-        for ((d, &a), &b) in dst.iter_mut().zip(x0).zip(x1) {
+        for ((d, &a), &b) in dh.iter_mut().zip(ah).zip(bh) {
+            *d = simd.mul_add_e_f64s(b, v1, simd.mul_add_e_f64s(a, v0, *d));
+        }
+        for ((d, &a), &b) in dt.iter_mut().zip(at).zip(bt) {
             *d = b.mul_add(s1, a.mul_add(s0, *d));
         }
     } else {
-        for ((d, &a), &b) in dst.iter_mut().zip(x0).zip(x1) {
+        for ((d, &a), &b) in dh.iter_mut().zip(ah).zip(bh) {
+            *d = simd.add_f64s(
+                simd.add_f64s(*d, simd.mul_f64s(a, v0)),
+                simd.mul_f64s(b, v1),
+            );
+        }
+        for ((d, &a), &b) in dt.iter_mut().zip(at).zip(bt) {
             *d = (*d + a * s0) + b * s1;
         }
     }
+}
+
+/// Lanes of `S`'s vector of `f64`.
+#[inline(always)]
+fn lanes<S: Simd>() -> usize {
+    core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>()
 }
 
 /// The first index of the largest `|v|` (0 when all are 0), and that value;
@@ -258,7 +290,7 @@ impl WithSimd for Run {
                     for jj in 0..m - 1 {
                         let w = l[jj] * d;
                         let col = &mut right[jj * n + k + 1 + jj..(jj + 1) * n];
-                        axpy(fused, col, &l[jj..], -w);
+                        axpy(simd, fused, col, &l[jj..], -w);
                         l[jj] = w;
                     }
                 } else {
@@ -281,7 +313,7 @@ impl WithSimd for Run {
                         let w0 = (x0 * d11 - x1 * d10) * d;
                         let w1 = (x1 * d00 - x0 * d10) * d;
                         let col = &mut right[jj * n + k + 2 + jj..(jj + 1) * n];
-                        axpy2(fused, col, &l0[jj..], -w0, &l1[jj..], -w1);
+                        axpy2(simd, fused, col, &l0[jj..], -w0, &l1[jj..], -w1);
                         l0[jj] = w0;
                         l1[jj] = w1;
                     }
