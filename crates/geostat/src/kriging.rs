@@ -787,10 +787,22 @@ impl OrdinaryKriging {
                 }
                 sc.dist_key = Some(key);
             }
-            sc.table.resize(len, 0.0);
-            v.gamma_into(&sc.dist, &mut sc.table);
-            for (t, &d) in sc.table.iter_mut().zip(&sc.dist) {
-                *t = if exact && d <= EXACT_EPS { 0.0 } else { -*t };
+            // -gamma by offset, then each row mirrored (see Scratch::table).
+            sc.rhs.resize(len, 0.0);
+            v.gamma_into(&sc.dist, &mut sc.rhs);
+            let width = 2 * nx - 1;
+            sc.table.resize(width * ny, 0.0);
+            for ((m, g), d) in sc
+                .table
+                .chunks_exact_mut(width)
+                .zip(sc.rhs.chunks_exact(nx))
+                .zip(sc.dist.chunks_exact(nx))
+            {
+                for (i, (&g, &d)) in g.iter().zip(d).enumerate() {
+                    let t = if exact && d <= EXACT_EPS { 0.0 } else { -g };
+                    m[nx - 1 + i] = t;
+                    m[nx - 1 - i] = t;
+                }
             }
             // Node per pivot row; the border row gets a dummy entry.
             sc.node_r.clear();

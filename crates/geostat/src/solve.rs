@@ -15,6 +15,10 @@ pub(crate) const BLOCK: usize = 256;
 pub(crate) struct Scratch {
     pub(crate) dist: Vec<f64>,
     pub(crate) dist_key: Option<(usize, usize, u64, u64)>,
+    /// `-gamma` by cell offset, each grid row of offsets mirrored about
+    /// offset 0: row `dy` holds offsets `dx = -(nx - 1)..=nx - 1` (`2 nx - 1`
+    /// entries), so a sample's right-hand side on a grid row is one
+    /// contiguous run of it.
     pub(crate) table: Vec<f64>,
     pub(crate) node_r: Vec<(usize, usize)>,
     pub(crate) rhs: Vec<f64>,
@@ -314,8 +318,8 @@ pub(crate) fn solve_block<F: Fn(usize, &mut [f64])>(
 
 /// Grid targets, samples on grid nodes: the right-hand sides are stored
 /// row-major (one row per pivot row, one column per target) so that filling
-/// them is two slice copies per sample and grid row (the table row of the
-/// offset, mirrored about the sample's column), and the mean and variance
+/// them is one slice copy per sample and grid row (the mirrored table
+/// row of the offset, from the sample's column), and the mean and variance
 /// are sums over rows of contiguous, vectorisable loops. With `parallel`,
 /// the blocks of grid rows are shared out on rayon's pool.
 pub(crate) fn solve_grid_rows(
@@ -335,6 +339,7 @@ pub(crate) fn solve_grid_rows(
     } = sc;
     let (table, node_r) = (&*table, &*node_r);
     let n1 = node_r.len();
+    let width = 2 * nx - 1;
     let rows_per_block = (TARGETS / nx).clamp(1, ny);
     let cap = rows_per_block * nx;
     let ld = crate::simd::stride(cap);
@@ -351,11 +356,8 @@ pub(crate) fn solve_grid_rows(
             }
             for (k, row) in dst.chunks_exact_mut(nx).enumerate() {
                 let dy = (tj0 + k).abs_diff(j);
-                let src = &table[dy * nx..(dy + 1) * nx];
-                row[i..].copy_from_slice(&src[..nx - i]);
-                for (d, s) in row[..i].iter_mut().zip(src[1..=i].iter().rev()) {
-                    *d = *s;
-                }
+                let start = dy * width + (nx - 1 - i);
+                row.copy_from_slice(&table[start..start + nx]);
             }
         }
         crate::simd::solve_reduce(&kernel, rhs, ld, cols, mean, variance);
