@@ -110,11 +110,7 @@ fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
     let mut tail_var = [0.0f64; MAX_WIDTH];
     let mut c0 = 0;
     while c0 < full {
-        let mut m = [zero; V];
-        let mut q = [zero; V];
-        let mut x = [zero; V];
-        let mut prev = [zero; V];
-        // Rows two at a time: each earlier row of the block, loaded once,
+        // The forward substitution, rows two at a time: each earlier row of the block, loaded once,
         // feeds both rows' accumulators (half the loads per FMA). The
         // operations on each entry are those of one row at a time, in the
         // same order, so the results are bit-identical.
@@ -152,25 +148,35 @@ fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
             let rows = if pair { 2 } else { 1 };
             for (i, acc) in [a0, a1].iter().take(rows).enumerate() {
                 let ri = r + i;
-                {
-                    let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
-                    row[..V].copy_from_slice(acc);
-                }
-                let wr = simd.splat_f64s(k.w[ri]);
-                let bd = simd.splat_f64s(k.bd[ri]);
-                for v in 0..V {
-                    m[v] = simd.mul_add_f64s(wr, acc[v], m[v]);
-                    q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, acc[v]), acc[v], q[v]);
-                }
-                if ri > 0 && k.bo[ri - 1] != 0.0 {
-                    let bo = simd.splat_f64s(k.bo[ri - 1]);
-                    for v in 0..V {
-                        x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
-                    }
-                }
-                prev = *acc;
+                let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
+                row[..V].copy_from_slice(acc);
             }
             r += rows;
+        }
+        // Then the reductions over the solved rows, in row order (the same
+        // sums as when they were fused into the substitution, which kept
+        // 3 V more vectors live and spilled them on AVX2): the mean and
+        // `y^T B^-1 y` from B's diagonal, then the 2x2 blocks' off-diagonal
+        // terms (few rows).
+        let (all, _) = S::as_simd_f64s(&y[c0..]);
+        let mut m = [zero; V];
+        let mut q = [zero; V];
+        for ((row, &w), &bd) in all.chunks(stride).zip(k.w).zip(k.bd) {
+            let (wr, bd) = (simd.splat_f64s(w), simd.splat_f64s(bd));
+            for v in 0..V {
+                m[v] = simd.mul_add_f64s(wr, row[v], m[v]);
+                q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, row[v]), row[v], q[v]);
+            }
+        }
+        let mut x = [zero; V];
+        for ri in 1..n1 {
+            if k.bo[ri - 1] != 0.0 {
+                let bo = simd.splat_f64s(k.bo[ri - 1]);
+                let (prev, acc) = (&all[(ri - 1) * stride..], &all[ri * stride..]);
+                for v in 0..V {
+                    x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+                }
+            }
         }
         let two = simd.splat_f64s(-2.0);
         let neg = simd.splat_f64s(-1.0);
