@@ -1,6 +1,7 @@
 //! The per-target kernel of a kriging prediction: forward substitution with
-//! the unit lower factor, fused with the mean and variance reductions, over
-//! targets stored row-major (`y[r * ld + t]` is pivot row `r` of target
+//! the unit lower factor, then the mean and variance reductions over the
+//! solved rows of each vector block (still in L1), over targets stored
+//! row-major (`y[r * ld + t]` is pivot row `r` of target
 //! `t`'s right-hand side). Vectorised across targets with `pulp` (runtime
 //! dispatch to AVX2/FMA where the CPU has it), so no reduction is bound by
 //! add latency and the block of targets stays in L1.
@@ -81,7 +82,7 @@ impl WithSimd for Run<'_, '_> {
 }
 
 /// [`solve_reduce`] in blocks of `V` vectors of targets.
-// Long: a numeric kernel, the forward substitution fused with the mean and variance sums, one body for every vector width.
+// Long: a numeric kernel, the forward substitution and the mean and variance sums of each block, one body for every vector width.
 #[inline(always)]
 fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
     let Run {
