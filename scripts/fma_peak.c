@@ -3,7 +3,7 @@
  *   - the double-precision FMA peak with 256-bit (ymm) vectors, and with
  *     512-bit (zmm) ones where the CPU has AVX-512: twelve independent FMA
  *     chains per width;
- *   - the square-root throughput (ymm vsqrtpd, eight independent chains):
+ *   - the square-root throughput (ymm vsqrtpd, twelve independent chains):
  *     the one operation a variogram pair's distance cannot avoid;
  *   - the read bandwidth from memory (a 256 MB array) and from L2 (256 KB),
  *     one core.
@@ -16,29 +16,44 @@
 #include <time.h>
 static double now(){struct timespec t;clock_gettime(CLOCK_MONOTONIC,&t);return t.tv_sec+t.tv_nsec*1e-9;}
 static double sink;
+/* Twelve named accumulators, every one in the asm barrier: with an array
+ * and only some of it in the barrier, gcc -march=znver1 kept the array on
+ * the stack and measured a store-reload chain (3.7 instead of 8-9 double
+ * FMA per ns on a Zen 1 VM, where the prediction kernel itself ran at 7). */
+#define CHAINS12(T, F) \
+  T b0=F(0.1),b1=b0,b2=b0,b3=b0,b4=b0,b5=b0,b6=b0,b7=b0,b8=b0,b9=b0,b10=b0,b11=b0;
+#define BARRIER12(C) \
+  __asm__ volatile("" : "+" C(b0),"+" C(b1),"+" C(b2),"+" C(b3),"+" C(b4),"+" C(b5), \
+                   "+" C(b6),"+" C(b7),"+" C(b8),"+" C(b9),"+" C(b10),"+" C(b11))
+#define STEP12(OP) \
+  b0=OP(b0);b1=OP(b1);b2=OP(b2);b3=OP(b3);b4=OP(b4);b5=OP(b5); \
+  b6=OP(b6);b7=OP(b7);b8=OP(b8);b9=OP(b9);b10=OP(b10);b11=OP(b11)
+#define SUM12(ADD) ADD(ADD(ADD(ADD(b0,b1),ADD(b2,b3)),ADD(ADD(b4,b5),ADD(b6,b7))),ADD(ADD(b8,b9),ADD(b10,b11)))
 static double ymm_fma(long N){
-  __m256d b[12]; for(int i=0;i<12;i++) b[i]=_mm256_set1_pd(i*0.001);
+  CHAINS12(__m256d, _mm256_set1_pd)
   __m256d x=_mm256_set1_pd(0.999999),y=_mm256_set1_pd(1e-9);
+#define YFMA(v) _mm256_fmadd_pd(v,x,y)
   double t=now();
-  for(long n=0;n<N/12;n++){ for(int i=0;i<12;i++) b[i]=_mm256_fmadd_pd(b[i],x,y); __asm__ volatile("" : "+x"(b[0]),"+x"(b[5]),"+x"(b[11]));}
-  t=now()-t; for(int i=0;i<12;i++) sink+=b[i][0];
+  for(long n=0;n<N/12;n++){ STEP12(YFMA); BARRIER12("x"); }
+  t=now()-t; sink+=SUM12(_mm256_add_pd)[0];
   return 4.0*N/t/1e9;
 }
 #ifdef __AVX512F__
 static double zmm_fma(long N){
-  __m512d a[12]; for(int i=0;i<12;i++) a[i]=_mm512_set1_pd(i*0.001);
+  CHAINS12(__m512d, _mm512_set1_pd)
   __m512d x=_mm512_set1_pd(0.999999),y=_mm512_set1_pd(1e-9);
+#define ZFMA(v) _mm512_fmadd_pd(v,x,y)
   double t=now();
-  for(long n=0;n<N/12;n++){ for(int i=0;i<12;i++) a[i]=_mm512_fmadd_pd(a[i],x,y); __asm__ volatile("" : "+v"(a[0]),"+v"(a[5]),"+v"(a[11]));}
-  t=now()-t; for(int i=0;i<12;i++) sink+=a[i][0];
+  for(long n=0;n<N/12;n++){ STEP12(ZFMA); BARRIER12("v"); }
+  t=now()-t; sink+=SUM12(_mm512_add_pd)[0];
   return 8.0*N/t/1e9;
 }
 #endif
 static double ymm_sqrt(long N){
-  __m256d s[8]; for(int i=0;i<8;i++) s[i]=_mm256_set1_pd(2.0+i);
+  CHAINS12(__m256d, 2.0 + _mm256_set1_pd)
   double t=now();
-  for(long n=0;n<N/8;n++){ for(int i=0;i<8;i++) s[i]=_mm256_sqrt_pd(s[i]); __asm__ volatile("" : "+x"(s[0]),"+x"(s[4]),"+x"(s[7]));}
-  t=now()-t; for(int i=0;i<8;i++) sink+=s[i][0];
+  for(long n=0;n<N/12;n++){ STEP12(_mm256_sqrt_pd); BARRIER12("x"); }
+  t=now()-t; sink+=SUM12(_mm256_add_pd)[0];
   return 4.0*N/t/1e9;
 }
 static double read_bw(size_t bytes, int reps){

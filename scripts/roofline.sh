@@ -63,8 +63,10 @@ for r in rows:
     stage, us, best, ops = r["stage"], r["median_us"], r["min_us"], r["ops"]
     bound = None
     if r["unit"] == "multiply-adds":
-        # The model splits a prediction above 2^24 multiply-adds.
-        split = "split" in stage or ("auto" in stage and ops >= 2**24)
+        # Called from outside rayon's pool (stages runs on its main
+        # thread), the model splits a prediction from 2^20 multiply-adds
+        # (kriging.rs: PARALLEL_WORK).
+        split = "split" in stage or ("auto" in stage and ops >= 2**20)
         cores = threads if split else 1
         bound = ops / (fma * cores) / 1e3
     elif r["unit"] == "pairs":
