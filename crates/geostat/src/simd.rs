@@ -111,10 +111,10 @@ fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
     let mut tail_var = [0.0f64; MAX_WIDTH];
     let mut c0 = 0;
     while c0 < full {
-        // The forward substitution, rows two at a time: each earlier row of the block, loaded once,
-        // feeds both rows' accumulators (half the loads per FMA). The
-        // operations on each entry are those of one row at a time, in the
-        // same order, so the results are bit-identical.
+        // The forward substitution, rows two at a time: each earlier row of
+        // the block, loaded once, feeds both rows' accumulators (half the
+        // loads per FMA). The operations on each entry are those of one row
+        // at a time, in the same order, so the results are bit-identical.
         let stride = ld / lanes;
         let mut r = 0;
         while r < n1 {
