@@ -787,21 +787,22 @@ impl OrdinaryKriging {
                 }
                 sc.dist_key = Some(key);
             }
-            // -gamma by offset, then each row mirrored (see Scratch::table).
-            sc.rhs.resize(len, 0.0);
-            v.gamma_into(&sc.dist, &mut sc.rhs);
+            // -gamma by offset into each row's right half (offsets 0..nx),
+            // mirrored into its left half (see Scratch::table).
             let width = 2 * nx - 1;
             sc.table.resize(width * ny, 0.0);
-            for ((m, g), d) in sc
+            for (m, d) in sc
                 .table
                 .chunks_exact_mut(width)
-                .zip(sc.rhs.chunks_exact(nx))
                 .zip(sc.dist.chunks_exact(nx))
             {
-                for (i, (&g, &d)) in g.iter().zip(d).enumerate() {
-                    let t = if exact && d <= EXACT_EPS { 0.0 } else { -g };
-                    m[nx - 1 + i] = t;
-                    m[nx - 1 - i] = t;
+                let (left, right) = m.split_at_mut(nx - 1);
+                v.gamma_into(d, right);
+                for (t, &d) in right.iter_mut().zip(d) {
+                    *t = if exact && d <= EXACT_EPS { 0.0 } else { -*t };
+                }
+                for (l, &r) in left.iter_mut().zip(right[1..].iter().rev()) {
+                    *l = r;
                 }
             }
             // Node per pivot row; the border row gets a dummy entry.

@@ -3,16 +3,19 @@
 //! Bunch-Kaufman (its default partial pivoting with the diagonal search),
 //! the same pivots and the same operations in the same order, so the factor
 //! is bit-identical to `faer::Mat::lblt`'s, without its per-column
-//! dispatch, views and checks (measured on a Zen 1 VM: building a
-//! 51-equation Ordinary Kriging model, 22k multiply-adds of factorisation,
-//! took 63-69 us with faer's and 51-55 us with this one). One vector dispatch per
-//! factorization; each rank-1 or rank-2 update is a vectorised multiply-add
+//! dispatch, views and checks (measured on a Zen 1 VM, loops of 20 000 or
+//! 100 000 calls: building a 51-equation Ordinary Kriging model, 22k
+//! multiply-adds of factorisation, took 63-69 us with faer's, 44 us with
+//! this one, 38-41 us once its updates ran in whole vectors). One vector
+//! dispatch per factorization; each rank-1 or rank-2 update is a vectorised multiply-add
 //! per entry (fused where the CPU has FMA, as faer's `mul_add_e`).
 //!
 //! Above [`UNBLOCKED`] faer factors in blocks of 64 columns and the
 //! callers use it.
 
 use pulp::{Arch, Simd, WithSimd};
+
+use crate::simd::lanes;
 
 /// The largest system this kernel factors: faer factors systems of up to
 /// its block size (64) unblocked, and this is that algorithm.
@@ -111,8 +114,7 @@ fn fuses<S: Simd>(simd: S) -> bool {
         simd.splat_f64s(-1.0),
     );
     let mut out = [0.0f64; 16];
-    let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
-    simd.partial_store_f64s(&mut out[..lanes], simd.mul_add_e_f64s(a, b, c));
+    simd.partial_store_f64s(&mut out[..lanes::<S>()], simd.mul_add_e_f64s(a, b, c));
     out[0] != 0.0
 }
 
@@ -123,8 +125,9 @@ fn fuses<S: Simd>(simd: S) -> bool {
 /// left most of them to its scalar remainder.
 #[inline(always)]
 fn axpy<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x: &[f64], s: f64) {
+    let len = dst.len();
     let (dh, dt) = S::as_mut_simd_f64s(dst);
-    let (xh, xt) = S::as_simd_f64s(&x[..dh.len() * lanes::<S>() + dt.len()]);
+    let (xh, xt) = S::as_simd_f64s(&x[..len]);
     let sv = simd.splat_f64s(s);
     if fused {
         for (d, &x) in dh.iter_mut().zip(xh) {
@@ -170,12 +173,6 @@ fn axpy2<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x0: &[f64], s0: f64, x1
             *d = (*d + a * s0) + b * s1;
         }
     }
-}
-
-/// Lanes of `S`'s vector of `f64`.
-#[inline(always)]
-fn lanes<S: Simd>() -> usize {
-    core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>()
 }
 
 /// The first index of the largest `|v|` (0 when all are 0), and that value;

@@ -65,7 +65,6 @@ impl WithSimd for Run<'_, '_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
-        let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
         // Two rows of V vectors of accumulators, two broadcasts and a load
         // must fit the register file: 32 vector registers with AVX-512 (8
         // lanes), 16 with AVX2. With V = 8 on AVX2 the inner loop spilled
@@ -73,18 +72,25 @@ impl WithSimd for Run<'_, '_> {
         // 32 x 32 lattice: n = 15 52 -> 42 us, n = 50 297 -> 227 us with
         // V = 4; 2, 3 and 6 were slower). The arithmetic of each target is
         // the same at every V.
-        if lanes >= 8 {
-            block::<S, 8>(self, simd, lanes)
+        if lanes::<S>() >= 8 {
+            block::<S, 8>(self, simd)
         } else {
-            block::<S, 4>(self, simd, lanes)
+            block::<S, 4>(self, simd)
         }
     }
+}
+
+/// The lanes of `S`'s vector of `f64`.
+#[inline(always)]
+pub(crate) fn lanes<S: Simd>() -> usize {
+    core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>()
 }
 
 /// [`solve_reduce`] in blocks of `V` vectors of targets.
 // Long: a numeric kernel, the forward substitution and the mean and variance sums of each block, one body for every vector width.
 #[inline(always)]
-fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, lanes: usize) {
+fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S) {
+    let lanes = lanes::<S>();
     let Run {
         k,
         y,
@@ -243,8 +249,7 @@ mod tests {
     impl<const V: usize> WithSimd for Width<'_, '_, V> {
         type Output = ();
         fn with_simd<S: Simd>(self, simd: S) {
-            let lanes = core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>();
-            block::<S, V>(self.0, simd, lanes);
+            block::<S, V>(self.0, simd);
         }
     }
 
