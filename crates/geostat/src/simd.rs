@@ -1,10 +1,14 @@
 //! The per-target kernel of a kriging prediction: forward substitution with
 //! the unit lower factor, then the mean and variance reductions over the
-//! solved rows of each vector block (still in L1), over targets stored
-//! row-major (`y[r * ld + t]` is pivot row `r` of target
-//! `t`'s right-hand side). Vectorised across targets with `pulp` (runtime
-//! dispatch to AVX2/FMA where the CPU has it), so no reduction is bound by
-//! add latency and the block of targets stays in L1.
+//! solved rows of each vector block, over targets stored row-major
+//! (`y[r * ld + t]` is pivot row `r` of target `t`'s right-hand side).
+//! Vectorised across targets with `pulp` (runtime dispatch to AVX2/FMA where
+//! the CPU has it), so no reduction is bound by add latency. Up to 128 rows
+//! (every n <= 127) a block of targets is solved in one pass and stays in
+//! L1; above, the substitution is tiled (panels of rows take the rows solved
+//! before them a tile at a time, for every block), so a slab of the factor
+//! read from L2 serves every block of the chunk instead of the whole factor
+//! streaming from memory once per block. Every tiling gives the same bits.
 
 use pulp::{Arch, Simd, WithSimd};
 
@@ -73,9 +77,11 @@ impl WithSimd for Run<'_, '_> {
         // V = 4; 2, 3 and 6 were slower). The arithmetic of each target is
         // the same at every V.
         if lanes::<S>() >= 8 {
-            block::<S, 8>(self, simd)
+            let tile = tile(8 * lanes::<S>(), self.ld);
+            block::<S, 8>(self, simd, PANEL, tile)
         } else {
-            block::<S, 4>(self, simd)
+            let tile = tile(4 * lanes::<S>(), self.ld);
+            block::<S, 4>(self, simd, PANEL, tile)
         }
     }
 }
@@ -86,10 +92,145 @@ pub(crate) fn lanes<S: Simd>() -> usize {
     core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>()
 }
 
+/// Rows per panel of the tiled forward substitution.
+const PANEL: usize = 128;
+
+/// A tile of one block's solved rows: at most this many bytes (so it stays
+/// in L1) and rows spanning at most `TILE_SPAN` bytes of `y` (32 pages,
+/// so its pages stay in the first-level TLB).
+const TILE_BYTES: usize = 8 << 10;
+const TILE_SPAN: usize = 128 << 10;
+
+/// The rows per tile for blocks `width` targets wide in rows of `ld`.
+fn tile(width: usize, ld: usize) -> usize {
+    (TILE_BYTES / (8 * width))
+        .min(TILE_SPAN / (8 * ld.max(1)))
+        .max(16)
+}
+
+/// Rows `r` and `r + 1` (if `r + 1 < end`) of the block of `V` vectors at
+/// column `c0` take the solved rows `js` (`y` viewed as vectors, row
+/// stride `stride`): two rows at a time, so each solved row, loaded once,
+/// feeds both rows' accumulators (half the loads per FMA). With `last`
+/// (`js` then ends at `r`), row `r + 1` also takes row `r`, then solved.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rows<S: Simd, const V: usize>(
+    simd: S,
+    lpack: &[f64],
+    y: &mut [f64],
+    stride: usize,
+    c0: usize,
+    r: usize,
+    end: usize,
+    js: core::ops::Range<usize>,
+    last: bool,
+) {
+    let lanes = lanes::<S>();
+    let pair = r + 1 < end;
+    let zero = simd.splat_f64s(0.0);
+    let (all, _) = S::as_simd_f64s(&y[c0..]);
+    let mut a0 = [zero; V];
+    let mut a1 = [zero; V];
+    a0.copy_from_slice(&all[r * stride..r * stride + V]);
+    let l0 = &lpack[r * r.saturating_sub(1) / 2..][..r][js.clone()];
+    // Whole rows of vectors (the rows before `r`), each at least V long, so
+    // the loops below index without checks.
+    assert!(stride >= V);
+    let solved = all[js.start * stride..js.end * stride].chunks_exact(stride);
+    if pair {
+        a1.copy_from_slice(&all[(r + 1) * stride..(r + 1) * stride + V]);
+        let l1 = &lpack[(r + 1) * r / 2..][..r + 1];
+        for ((yc, &x0), &x1) in solved.zip(l0).zip(&l1[js]) {
+            let (n0, n1) = (simd.splat_f64s(x0), simd.splat_f64s(x1));
+            for v in 0..V {
+                a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+                a1[v] = simd.mul_add_f64s(n1, yc[v], a1[v]);
+            }
+        }
+        if last {
+            let nl = simd.splat_f64s(l1[r]);
+            for v in 0..V {
+                a1[v] = simd.mul_add_f64s(nl, a0[v], a1[v]);
+            }
+        }
+    } else {
+        for (yc, &x0) in solved.zip(l0) {
+            let n0 = simd.splat_f64s(x0);
+            for v in 0..V {
+                a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
+            }
+        }
+    }
+    let ld = stride * lanes;
+    for (i, acc) in [a0, a1].iter().take(if pair { 2 } else { 1 }).enumerate() {
+        let ri = r + i;
+        let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + V * lanes]);
+        row[..V].copy_from_slice(acc);
+    }
+}
+
+/// The mean and variance of the block of `V` vectors at column `c0`, its
+/// rows solved: sums over the rows in row order (the same sums as when
+/// they were fused into the substitution, which kept 3 V more vectors live
+/// and spilled them on AVX2): the mean and `y^T B^-1 y` from B's diagonal,
+/// then the 2x2 blocks' off-diagonal terms (few rows). Writes targets
+/// `c0..cols` of the block's.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn reduce<S: Simd, const V: usize>(
+    simd: S,
+    k: &Kernel<'_>,
+    y: &[f64],
+    stride: usize,
+    c0: usize,
+    cols: usize,
+    mean: &mut [f64],
+    variance: &mut [f64],
+) {
+    let width = V * lanes::<S>();
+    let n1 = k.w.len();
+    let zero = simd.splat_f64s(0.0);
+    let (all, _) = S::as_simd_f64s(&y[c0..]);
+    let mut m = [zero; V];
+    let mut q = [zero; V];
+    for ((row, &w), &bd) in all.chunks(stride).zip(k.w).zip(k.bd) {
+        let (wr, bd) = (simd.splat_f64s(w), simd.splat_f64s(bd));
+        for v in 0..V {
+            m[v] = simd.mul_add_f64s(wr, row[v], m[v]);
+            q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, row[v]), row[v], q[v]);
+        }
+    }
+    let mut x = [zero; V];
+    for ri in 1..n1 {
+        if k.bo[ri - 1] != 0.0 {
+            let bo = simd.splat_f64s(k.bo[ri - 1]);
+            let (prev, acc) = (&all[(ri - 1) * stride..], &all[ri * stride..]);
+            for v in 0..V {
+                x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
+            }
+        }
+    }
+    let two = simd.splat_f64s(-2.0);
+    let neg = simd.splat_f64s(-1.0);
+    let mut var = [zero; V];
+    for v in 0..V {
+        var[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
+    }
+    if c0 + width <= cols {
+        S::as_mut_simd_f64s(&mut mean[c0..c0 + width]).0[..V].copy_from_slice(&m);
+        S::as_mut_simd_f64s(&mut variance[c0..c0 + width]).0[..V].copy_from_slice(&var);
+    } else {
+        let k = cols - c0;
+        mean[c0..cols].copy_from_slice(&pulp::bytemuck::cast_slice::<_, f64>(&m)[..k]);
+        variance[c0..cols].copy_from_slice(&pulp::bytemuck::cast_slice::<_, f64>(&var)[..k]);
+    }
+}
+
 /// [`solve_reduce`] in blocks of `V` vectors of targets.
 // Long: a numeric kernel, the forward substitution and the mean and variance sums of each block, one body for every vector width.
 #[inline(always)]
-fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S) {
+fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, panel: usize, tile: usize) {
     let lanes = lanes::<S>();
     let Run {
         k,
@@ -112,108 +253,50 @@ fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S) {
     } else {
         cols - cols % width
     };
-    let zero = simd.splat_f64s(0.0);
-    let mut tail_mean = [0.0f64; MAX_WIDTH];
-    let mut tail_var = [0.0f64; MAX_WIDTH];
-    let mut c0 = 0;
-    while c0 < full {
-        // The forward substitution, rows two at a time: each earlier row of
-        // the block, loaded once, feeds both rows' accumulators (half the
-        // loads per FMA). The operations on each entry are those of one row
-        // at a time, in the same order, so the results are bit-identical.
-        let stride = ld / lanes;
-        let mut r = 0;
-        while r < n1 {
-            let pair = r + 1 < n1;
-            let (all, _) = S::as_simd_f64s(&y[c0..]);
-            let mut a0 = [zero; V];
-            let mut a1 = [zero; V];
-            a0.copy_from_slice(&all[r * stride..r * stride + V]);
-            let l0 = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
-            if pair {
-                a1.copy_from_slice(&all[(r + 1) * stride..(r + 1) * stride + V]);
-                let l1 = &k.lpack[(r + 1) * r / 2..][..r + 1];
-                for ((yc, &x0), &x1) in all.chunks(stride).zip(l0).zip(l1) {
-                    let (n0, n1v) = (simd.splat_f64s(x0), simd.splat_f64s(x1));
-                    for v in 0..V {
-                        a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
-                        a1[v] = simd.mul_add_f64s(n1v, yc[v], a1[v]);
-                    }
+    // The forward substitution, tiled for the cache: panels of `panel`
+    // rows; each panel first takes the rows solved before it in tiles of
+    // `tile` rows (a tile of every block's solved rows is read from L1 by
+    // each of the panel's rows, and a panel-by-tile slab of the factor from
+    // L2 by every block), then its own rows. Each row's accumulator takes
+    // the same operations in the same order as in one pass (it is stored
+    // between tiles, which is exact), so the results are bit-identical
+    // whatever `panel` and `tile` are. After its last panel, each block's
+    // mean and variance, its rows still in cache (with one panel, as
+    // every n up to `panel`, in L1).
+    let stride = ld / lanes;
+    let mut p0: usize = 0;
+    loop {
+        let p1 = p0.saturating_add(panel).min(n1);
+        let mut j0: usize = 0;
+        while j0 < p0 {
+            let j1 = j0.saturating_add(tile).min(p0);
+            let mut c0 = 0;
+            while c0 < full {
+                let mut r = p0;
+                while r < p1 {
+                    rows::<S, V>(simd, k.lpack, y, stride, c0, r, p1, j0..j1, false);
+                    r += 2;
                 }
-                let nl = simd.splat_f64s(l1[r]);
-                for v in 0..V {
-                    a1[v] = simd.mul_add_f64s(nl, a0[v], a1[v]);
-                }
-            } else {
-                for (yc, &x0) in all.chunks(stride).zip(l0) {
-                    let n0 = simd.splat_f64s(x0);
-                    for v in 0..V {
-                        a0[v] = simd.mul_add_f64s(n0, yc[v], a0[v]);
-                    }
-                }
+                c0 += width;
             }
-            let rows = if pair { 2 } else { 1 };
-            for (i, acc) in [a0, a1].iter().take(rows).enumerate() {
-                let ri = r + i;
-                let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + width]);
-                row[..V].copy_from_slice(acc);
+            j0 = j1;
+        }
+        let mut c0 = 0;
+        while c0 < full {
+            let mut r = p0;
+            while r < p1 {
+                rows::<S, V>(simd, k.lpack, y, stride, c0, r, p1, p0..r, true);
+                r += 2;
             }
-            r += rows;
-        }
-        // Then the reductions over the solved rows, in row order (the same
-        // sums as when they were fused into the substitution, which kept
-        // 3 V more vectors live and spilled them on AVX2): the mean and
-        // `y^T B^-1 y` from B's diagonal, then the 2x2 blocks' off-diagonal
-        // terms (few rows).
-        let (all, _) = S::as_simd_f64s(&y[c0..]);
-        let mut m = [zero; V];
-        let mut q = [zero; V];
-        for ((row, &w), &bd) in all.chunks(stride).zip(k.w).zip(k.bd) {
-            let (wr, bd) = (simd.splat_f64s(w), simd.splat_f64s(bd));
-            for v in 0..V {
-                m[v] = simd.mul_add_f64s(wr, row[v], m[v]);
-                q[v] = simd.mul_add_f64s(simd.mul_f64s(bd, row[v]), row[v], q[v]);
+            if p1 == n1 {
+                reduce::<S, V>(simd, k, y, stride, c0, cols, mean, variance);
             }
+            c0 += width;
         }
-        let mut x = [zero; V];
-        for ri in 1..n1 {
-            if k.bo[ri - 1] != 0.0 {
-                let bo = simd.splat_f64s(k.bo[ri - 1]);
-                let (prev, acc) = (&all[(ri - 1) * stride..], &all[ri * stride..]);
-                for v in 0..V {
-                    x[v] = simd.mul_add_f64s(simd.mul_f64s(bo, prev[v]), acc[v], x[v]);
-                }
-            }
+        if p1 == n1 {
+            break;
         }
-        let two = simd.splat_f64s(-2.0);
-        let neg = simd.splat_f64s(-1.0);
-        let whole = c0 + width <= cols;
-        {
-            let dst = if whole {
-                &mut mean[c0..c0 + width]
-            } else {
-                &mut tail_mean[..width]
-            };
-            let (mo, _) = S::as_mut_simd_f64s(dst);
-            mo[..V].copy_from_slice(&m);
-        }
-        {
-            let dst = if whole {
-                &mut variance[c0..c0 + width]
-            } else {
-                &mut tail_var[..width]
-            };
-            let (vo, _) = S::as_mut_simd_f64s(dst);
-            for v in 0..V {
-                vo[v] = simd.mul_add_f64s(two, x[v], simd.mul_f64s(neg, q[v]));
-            }
-        }
-        if !whole {
-            let k = cols - c0;
-            mean[c0..cols].copy_from_slice(&tail_mean[..k]);
-            variance[c0..cols].copy_from_slice(&tail_var[..k]);
-        }
-        c0 += width;
+        p0 = p1;
     }
     // Remaining targets (only without room for a whole last block), one
     // at a time.
@@ -243,35 +326,57 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng, rngs::StdRng};
 
-    /// Runs [`block`] with `V` vectors on this CPU's widest vectors.
-    struct Width<'a, 'b, const V: usize>(Run<'a, 'b>);
+    /// Runs [`block`] with `V` vectors on this CPU's widest vectors, in
+    /// panels of `.1` rows and tiles of `.2`.
+    struct Width<'a, 'b, const V: usize>(Run<'a, 'b>, usize, usize);
 
     impl<const V: usize> WithSimd for Width<'_, '_, V> {
         type Output = ();
         fn with_simd<S: Simd>(self, simd: S) {
-            block::<S, V>(self.0, simd);
+            block::<S, V>(self.0, simd, self.1, self.2);
         }
     }
 
-    fn run<const V: usize>(k: &Kernel<'_>, y: &[f64], ld: usize, cols: usize) -> Vec<u64> {
+    fn run<const V: usize>(
+        k: &Kernel<'_>,
+        y: &[f64],
+        ld: usize,
+        cols: usize,
+        (panel, tile): (usize, usize),
+    ) -> Vec<u64> {
         let (mut y, mut mean, mut variance) = (y.to_vec(), vec![0.0; cols], vec![0.0; cols]);
-        Arch::new().dispatch(Width::<V>(Run {
-            k,
-            y: &mut y,
-            ld,
-            cols,
-            mean: &mut mean,
-            variance: &mut variance,
-        }));
+        Arch::new().dispatch(Width::<V>(
+            Run {
+                k,
+                y: &mut y,
+                ld,
+                cols,
+                mean: &mut mean,
+                variance: &mut variance,
+            },
+            panel,
+            tile,
+        ));
         mean.iter().chain(&variance).map(|v| v.to_bits()).collect()
     }
 
-    /// The block width is chosen by the CPU's register file; every width
-    /// gives every target the same bits (odd sizes, 2x2 pivots, tails).
+    /// The block width is chosen by the CPU's register file and the
+    /// tiling by its caches; every width and tiling gives every target the
+    /// same bits as one untiled pass (odd sizes, 2x2 pivots, tails, panels
+    /// and tiles that do and do not divide the rows).
     #[test]
-    fn every_width_same_bits() {
+    fn every_width_and_tiling_same_bits() {
         let mut rng = StdRng::seed_from_u64(3);
-        for (n1, cols) in [(1, 1), (2, 7), (6, 33), (16, 256), (17, 100), (51, 129)] {
+        for (n1, cols) in [
+            (1, 1),
+            (2, 7),
+            (6, 33),
+            (16, 256),
+            (17, 100),
+            (51, 129),
+            (150, 40),
+            (301, 17),
+        ] {
             let lpack: Vec<f64> = (0..n1 * (n1 - 1) / 2)
                 .map(|_| rng.random_range(-1.0..1.0))
                 .collect();
@@ -294,9 +399,15 @@ mod tests {
             };
             let ld = stride(cols);
             let y: Vec<f64> = (0..n1 * ld).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let (a, b) = (run::<8>(&k, &y, ld, cols), run::<4>(&k, &y, ld, cols));
-            assert_eq!(a, b, "{n1} rows, {cols} targets");
-            assert_eq!(a, run::<2>(&k, &y, ld, cols), "{n1} rows, {cols} targets");
+            let one = (usize::MAX, usize::MAX);
+            let a = run::<4>(&k, &y, ld, cols, one);
+            for (panel, tile) in [one, (PANEL, tile(16, ld)), (2, 1), (3, 2), (7, 5), (64, 16)] {
+                let at =
+                    |b: Vec<u64>| assert_eq!(a, b, "{n1} rows, {cols} targets, {panel} / {tile}");
+                at(run::<8>(&k, &y, ld, cols, (panel, tile)));
+                at(run::<4>(&k, &y, ld, cols, (panel, tile)));
+                at(run::<2>(&k, &y, ld, cols, (panel, tile)));
+            }
         }
     }
 }
