@@ -7,6 +7,7 @@
  *     the one operation a variogram pair's distance cannot avoid;
  *   - the read bandwidth from memory (a 256 MB array) and from L2 (256 KB),
  *     one core.
+ * Each rate is the best of several runs (see best_of).
  *   gcc -O3 -march=native -funroll-all-loops scripts/fma_peak.c -o /tmp/fma && /tmp/fma
  * Prints "name value" lines (doubles per ns; GB/s). Optional tooling, not
  * part of the build. */
@@ -68,13 +69,19 @@ static double read_bw(size_t bytes, int reps){
   }
   free(a); return best;
 }
+/* A peak is the best of several short runs: on a shared VM one long run
+ * measures the neighbours too (one 93 ms run read 3.6-9.3 double FMA per
+ * ns within minutes on a Zen 1 VM). */
+static double best_of(double (*f)(long), long N){
+  double b=0; for(int r=0;r<7;r++){ double v=f(N); if(v>b) b=v; } return b;
+}
 int main(){
-  long N=200000000;
-  printf("ymm_fma_per_ns %.2f\n", ymm_fma(N));
+  long N=40000000;
+  printf("ymm_fma_per_ns %.2f\n", best_of(ymm_fma, N));
 #ifdef __AVX512F__
-  printf("zmm_fma_per_ns %.2f\n", zmm_fma(N));
+  printf("zmm_fma_per_ns %.2f\n", best_of(zmm_fma, N));
 #endif
-  printf("ymm_sqrt_per_ns %.3f\n", ymm_sqrt(N/8));
+  printf("ymm_sqrt_per_ns %.3f\n", best_of(ymm_sqrt, N/8));
   printf("mem_read_gb_s %.1f\n", read_bw((size_t)256<<20, 5));
   printf("l2_read_gb_s %.1f\n", read_bw((size_t)256<<10, 2000));
   fprintf(stderr, "(%g)\n", sink);

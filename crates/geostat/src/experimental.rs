@@ -365,6 +365,47 @@ mod stream_tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
+    /// The interleaved counting sort keeps each bin's pairs in list order:
+    /// every bin's sums are those of its pairs filtered in order, to the
+    /// bit, for every length around the runs' boundaries.
+    #[test]
+    fn bins_sum_their_pairs_in_list_order() {
+        use rand::{RngExt, SeedableRng, rngs::StdRng};
+        let mut rng = StdRng::seed_from_u64(3);
+        for len in (1..40).chain([127, 128, 129, 300, 1225]) {
+            for lags in [1, 2, 6, 9] {
+                let d: Vec<f64> = (0..len).map(|_| rng.random_range(0.0..10.0)).collect();
+                let g: Vec<f64> = (0..len).map(|_| rng.random_range(0.0..3.0)).collect();
+                let ev = ExperimentalVariogram::from_pairs(&d, &g, lags).unwrap();
+                let (lo, hi) = extremes(&d);
+                let bins = Bins::new(lo, hi, lags);
+                let mut k = 0;
+                for b in 0..lags {
+                    let pick = |v: &[f64]| -> Vec<f64> {
+                        v.iter()
+                            .zip(&d)
+                            .filter(|&(_, &di)| bins.of(di) == b)
+                            .map(|(&x, _)| x)
+                            .collect()
+                    };
+                    let (pd, pg) = (pick(&d), pick(&g));
+                    if pd.is_empty() {
+                        continue;
+                    }
+                    let c = pd.len() as f64;
+                    assert_eq!(ev.counts[k], pd.len(), "{len} pairs, {lags} lags");
+                    assert_eq!(ev.lags[k].to_bits(), (pairwise_sum(&pd) / c).to_bits());
+                    assert_eq!(
+                        ev.semivariance[k].to_bits(),
+                        (pairwise_sum(&pg) / c).to_bits()
+                    );
+                    k += 1;
+                }
+                assert_eq!(k, ev.lags.len());
+            }
+        }
+    }
+
     /// Above [`STREAM_PAIRS`] the bins are filled as the pairs are
     /// visited: the same bins and counts, means equal to rounding.
     #[test]

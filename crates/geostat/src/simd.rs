@@ -134,8 +134,9 @@ fn rows<S: Simd, const V: usize>(
     let mut a1 = [zero; V];
     a0.copy_from_slice(&all[r * stride..r * stride + V]);
     let l0 = &lpack[r * r.saturating_sub(1) / 2..][..r][js.clone()];
-    // Whole rows of vectors (the rows before `r`), each at least V long, so
-    // the loops below index without checks.
+    // Whole rows of vectors (the rows before `r`), each at least V long (a
+    // block runs only where `ld` holds its width), so the loops below index
+    // without checks.
     assert!(stride >= V);
     let solved = all[js.start * stride..js.end * stride].chunks_exact(stride);
     if pair {
@@ -174,8 +175,8 @@ fn rows<S: Simd, const V: usize>(
 /// rows solved: sums over the rows in row order (the same sums as when
 /// they were fused into the substitution, which kept 3 V more vectors live
 /// and spilled them on AVX2): the mean and `y^T B^-1 y` from B's diagonal,
-/// then the 2x2 blocks' off-diagonal terms (few rows). Writes targets
-/// `c0..cols` of the block's.
+/// then the 2x2 blocks' off-diagonal terms (few rows). Writes the block's
+/// targets below `cols`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn reduce<S: Simd, const V: usize>(
