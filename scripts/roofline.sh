@@ -27,21 +27,31 @@ import json, time
 import numpy as np
 from ipp import _ipp
 from ipp.kriging import OrdinaryKriging
-def med(f, reps=2000):
-    for _ in range(200): f()
-    t = []
+def med2(f, g, reps=2000):
+    # Both calls alternately in one loop, so that the host's drift between
+    # minutes falls on both (two separate medians, minutes apart, once
+    # gave a negative Python layer); medians of each, and of the
+    # differences of adjacent pairs.
+    for _ in range(200):
+        f(); g()
+    tf, tg, dd = [], [], []
     for _ in range(reps):
-        s = time.perf_counter(); f(); t.append(time.perf_counter() - s)
-    t.sort(); return t[len(t) // 2]
+        s = time.perf_counter(); f(); a = time.perf_counter() - s
+        s = time.perf_counter(); g(); b = time.perf_counter() - s
+        tf.append(a); tg.append(b); dd.append(a - b)
+    m = lambda t: sorted(t)[len(t) // 2]
+    return m(tf), m(tg), m(dd)
 rng = np.random.default_rng(0)
 g = np.arange(32.0)
 for n in (5, 15, 50):
     cells = rng.choice(1024, size=n, replace=False)
     x, y = (cells % 32).astype(float), (cells // 32).astype(float)
     z = 20 + 2 * np.sin(x / 6) * np.cos(y / 7) + 0.05 * x
-    whole = med(lambda: OrdinaryKriging(x, y, z, variogram_model="spherical").execute("grid", g, g))
-    raw = med(lambda: _ipp.OrdinaryKriging(x, y, z, "spherical", None, 6, 1.0, 0.0, True).grid(g, g, None))
-    print(json.dumps({"n": n, "whole_us": whole * 1e6, "rust_us": raw * 1e6}))
+    whole, raw, layer = med2(
+        lambda: OrdinaryKriging(x, y, z, variogram_model="spherical").execute("grid", g, g),
+        lambda: _ipp.OrdinaryKriging(x, y, z, "spherical", None, 6, 1.0, 0.0, True).grid(g, g, None),
+    )
+    print(json.dumps({"n": n, "whole_us": whole * 1e6, "rust_us": raw * 1e6, "layer_us": layer * 1e6}))
 PY
 fi
 python3 - "$tmp/bounds" "$tmp/stages" "$tmp/python" "$T" <<'PY'
@@ -77,6 +87,6 @@ for r in rows:
     print(f"| {r['n']}, {r['grid']} x {r['grid']} | {stage} | {opstr} | {b} | {us:,.2f} / {best:,.2f} us | {frac} |")
     if stage.startswith("fit + grid") and r["n"] in py:
         d = py[r["n"]]
-        print(f"| {r['n']}, {r['grid']} x {r['grid']} | Python layer (whole call {d['whole_us']:.1f} us "
-              f"minus the extension's {d['rust_us']:.1f} us) | - | - | {d['whole_us'] - d['rust_us']:.2f} us | - |")
+        print(f"| {r['n']}, {r['grid']} x {r['grid']} | Python layer (whole call {d['whole_us']:.1f} us, "
+              f"the extension's {d['rust_us']:.1f} us, timed alternately; median difference) | - | - | {d['layer_us']:.2f} us | - |")
 PY
