@@ -618,3 +618,104 @@ mod tests {
         ));
     }
 }
+
+/// Why fits are not warm-started (the kriging-limit issue asked for it
+/// "where it is safe: the same result to 1e-12"): started from the
+/// previous fit of a growing sample set, as an episode refits after each
+/// sample, the trust-region search takes fewer iterations but stops
+/// elsewhere within its 1e-8 tolerances, so no fit is the same to 1e-12.
+/// Run with `--nocapture` for the numbers (docs/benchmarks.md quotes them).
+#[cfg(test)]
+mod warm_start {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::ExperimentalVariogram;
+    use rand::{SeedableRng, rngs::StdRng, seq::SliceRandom};
+
+    #[test]
+    fn a_warm_start_saves_iterations_but_moves_the_fit_beyond_1e_12() {
+        let kind = ModelKind::Spherical;
+        let opts = FitOptions::new(kind);
+        let (mut fits, mut cold_iters, mut warm_iters, mut beyond) = (0, 0, 0, 0);
+        let (mut lower, mut higher) = (0, 0);
+        // Scaled differences by decade: > 1e-1, 1e-1..1e-2, ..., <= 1e-7.
+        let mut decades = [0usize; 8];
+        for seed in 0..20u64 {
+            let mut cells: Vec<usize> = (0..1024).collect();
+            cells.shuffle(&mut StdRng::seed_from_u64(seed));
+            let xs: Vec<f64> = cells.iter().map(|c| (c % 32) as f64).collect();
+            let ys: Vec<f64> = cells.iter().map(|c| (c / 32) as f64).collect();
+            // A smooth field with a trend and a deterministic rough part.
+            let zs: Vec<f64> = xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| {
+                    let rough = ((x * 12.9898 + y * 78.233).sin() * 43758.5453).fract();
+                    20.0 + 2.0 * (x / 6.0).sin() * (y / 7.0).cos() + 0.05 * x + 0.3 * rough
+                })
+                .collect();
+            let mut previous: Option<[f64; 3]> = None;
+            for k in 5..=50 {
+                let ev = ExperimentalVariogram::new(&xs[..k], &ys[..k], &zs[..k], 6).unwrap();
+                let problem = FitProblem::pykrige(kind, &ev);
+                let lo = [problem.lower[0], problem.lower[1], problem.lower[2]];
+                let hi = [problem.upper[0], problem.upper[1], problem.upper[2]];
+                let run = |start: [f64; 3]| {
+                    crate::trf::trf(
+                        kind,
+                        start,
+                        &[0, 1, 2],
+                        &lo,
+                        &hi,
+                        &ev.lags,
+                        &ev.semivariance,
+                    )
+                };
+                let (cold, ic) = run(x0_clamped(&problem, 3, &opts));
+                if let Some(p) = previous {
+                    let start = [0, 1, 2].map(|a| p[a].clamp(lo[a], hi[a]));
+                    let (warm, iw) = run(start);
+                    fits += 1;
+                    cold_iters += ic;
+                    warm_iters += iw;
+                    // Each parameter's difference on its bound's scale
+                    // (psill and nugget: the largest semivariance).
+                    let scale = [hi[0], hi[1], hi[0]];
+                    let d = (0..3)
+                        .map(|a| (warm[a] - cold[a]).abs() / scale[a])
+                        .fold(0.0, f64::max);
+                    if d > 1e-12 {
+                        beyond += 1;
+                    }
+                    let decade = if d > 0.0 {
+                        (-d.log10()).floor().max(0.0) as usize
+                    } else {
+                        7
+                    };
+                    decades[decade.min(7)] += 1;
+                    let (cw, cc) = (
+                        cost_only(kind, &warm, &ev.lags, &ev.semivariance),
+                        cost_only(kind, &cold, &ev.lags, &ev.semivariance),
+                    );
+                    if cw < cc * (1.0 - 1e-9) {
+                        lower += 1;
+                    } else if cw > cc * (1.0 + 1e-9) {
+                        higher += 1;
+                    }
+                }
+                previous = Some(cold);
+            }
+        }
+        println!(
+            "{fits} fits: iterations {cold_iters} cold, {warm_iters} warm; {beyond} differ beyond \
+             1e-12 of their bounds; by decade (> 1e-1 .. <= 1e-7) {decades:?}; warm cost lower in \
+             {lower}, higher in {higher} (beyond 1e-9)"
+        );
+        assert_eq!(fits, 20 * 45);
+        assert!(warm_iters < cold_iters, "{warm_iters} >= {cold_iters}");
+        assert!(
+            2 * beyond > fits,
+            "only {beyond} of {fits} fits moved beyond 1e-12"
+        );
+    }
+}
