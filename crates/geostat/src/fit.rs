@@ -623,7 +623,8 @@ mod tests {
 /// "where it is safe: the same result to 1e-12"): started from the
 /// previous fit of a growing sample set, as an episode refits after each
 /// sample, the trust-region search takes fewer iterations but stops
-/// elsewhere within its 1e-8 tolerances, so no fit is the same to 1e-12.
+/// elsewhere within its 1e-8 tolerances: almost no fit (3 of 900 here) is
+/// the same to 1e-12. The test fails if fewer than half of them move.
 /// Run with `--nocapture` for the numbers (docs/benchmarks.md quotes them).
 #[cfg(test)]
 mod warm_start {
