@@ -83,10 +83,13 @@ def load(path):
             fn = line[3:].strip()
         elif line[:1].isdigit():
             v = [int(t) for t in line.split()[1:]]
-            c = costs.setdefault((fl, fn), [0] * len(events))
-            for i, x in enumerate(v):  # trailing zeros may be left out
-                c[i] += x
+            add(costs.setdefault((fl, fn), [0] * len(events)), v)  # trailing zeros may be left out
     return events, costs
+
+
+def add(into, v):
+    for i, x in enumerate(v):
+        into[i] += x
 
 
 def owner(fl):
@@ -109,6 +112,8 @@ def main():
     args = ap.parse_args()
     if args.driver:
         driver(args.driver[0], args.driver[1] == "1", int(args.driver[2]))
+    if not 1 <= args.lo < args.hi:
+        sys.exit(f"cold_footprint.py: --lo {args.lo} --hi {args.hi}: expected 1 <= lo < hi")
 
     if shutil.which("valgrind") is None:
         sys.exit("cold_footprint.py: valgrind not found (Debian: apt install valgrind)")
@@ -122,63 +127,66 @@ def main():
             faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - a)
         print(f"minor page faults per call after a {before}: {sum(faults) / len(faults):.2f}")
 
-    tmp = tempfile.mkdtemp()
-    for before in ("read", "pykrige"):
-        runs = {}
-        procs = []
-        for with_call in ("0", "1"):
-            for reps in (args.lo, args.hi):
-                out = f"{tmp}/cg.{before}.{with_call}.{reps}"
-                runs[(with_call, reps)] = out
-                procs.append(subprocess.Popen(
-                    ["valgrind", "--tool=cachegrind", "--cache-sim=yes", f"--LL={args.l2},16,64",
-                     f"--cachegrind-out-file={out}", sys.executable, __file__, "--driver", before, with_call, str(reps)],
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                    # OpenBLAS's idle threads spin (PyKrige's solves), counted
-                    # by valgrind as if on the call's path.
-                    # String hashes fixed: the same dict layouts in every run.
-                    env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}))
-        for p in procs:
-            p.wait()
-        loaded = {k: load(v) for k, v in runs.items()}
-        events = loaded[("1", args.hi)][0]
-        keys = set().union(*(c for _, c in loaded.values()))
-        span = args.hi - args.lo
+    with tempfile.TemporaryDirectory() as tmp:
+        for before in ("read", "pykrige"):
+            footprint(args, tmp, before)
 
-        def per_call(k):
-            def at(w, r):
-                c = loaded[(w, r)][1].get(k)
-                return c if c is not None else [0] * len(events)
-            return [((a - b) - (c - d)) / span for a, b, c, d in
-                    zip(at("1", args.hi), at("1", args.lo), at("0", args.hi), at("0", args.lo))]
 
-        cost = {k: per_call(k) for k in keys}
-        ev = {e: i for i, e in enumerate(events)}
-        groups = collections.defaultdict(lambda: [0.0] * len(events))
-        for (fl, fn), v in cost.items():
-            g = groups[owner(fl or "???")]
-            for i, x in enumerate(v):
-                g[i] += x
-        total = [sum(g[i] for g in groups.values()) for i in range(len(events))]
-        print(f"\nAfter a {before} (per call; cache lines of 64 B missed in a {args.l2 // 1024} KiB cache):\n")
-        print("| owner | instructions | L1i misses | code lines | data lines |")
-        print("| --- | --- | --- | --- | --- |")
-        for name, g in sorted(groups.items(), key=lambda kv: -kv[1][ev["ILmr"]]) + [("all", total)]:
-            data = g[ev["DLmr"]] + g[ev["DLmw"]]
-            print(f"| {name} | {g[ev['Ir']]:.0f} | {g[ev['I1mr']]:.0f} | {g[ev['ILmr']]:.0f} | {data:.0f} |")
-        rust = collections.defaultdict(lambda: [0.0] * len(events))
-        for (fl, fn), v in cost.items():
-            if owner(fl or "???").startswith("Rust"):
-                r = rust[fn]
-                for i, x in enumerate(v):
-                    r[i] += x
-        touched = sum(1 for v in rust.values() if v[ev["ILmr"]] >= 0.5)
-        print(f"\nRust functions with code lines missed: {touched}; the ten with most (code, data lines):")
-        for fn, v in sorted(rust.items(), key=lambda kv: -kv[1][ev["ILmr"]])[:10]:
-            print(f"  {v[ev['ILmr']]:6.0f} {v[ev['DLmr']] + v[ev['DLmw']]:6.0f}  {fn[:100]}")
-        libc = sorted(((fn, v) for (fl, fn), v in cost.items() if owner(fl or "???").startswith("libc")),
-                      key=lambda kv: -(kv[1][ev["DLmr"]] + kv[1][ev["DLmw"]]))[:3]
-        print("libc's most data lines: " + ", ".join(f"{fn} {v[ev['DLmr']] + v[ev['DLmw']]:.0f}" for fn, v in libc))
+def footprint(args, tmp, before):
+    """Runs the four cachegrind drivers for `before` and prints its tables."""
+    runs = {}
+    procs = []
+    for with_call in ("0", "1"):
+        for reps in (args.lo, args.hi):
+            out = f"{tmp}/cg.{before}.{with_call}.{reps}"
+            runs[(with_call, reps)] = out
+            procs.append(subprocess.Popen(
+                ["valgrind", "--tool=cachegrind", "--cache-sim=yes", f"--LL={args.l2},16,64",
+                 f"--cachegrind-out-file={out}", sys.executable, __file__, "--driver", before, with_call, str(reps)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                # OpenBLAS's idle threads spin (PyKrige's solves), counted
+                # by valgrind as if on the call's path; string hashes
+                # fixed, so that every run has the same dict layouts.
+                env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}))
+    failed = [out for p, out in zip(procs, runs.values()) if p.wait() != 0]
+    if failed:
+        sys.exit(f"cold_footprint.py: valgrind failed for {', '.join(failed)} "
+                 "(run that driver by hand to see why)")
+    loaded = {k: load(v) for k, v in runs.items()}
+    events = loaded[("1", args.hi)][0]
+    keys = set().union(*(c for _, c in loaded.values()))
+    span = args.hi - args.lo
+
+    def per_call(k):
+        def at(w, r):
+            c = loaded[(w, r)][1].get(k)
+            return c if c is not None else [0] * len(events)
+        return [((a - b) - (c - d)) / span for a, b, c, d in
+                zip(at("1", args.hi), at("1", args.lo), at("0", args.hi), at("0", args.lo))]
+
+    cost = {k: per_call(k) for k in keys}
+    ev = {e: i for i, e in enumerate(events)}
+    groups = collections.defaultdict(lambda: [0.0] * len(events))
+    for (fl, fn), v in cost.items():
+        add(groups[owner(fl or "???")], v)
+    total = [sum(g[i] for g in groups.values()) for i in range(len(events))]
+    print(f"\nAfter a {before} (per call; cache lines of 64 B missed in a {args.l2 // 1024} KiB cache):\n")
+    print("| owner | instructions | L1i misses | code lines | data lines |")
+    print("| --- | --- | --- | --- | --- |")
+    for name, g in sorted(groups.items(), key=lambda kv: -kv[1][ev["ILmr"]]) + [("all", total)]:
+        data = g[ev["DLmr"]] + g[ev["DLmw"]]
+        print(f"| {name} | {g[ev['Ir']]:.0f} | {g[ev['I1mr']]:.0f} | {g[ev['ILmr']]:.0f} | {data:.0f} |")
+    rust = collections.defaultdict(lambda: [0.0] * len(events))
+    for (fl, fn), v in cost.items():
+        if owner(fl or "???").startswith("Rust"):
+            add(rust[fn], v)
+    touched = sum(1 for v in rust.values() if v[ev["ILmr"]] >= 0.5)
+    print(f"\nRust functions with code lines missed: {touched}; the ten with most (code, data lines):")
+    for fn, v in sorted(rust.items(), key=lambda kv: -kv[1][ev["ILmr"]])[:10]:
+        print(f"  {v[ev['ILmr']]:6.0f} {v[ev['DLmr']] + v[ev['DLmw']]:6.0f}  {fn[:100]}")
+    libc = sorted(((fn, v) for (fl, fn), v in cost.items() if owner(fl or "???").startswith("libc")),
+                  key=lambda kv: -(kv[1][ev["DLmr"]] + kv[1][ev["DLmw"]]))[:3]
+    print("libc's most data lines: " + ", ".join(f"{fn} {v[ev['DLmr']] + v[ev['DLmw']]:.0f}" for fn, v in libc))
 
 
 if __name__ == "__main__":

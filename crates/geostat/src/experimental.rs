@@ -365,9 +365,9 @@ mod stream_tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
-    /// The interleaved counting sort keeps each bin's pairs in list order:
-    /// every bin's sums are those of its pairs filtered in order, to the
-    /// bit, for every length around the runs' boundaries.
+    /// The counting sort keeps each bin's pairs in list order: every bin's
+    /// sums are numpy's pairwise sums of its pairs filtered in order, to the
+    /// bit, for lengths around the pairwise sum's blocks (8 and 128).
     #[test]
     fn bins_sum_their_pairs_in_list_order() {
         use rand::{RngExt, SeedableRng, rngs::StdRng};
