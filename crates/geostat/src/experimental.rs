@@ -47,8 +47,8 @@ impl ExperimentalVariogram {
         if n * (n - 1) / 2 > STREAM_PAIRS {
             return Ok(Self::streamed(xs, ys, zs, n_lags));
         }
-        // Row by row into slices (no push): the distances' square roots
-        // vectorise.
+        // Row by row into slices (no push), then the distances' square
+        // roots in one pass.
         let pairs = n * (n - 1) / 2;
         let (mut d, mut g) = (vec![0.0; pairs], vec![0.0; pairs]);
         let mut k = 0;
@@ -60,11 +60,12 @@ impl ExperimentalVariogram {
                 rows.zip(xs[i + 1..].iter().zip(&ys[i + 1..]).zip(&zs[i + 1..]))
             {
                 let (dx, dy, dz) = (xi - xj, yi - yj, zi - zj);
-                *dv = (dx * dx + dy * dy).sqrt();
+                *dv = dx * dx + dy * dy;
                 *gv = 0.5 * (dz * dz);
             }
             k += len;
         }
+        crate::solve::sqrt_in_place(&mut d);
         Self::from_pairs(&d, &g, n_lags)
     }
 
@@ -174,10 +175,10 @@ impl ExperimentalVariogram {
         let (dmin, dmax) = extremes(d);
         let bins = Bins::new(dmin, dmax, n_lags);
         let mut bin = vec![0usize; d.len()];
+        bins.all(d, &mut bin);
         let mut count = vec![0usize; n_lags + 1];
-        for (b, &di) in bin.iter_mut().zip(d) {
-            *b = bins.of(di);
-            count[*b] += 1;
+        for &b in &bin {
+            count[b] += 1;
         }
         // Counting sort by bin (order kept within a bin, as numpy's masks
         // keep it), then numpy's pairwise sum over each bin.
@@ -269,6 +270,33 @@ impl Bins {
             dmin,
             inv,
             n_lags,
+        }
+    }
+
+    /// The bin of every distance of `d` into `bin` ([`Bins::of`] of each).
+    /// With few bins and edges in order, as counts of the inner edges at or
+    /// below each distance, one pass over the pairs per edge (compares and
+    /// adds in whole vectors, no branch): with the edges in order, the
+    /// half-open bins do not overlap and that count is the one bin whose
+    /// edges hold the distance.
+    fn all(&self, d: &[f64], bin: &mut [usize]) {
+        let (edges, n_lags) = (&self.edges, self.n_lags);
+        if n_lags > 16 || edges.windows(2).any(|w| w[0] > w[1]) {
+            for (b, &di) in bin.iter_mut().zip(d) {
+                *b = self.of(di);
+            }
+            return;
+        }
+        for &e in &edges[1..n_lags] {
+            for (b, &di) in bin.iter_mut().zip(d) {
+                *b += usize::from(di >= e);
+            }
+        }
+        let (lo, hi) = (edges[0], edges[n_lags]);
+        for (b, &di) in bin.iter_mut().zip(d) {
+            if !(di >= lo && di < hi) {
+                *b = n_lags;
+            }
         }
     }
 
@@ -402,6 +430,44 @@ mod stream_tests {
                     k += 1;
                 }
                 assert_eq!(k, ev.lags.len());
+            }
+        }
+    }
+
+    /// Every distance's bin from [`Bins::all`] is [`Bins::of`]'s: distances
+    /// on the edges and a hair either side, outside the bins, NaN, all
+    /// distances equal, bins above the counted path's 16, and edges out of
+    /// order.
+    #[test]
+    fn all_bins_are_each_distances_bin() {
+        let cases = [
+            (0.5, 9.5, 6),
+            (0.0, 1.0, 1),
+            (2.0, 2.0, 6),
+            (0.1, 7.3, 16),
+            (0.1, 7.3, 17),
+            (1e16, 1e16 + 64.0, 6),
+        ];
+        let unordered = Bins {
+            edges: vec![0.0, 2.0, 1.0, 3.0],
+            dmin: 0.0,
+            inv: 1.0,
+            n_lags: 3,
+        };
+        let made = cases
+            .iter()
+            .map(|&(lo, hi, lags)| (lo, hi, Bins::new(lo, hi, lags)));
+        for (lo, hi, bins) in made.chain([(0.0, 3.0, unordered)]) {
+            let lags = bins.n_lags;
+            let mut d: Vec<f64> = vec![f64::NAN, lo - 1.0, hi + 1.0, hi, lo];
+            for &e in &bins.edges {
+                d.extend([e, e.next_down(), e.next_up()]);
+            }
+            d.extend((0..200).map(|i| lo + (hi - lo) * f64::from(i) / 199.0));
+            let mut got = vec![0; d.len()];
+            bins.all(&d, &mut got);
+            for (&di, &b) in d.iter().zip(&got) {
+                assert_eq!(b, bins.of(di), "{di} in {lags} bins from {lo} to {hi}");
             }
         }
     }

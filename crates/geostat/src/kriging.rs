@@ -531,7 +531,13 @@ impl OrdinaryKriging {
             col[n - 1 - i] = 1.0;
             k += n - 1 - i;
         }
-        let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // The largest entry of the lower triangle: the border's 1 or a
+        // variogram value (the diagonal and upper part are zero).
+        let scale = (0..n).fold(if n > 0 { 1.0f64 } else { 0.0 }, |m, i| {
+            a[i * n1 + i + 1..i * n1 + n]
+                .iter()
+                .fold(m, |m, x| m.max(x.abs()))
+        });
         let parts = crate::lblt::factor_any(a, n1);
         let (binv_diag, binv_off) = invert_b(&parts.diag, &parts.sub, scale)?;
         let fwd = &parts.fwd;
@@ -551,14 +557,8 @@ impl OrdinaryKriging {
             }
         }
         // faer's solve reads the strict lower part only (unit diagonal).
-        let mut l = Mat::<f64>::zeros(n1, n1);
-        for (j, src) in parts.l.chunks_exact(n1).enumerate() {
-            if let Some(dst) = l.col_mut(j).try_as_col_major_mut() {
-                dst.as_slice_mut()[j + 1..].copy_from_slice(&src[j + 1..]);
-            }
-        }
         faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
-            l.as_ref(),
+            faer::MatRef::from_column_major_slice(&parts.l, n1, n1),
             zp.as_mut(),
             Par::Seq,
         );

@@ -4,6 +4,8 @@
 //! the mean and variance sums (scattered targets, or grid rows whose
 //! right-hand sides come from a table of `gamma` by cell offset).
 
+use pulp::{Arch, Simd, WithSimd};
+
 use crate::options::EXACT_EPS;
 use crate::variogram::Variogram;
 
@@ -104,21 +106,49 @@ impl Factor {
 pub(crate) fn pair_distances(xs: &[f64], ys: &[f64]) -> Result<Vec<f64>, (usize, usize)> {
     let n = xs.len();
     let mut d = vec![0.0; n * n.saturating_sub(1) / 2];
-    // Row by row into slices (the square roots vectorise), then the
-    // duplicates' test on the row.
+    // The squares row by row into slices, then the square roots in one
+    // pass (whole vectors: rows are short), then the duplicates' test.
     let mut k = 0;
     for i in 0..n {
         let (xi, yi) = (xs[i], ys[i]);
         let row = &mut d[k..k + n - 1 - i];
         for ((dv, &xj), &yj) in row.iter_mut().zip(&xs[i + 1..]).zip(&ys[i + 1..]) {
-            *dv = ((xi - xj).powi(2) + (yi - yj).powi(2)).sqrt();
-        }
-        if let Some(j) = row.iter().position(|&v| v <= EXACT_EPS) {
-            return Err((i, i + 1 + j));
+            *dv = (xi - xj).powi(2) + (yi - yj).powi(2);
         }
         k += n - 1 - i;
     }
+    sqrt_in_place(&mut d);
+    if let Some(k) = d.iter().position(|&v| v <= EXACT_EPS) {
+        // Row i holds pairs (i, i + 1..n): find the row of entry k.
+        let (mut i, mut start) = (0, 0);
+        while start + (n - 1 - i) <= k {
+            start += n - 1 - i;
+            i += 1;
+        }
+        return Err((i, i + 1 + k - start));
+    }
     Ok(d)
+}
+
+/// Replaces every entry of `v` by its square root, in the CPU's widest
+/// vectors (a vector square root is correctly rounded, as `f64::sqrt`: the
+/// same bits in every width).
+pub(crate) fn sqrt_in_place(v: &mut [f64]) {
+    struct Roots<'a>(&'a mut [f64]);
+    impl WithSimd for Roots<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, simd: S) {
+            let (head, tail) = S::as_mut_simd_f64s(self.0);
+            for x in head {
+                *x = simd.sqrt_f64s(*x);
+            }
+            for x in tail {
+                *x = x.sqrt();
+            }
+        }
+    }
+    Arch::new().dispatch(Roots(v));
 }
 
 /// `B^-1` of an `LBL^T` factorization (`B` as its diagonal and
@@ -375,6 +405,38 @@ pub(crate) fn solve_grid_rows(
             .enumerate()
         {
             solve(b * rows_per_block, mc, vc, rhs);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// The distances are each pair's, in pdist order, and a duplicate is
+    /// reported as the first pair within [`EXACT_EPS`] in that order.
+    #[test]
+    fn pair_distances_and_the_first_duplicate() {
+        let xs: Vec<f64> = (0..23).map(|i| f64::from(i * 7 % 23)).collect();
+        let ys: Vec<f64> = (0..23).map(|i| f64::from(i * i % 11) * 0.5).collect();
+        let d = pair_distances(&xs, &ys).unwrap();
+        let mut k = 0;
+        for i in 0..23 {
+            for j in i + 1..23 {
+                let want = ((xs[i] - xs[j]).powi(2) + (ys[i] - ys[j]).powi(2)).sqrt();
+                assert_eq!(d[k].to_bits(), want.to_bits());
+                k += 1;
+            }
+        }
+        for (a, b, c) in [(0, 1, 22), (3, 17, 20), (20, 21, 22), (5, 6, 7)] {
+            let (mut x, mut y) = (xs.clone(), ys.clone());
+            // Samples b and c both copy a: the first pair is (a, b).
+            for t in [b, c] {
+                x[t] = x[a];
+                y[t] = y[a];
+            }
+            assert_eq!(pair_distances(&x, &y), Err((a, b)));
         }
     }
 }
