@@ -15,7 +15,7 @@ T=${2:-2}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 gcc -O3 -march=native -funroll-all-loops scripts/fma_peak.c -o "$tmp/fma"
-"$tmp/fma" > "$tmp/bounds" 2>/dev/null
+"$tmp/fma" > "$tmp/bounds0" 2>/dev/null
 cargo build --release -q -p ipp-geostat --example stages
 for c in "5 32 4000" "15 32 4000" "50 32 2000" "1000 200 20"; do
   # shellcheck disable=SC2086
@@ -54,6 +54,17 @@ for n in (5, 15, 50):
     print(json.dumps({"n": n, "whole_us": whole * 1e6, "rust_us": raw * 1e6, "layer_us": layer * 1e6}))
 PY
 fi
+# The peak again after the stages: on a shared host it moves by tens of
+# percent between minutes (one run here read 23.2 before the stages and
+# 25.7 a minute later), and a low reading flatters every fraction below.
+# Each rate is the better of the two readings.
+"$tmp/fma" > "$tmp/bounds1" 2>/dev/null
+python3 - "$tmp/bounds0" "$tmp/bounds1" > "$tmp/bounds" <<'PY'
+import sys
+a, b = (dict(l.split() for l in open(f)) for f in sys.argv[1:3])
+for k, v in a.items():
+    print(k, max(float(v), float(b.get(k, v))))
+PY
 python3 - "$tmp/bounds" "$tmp/stages" "$tmp/python" "$T" <<'PY'
 import json, os, sys
 bounds = dict(l.split() for l in open(sys.argv[1]))
