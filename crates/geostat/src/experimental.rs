@@ -281,7 +281,8 @@ impl Bins {
     /// edges hold the distance.
     fn all(&self, d: &[f64], bin: &mut [usize]) {
         let (edges, n_lags) = (&self.edges, self.n_lags);
-        if n_lags > 16 || edges.windows(2).any(|w| w[0] > w[1]) {
+        // Edges in order and none NaN (an infinite distance makes them NaN).
+        if n_lags > 16 || !edges.windows(2).all(|w| w[0] <= w[1]) {
             for (b, &di) in bin.iter_mut().zip(d) {
                 *b = self.of(di);
             }
@@ -436,8 +437,8 @@ mod stream_tests {
 
     /// Every distance's bin from [`Bins::all`] is [`Bins::of`]'s: distances
     /// on the edges and a hair either side, outside the bins, NaN, all
-    /// distances equal, bins above the counted path's 16, and edges out of
-    /// order.
+    /// distances equal, bins above the counted path's 16, an infinite
+    /// largest distance (NaN edges) and edges out of order.
     #[test]
     fn all_bins_are_each_distances_bin() {
         let cases = [
@@ -447,6 +448,7 @@ mod stream_tests {
             (0.1, 7.3, 16),
             (0.1, 7.3, 17),
             (1e16, 1e16 + 64.0, 6),
+            (0.5, f64::INFINITY, 3),
         ];
         let unordered = Bins {
             edges: vec![0.0, 2.0, 1.0, 3.0],
