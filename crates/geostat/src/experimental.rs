@@ -274,15 +274,17 @@ impl Bins {
     }
 
     /// The bin of every distance of `d` into `bin` ([`Bins::of`] of each).
-    /// With few bins and edges in order, as counts of the inner edges at or
-    /// below each distance, one pass over the pairs per edge (compares and
-    /// adds in whole vectors, no branch): with the edges in order, the
-    /// half-open bins do not overlap and that count is the one bin whose
-    /// edges hold the distance.
+    /// With up to 8 bins and edges in order, as counts of the inner edges
+    /// at or below each distance, one pass over the pairs per edge
+    /// (compares and adds in whole vectors, no branch): with the edges in
+    /// order, the half-open bins do not overlap and that count is the one
+    /// bin whose edges hold the distance. (Binning 1,225 pairs: 11.0-11.5
+    /// us against 13.5-13.7 by `of` at 6 and 8 lags; at 16 lags 14.2-14.8
+    /// against 13.5-14.3, so more bins take `of`.)
     fn all(&self, d: &[f64], bin: &mut [usize]) {
         let (edges, n_lags) = (&self.edges, self.n_lags);
         // Edges in order and none NaN (an infinite distance makes them NaN).
-        if n_lags > 16 || !edges.windows(2).all(|w| w[0] <= w[1]) {
+        if n_lags > 8 || !edges.windows(2).all(|w| w[0] <= w[1]) {
             for (b, &di) in bin.iter_mut().zip(d) {
                 *b = self.of(di);
             }
@@ -437,7 +439,7 @@ mod stream_tests {
 
     /// Every distance's bin from [`Bins::all`] is [`Bins::of`]'s: distances
     /// on the edges and a hair either side, outside the bins, NaN, all
-    /// distances equal, bins above the counted path's 16, an infinite
+    /// distances equal, bins above the counted path's 8, an infinite
     /// largest distance (NaN edges) and edges out of order.
     #[test]
     fn all_bins_are_each_distances_bin() {
@@ -445,8 +447,8 @@ mod stream_tests {
             (0.5, 9.5, 6),
             (0.0, 1.0, 1),
             (2.0, 2.0, 6),
-            (0.1, 7.3, 16),
-            (0.1, 7.3, 17),
+            (0.1, 7.3, 8),
+            (0.1, 7.3, 9),
             (1e16, 1e16 + 64.0, 6),
             (0.5, f64::INFINITY, 3),
         ];
