@@ -577,8 +577,10 @@ impl OrdinaryKriging {
             return Err(0);
         }
         let lpack = parts.negated_packed();
+        let lgroups = parts.negated_groups();
         Ok(Factor {
             lpack,
+            lgroups,
             px,
             py,
             constraint,

@@ -44,6 +44,24 @@ impl Parts {
         }
         lpack
     }
+
+    /// The same entries left of each whole group of
+    /// [`GROUP`](crate::simd::GROUP) rows, column-major within the group
+    /// (as [`crate::simd::group_rows`] lays them out): each column's
+    /// entries of a group are contiguous in `l`.
+    pub(crate) fn negated_groups(&self) -> Vec<f64> {
+        use crate::simd::GROUP;
+        let n = self.diag.len();
+        let groups = n / GROUP;
+        let mut lg = Vec::with_capacity(GROUP * GROUP * groups * groups.saturating_sub(1) / 2);
+        for g in 0..groups {
+            let r0 = g * GROUP;
+            for c in 0..r0 {
+                lg.extend(self.l[r0 + c * n..r0 + GROUP + c * n].iter().map(|v| -v));
+            }
+        }
+        lg
+    }
 }
 
 /// Factors the symmetric matrix whose lower triangle (diagonal included)
@@ -388,6 +406,29 @@ mod tests {
                 }
                 check(a, n1);
             }
+        }
+    }
+
+    /// The kernel's grouped layout holds the packed rows' entries left of
+    /// each whole group, column by column, at every size (partial last
+    /// groups, the unblocked and the blocked factor).
+    #[test]
+    fn groups_are_the_packed_rows() {
+        let mut rng = StdRng::seed_from_u64(11);
+        for n in [1, 5, 6, 7, 12, 13, 51, 64, 65, 130] {
+            let mut a = vec![0.0; n * n];
+            for j in 0..n {
+                for i in j..n {
+                    a[i + j * n] = rng.random_range(-1.0..1.0);
+                }
+            }
+            let parts = factor_any(a, n);
+            let lpack = parts.negated_packed();
+            assert_eq!(
+                parts.negated_groups(),
+                crate::simd::group_rows(&lpack, n),
+                "{n} rows"
+            );
         }
     }
 }

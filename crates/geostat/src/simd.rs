@@ -3,9 +3,12 @@
 //! solved rows of each vector block, over targets stored row-major
 //! (`y[r * ld + t]` is pivot row `r` of target `t`'s right-hand side).
 //! Vectorised across targets with `pulp` (runtime dispatch to AVX2/FMA where
-//! the CPU has it), so no reduction is bound by add latency. Up to 128 rows
-//! (every n <= 127) a block of targets is solved in one pass and stays in
-//! L1; above, the substitution is tiled (panels of rows take the rows solved
+//! the CPU has it), so no reduction is bound by add latency. Rows are
+//! solved six at a time where they follow at least 16 solved rows (12
+//! accumulators hide the FMA latency; the factor's entries left of each
+//! group are stored column by column for it), else two at a time. Up to
+//! 126 rows (every n <= 125) a block of targets is solved in one pass and
+//! stays in L1; above, the substitution is tiled (panels of rows take the rows solved
 //! before them a tile at a time, for every block), so a slab of the factor
 //! read from L2 serves every block of the chunk instead of the whole factor
 //! streaming from memory once per block. Every tiling gives the same bits.
@@ -16,6 +19,9 @@ use pulp::{Arch, Simd, WithSimd};
 pub(crate) struct Kernel<'a> {
     /// Strict lower part of `-L`, row-major packed: row `r` at `r (r - 1) / 2`.
     pub lpack: &'a [f64],
+    /// The same entries left of the diagonal blocks of [`GROUP`] rows, by
+    /// [`group_rows`]: group `g`'s columns `0..GROUP g`, column-major.
+    pub lg: &'a [f64],
     /// `B^-1 L^-1 P [z; 0]`.
     pub w: &'a [f64],
     /// Diagonal and superdiagonal of `B^-1`.
@@ -92,8 +98,47 @@ pub(crate) fn lanes<S: Simd>() -> usize {
     core::mem::size_of::<S::f64s>() / core::mem::size_of::<f64>()
 }
 
-/// Rows per panel of the tiled forward substitution.
-const PANEL: usize = 128;
+/// Rows per panel of the tiled forward substitution (whole groups).
+const PANEL: usize = 21 * GROUP;
+
+/// Rows solved together by [`group`]: `GROUP` rows of two vectors are 12
+/// accumulators, enough to keep both FMA pipes busy through the FMA's
+/// latency (two rows of four, 8 chains, ran at 76% of the peak in L1).
+pub(crate) const GROUP: usize = 6;
+
+/// The fewest solved rows a group takes: below, the group's set-up (12
+/// accumulators loaded and stored, two halves) and its own triangle cost
+/// more than two rows of four vectors (n = 5 and 15 on 32 x 32 were 10-18%
+/// slower with groups everywhere).
+const GROUP_MIN: usize = 16;
+
+/// Offset of group `g` in [`group_rows`]'s layout.
+#[inline(always)]
+fn group_offset(g: usize) -> usize {
+    GROUP * GROUP * g * g.saturating_sub(1) / 2
+}
+
+/// The entries of `lpack` (`n1` rows) left of each whole group of
+/// [`GROUP`] rows, column-major within the group (column `c` of group `g`
+/// at `group_offset(g) + GROUP c`), so that [`group`] reads one stream.
+/// The factor builds it from `L` directly (`Parts::negated_groups`); this
+/// is the definition the tests hold it to.
+#[cfg(test)]
+pub(crate) fn group_rows(lpack: &[f64], n1: usize) -> Vec<f64> {
+    let groups = n1 / GROUP;
+    let mut lg = Vec::with_capacity(group_offset(groups));
+    for g in 0..groups {
+        let r0 = g * GROUP;
+        let rows: [&[f64]; GROUP] = core::array::from_fn(|i| {
+            let r = r0 + i;
+            &lpack[r * r.saturating_sub(1) / 2..][..r0]
+        });
+        for c in 0..r0 {
+            lg.extend(rows.iter().map(|row| row[c]));
+        }
+    }
+    lg
+}
 
 /// A tile of one block's solved rows: at most this many bytes (so it stays
 /// in L1) and rows spanning at most `TILE_SPAN` bytes of `y` (32 pages,
@@ -168,6 +213,111 @@ fn rows<S: Simd, const V: usize>(
         let ri = r + i;
         let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + V * lanes]);
         row[..V].copy_from_slice(acc);
+    }
+}
+
+/// Rows `r..r + GROUP` (a whole group, `r` a multiple of [`GROUP`]) of the
+/// `W` vectors at column `c0` take the solved rows `js` (`lg` holds the
+/// group's columns `js`, [`group_rows`]'s layout): each solved row loaded
+/// once feeds 12 accumulators. With `last` (`js` then ends at `r`), the
+/// group's own rows follow in order, each taking the rows above it in the
+/// group. Every row takes the same FMAs in the same order as in [`rows`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn group<S: Simd, const W: usize>(
+    simd: S,
+    lg: &[f64],
+    lpack: &[f64],
+    y: &mut [f64],
+    stride: usize,
+    c0: usize,
+    r: usize,
+    js: core::ops::Range<usize>,
+    last: bool,
+) {
+    let lanes = lanes::<S>();
+    let zero = simd.splat_f64s(0.0);
+    let (all, _) = S::as_simd_f64s(&y[c0..]);
+    let mut a = [[zero; W]; GROUP];
+    for (i, acc) in a.iter_mut().enumerate() {
+        acc.copy_from_slice(&all[(r + i) * stride..(r + i) * stride + W]);
+    }
+    assert!(stride >= W);
+    let solved = all[js.start * stride..js.end * stride].chunks_exact(stride);
+    for (lk, yc) in lg.chunks_exact(GROUP).zip(solved) {
+        let yv: [S::f64s; W] = core::array::from_fn(|v| yc[v]);
+        for i in 0..GROUP {
+            let b = simd.splat_f64s(lk[i]);
+            for v in 0..W {
+                a[i][v] = simd.mul_add_f64s(b, yv[v], a[i][v]);
+            }
+        }
+    }
+    if last {
+        for i in 1..GROUP {
+            let ri = r + i;
+            let l = &lpack[ri * (ri - 1) / 2 + r..][..i];
+            for m in 0..i {
+                let b = simd.splat_f64s(l[m]);
+                for v in 0..W {
+                    a[i][v] = simd.mul_add_f64s(b, a[m][v], a[i][v]);
+                }
+            }
+        }
+    }
+    let ld = stride * lanes;
+    for (i, acc) in a.iter().enumerate() {
+        let ri = r + i;
+        let (row, _) = S::as_mut_simd_f64s(&mut y[ri * ld + c0..ri * ld + c0 + W * lanes]);
+        row[..W].copy_from_slice(acc);
+    }
+}
+
+/// Rows `r..end` of a panel, block of `V` vectors at column `c0`, take the solved rows
+/// `js` (with `last`, `js.start` up to each row): whole groups by [`group`]
+/// (in halves of two vectors) where a group starts, other rows two at a
+/// time by [`rows`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn panel_rows<S: Simd, const V: usize>(
+    simd: S,
+    k: &Kernel<'_>,
+    y: &mut [f64],
+    stride: usize,
+    c0: usize,
+    mut r: usize,
+    end: usize,
+    js: core::ops::Range<usize>,
+    last: bool,
+) {
+    let lanes = lanes::<S>();
+    while r < end {
+        let js = if last { js.start..r } else { js.clone() };
+        if V.is_multiple_of(2)
+            && r.is_multiple_of(GROUP)
+            && r + GROUP <= end
+            && js.len() >= GROUP_MIN
+        {
+            let g = r / GROUP;
+            let lg = &k.lg[group_offset(g)..][..GROUP * r][GROUP * js.start..GROUP * js.end];
+            for h in 0..V / 2 {
+                group::<S, 2>(
+                    simd,
+                    lg,
+                    k.lpack,
+                    y,
+                    stride,
+                    c0 + 2 * h * lanes,
+                    r,
+                    js.clone(),
+                    last,
+                );
+            }
+            r += GROUP;
+        } else {
+            rows::<S, V>(simd, k.lpack, y, stride, c0, r, end, js, last);
+            r += 2;
+        }
     }
 }
 
@@ -273,22 +423,14 @@ fn block<S: Simd, const V: usize>(run: Run<'_, '_>, simd: S, panel: usize, tile:
             let j1 = j0.saturating_add(tile).min(p0);
             let mut c0 = 0;
             while c0 < full {
-                let mut r = p0;
-                while r < p1 {
-                    rows::<S, V>(simd, k.lpack, y, stride, c0, r, p1, j0..j1, false);
-                    r += 2;
-                }
+                panel_rows::<S, V>(simd, k, y, stride, c0, p0, p1, j0..j1, false);
                 c0 += width;
             }
             j0 = j1;
         }
         let mut c0 = 0;
         while c0 < full {
-            let mut r = p0;
-            while r < p1 {
-                rows::<S, V>(simd, k.lpack, y, stride, c0, r, p1, p0..r, true);
-                r += 2;
-            }
+            panel_rows::<S, V>(simd, k, y, stride, c0, p0, p1, p0..p0, true);
             if p1 == n1 {
                 reduce::<S, V>(simd, k, y, stride, c0, cols, mean, variance);
             }
@@ -361,6 +503,36 @@ mod tests {
         mean.iter().chain(&variance).map(|v| v.to_bits()).collect()
     }
 
+    /// One target at a time in scalar FMAs, each sum in row order: the
+    /// arithmetic every kernel path must match bit for bit.
+    fn reference(k: &Kernel<'_>, y: &[f64], ld: usize, cols: usize) -> Vec<u64> {
+        let n1 = k.w.len();
+        let (mut mean, mut variance) = (vec![0.0; cols], vec![0.0; cols]);
+        for t in 0..cols {
+            let mut s = vec![0.0; n1];
+            for r in 0..n1 {
+                let row = &k.lpack[r * r.saturating_sub(1) / 2..][..r];
+                s[r] = row
+                    .iter()
+                    .zip(&s)
+                    .fold(y[r * ld + t], |acc, (l, v)| l.mul_add(*v, acc));
+            }
+            let (mut m, mut q, mut x) = (0.0f64, 0.0f64, 0.0f64);
+            for r in 0..n1 {
+                m = k.w[r].mul_add(s[r], m);
+                q = (k.bd[r] * s[r]).mul_add(s[r], q);
+            }
+            for r in 1..n1 {
+                if k.bo[r - 1] != 0.0 {
+                    x = (k.bo[r - 1] * s[r - 1]).mul_add(s[r], x);
+                }
+            }
+            mean[t] = m;
+            variance[t] = (-2.0f64).mul_add(x, -q);
+        }
+        mean.iter().chain(&variance).map(|v| v.to_bits()).collect()
+    }
+
     /// The block width is chosen by the CPU's register file and the
     /// tiling by its caches; every width and tiling gives every target the
     /// same bits as one untiled pass (odd sizes, 2x2 pivots, tails, panels
@@ -376,6 +548,7 @@ mod tests {
             (17, 100),
             (51, 129),
             (150, 40),
+            (253, 9),
             (301, 17),
         ] {
             let lpack: Vec<f64> = (0..n1 * (n1 - 1) / 2)
@@ -392,8 +565,10 @@ mod tests {
                     }
                 })
                 .collect();
+            let lg = group_rows(&lpack, n1);
             let k = Kernel {
                 lpack: &lpack,
+                lg: &lg,
                 w: &w,
                 bd: &bd,
                 bo: &bo,
@@ -402,7 +577,18 @@ mod tests {
             let y: Vec<f64> = (0..n1 * ld).map(|_| rng.random_range(-1.0..1.0)).collect();
             let one = (usize::MAX, usize::MAX);
             let a = run::<4>(&k, &y, ld, cols, one);
-            for (panel, tile) in [one, (PANEL, tile(16, ld)), (2, 1), (3, 2), (7, 5), (64, 16)] {
+            assert_eq!(a, reference(&k, &y, ld, cols), "{n1} rows, {cols} targets");
+            for (panel, tile) in [
+                one,
+                (PANEL, tile(16, ld)),
+                (2, 1),
+                (3, 2),
+                (6, 1),
+                (7, 5),
+                (12, 5),
+                (64, 16),
+                (126, 62),
+            ] {
                 let at =
                     |b: Vec<u64>| assert_eq!(a, b, "{n1} rows, {cols} targets, {panel} / {tile}");
                 at(run::<8>(&k, &y, ld, cols, (panel, tile)));

@@ -48,6 +48,9 @@ pub(crate) struct Factor {
     pub(crate) w: Vec<f64>,
     /// Strict lower part of `-L`, row-major packed (row `r` at `r (r-1) / 2`).
     pub(crate) lpack: Vec<f64>,
+    /// The same left of each group of rows, for the kernel
+    /// ([`crate::simd::group_rows`]).
+    pub(crate) lgroups: Vec<f64>,
 }
 
 impl std::fmt::Debug for Factor {
@@ -94,6 +97,7 @@ impl Factor {
     pub(crate) fn kernel(&self) -> crate::simd::Kernel<'_> {
         crate::simd::Kernel {
             lpack: &self.lpack,
+            lg: &self.lgroups,
             w: &self.w,
             bd: &self.binv_diag,
             bo: &self.binv_off,
@@ -362,7 +366,10 @@ pub(crate) fn solve_grid_rows(
     variance: &mut [f64],
 ) {
     // A block of targets small enough to stay in L2 and below the size
-    // at which the allocator maps fresh pages.
+    // at which the allocator maps fresh pages, a whole number of the
+    // widest vector blocks (64 targets), so that every block runs full
+    // whatever the grid's width (chunks of whole grid rows, 200 targets on
+    // a 200-wide grid, computed 208 and wasted 4%).
     const TARGETS: usize = 256;
     let Scratch {
         table, node_r, rhs, ..
@@ -370,32 +377,35 @@ pub(crate) fn solve_grid_rows(
     let (table, node_r) = (&*table, &*node_r);
     let n1 = node_r.len();
     let width = 2 * nx - 1;
-    let rows_per_block = (TARGETS / nx).clamp(1, ny);
-    let cap = rows_per_block * nx;
+    let len = nx * ny;
+    let cap = TARGETS.min(len.max(1));
     let ld = crate::simd::stride(cap);
     let kernel = f.kernel();
     // rhs[r * ld..][..cols] is pivot row r of the right-hand sides of the
-    // block that starts at grid row tj0.
-    let solve = |tj0: usize, mean: &mut [f64], variance: &mut [f64], rhs: &mut [f64]| {
+    // chunk's targets t0..t0 + cols (row-major over the grid): a run of
+    // the table for each grid row the chunk spans.
+    let solve = |t0: usize, mean: &mut [f64], variance: &mut [f64], rhs: &mut [f64]| {
         let cols = mean.len();
+        let (tj0, ti0) = (t0 / nx, t0 % nx);
         for (r, &(i, j)) in node_r.iter().enumerate() {
             let dst = &mut rhs[r * ld..r * ld + cols];
             if r == f.constraint {
                 dst.fill(1.0);
                 continue;
             }
-            for (k, row) in dst.chunks_exact_mut(nx).enumerate() {
-                let dy = (tj0 + k).abs_diff(j);
-                let start = dy * width + (nx - 1 - i);
-                row.copy_from_slice(&table[start..start + nx]);
+            let (mut tj, mut ti, mut done) = (tj0, ti0, 0);
+            while done < cols {
+                let run = (nx - ti).min(cols - done);
+                let start = tj.abs_diff(j) * width + (nx - 1 - i) + ti;
+                dst[done..done + run].copy_from_slice(&table[start..start + run]);
+                (tj, ti, done) = (tj + 1, 0, done + run);
             }
         }
         crate::simd::solve_reduce(&kernel, rhs, ld, cols, mean, variance);
     };
-    let len = nx * ny;
     if parallel {
         split_chunks(&mut mean[..len], &mut variance[..len], cap, |b, mc, vc| {
-            with_buffer(ld * n1, |rhs| solve(b * rows_per_block, mc, vc, rhs))
+            with_buffer(ld * n1, |rhs| solve(b * cap, mc, vc, rhs))
         });
     } else {
         rhs.resize(ld * n1, 0.0);
@@ -404,7 +414,7 @@ pub(crate) fn solve_grid_rows(
             .zip(variance[..len].chunks_mut(cap))
             .enumerate()
         {
-            solve(b * rows_per_block, mc, vc, rhs);
+            solve(b * cap, mc, vc, rhs);
         }
     }
 }
