@@ -576,11 +576,9 @@ impl OrdinaryKriging {
         if !w.iter().all(|v| v.is_finite()) {
             return Err(0);
         }
-        let lpack = parts.negated_packed();
-        let lgroups = parts.negated_groups();
         Ok(Factor {
-            lpack,
-            lgroups,
+            lpack: parts.negated_packed(),
+            lgroups: parts.negated_groups(),
             px,
             py,
             constraint,
