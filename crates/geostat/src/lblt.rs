@@ -45,15 +45,14 @@ impl Parts {
         lpack
     }
 
-    /// The same entries left of each whole group of
-    /// [`GROUP`](crate::simd::GROUP) rows, column-major within the group
-    /// (as [`crate::simd::group_rows`] lays them out): each column's
-    /// entries of a group are contiguous in `l`.
+    /// The same entries in the kernel's grouped layout
+    /// ([`group_offset`](crate::simd::group_offset)): each column's entries
+    /// of a group are contiguous in `l`.
     pub(crate) fn negated_groups(&self) -> Vec<f64> {
-        use crate::simd::GROUP;
+        use crate::simd::{GROUP, group_offset};
         let n = self.diag.len();
         let groups = n / GROUP;
-        let mut lg = Vec::with_capacity(GROUP * GROUP * groups * groups.saturating_sub(1) / 2);
+        let mut lg = Vec::with_capacity(group_offset(groups));
         for g in 0..groups {
             let r0 = g * GROUP;
             for c in 0..r0 {

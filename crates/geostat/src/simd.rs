@@ -8,10 +8,11 @@
 //! accumulators hide the FMA latency; the factor's entries left of each
 //! group are stored column by column for it), else two at a time. Up to
 //! 126 rows (every n <= 125) a block of targets is solved in one pass and
-//! stays in L1; above, the substitution is tiled (panels of rows take the rows solved
-//! before them a tile at a time, for every block), so a slab of the factor
-//! read from L2 serves every block of the chunk instead of the whole factor
-//! streaming from memory once per block. Every tiling gives the same bits.
+//! stays in L1; above, the substitution is tiled (panels of rows take the
+//! rows solved before them a tile at a time, for every block), so a slab
+//! of the factor read from L2 serves every block of the chunk instead of
+//! the whole factor streaming from memory once per block. Every tiling
+//! gives the same bits.
 
 use pulp::{Arch, Simd, WithSimd};
 
@@ -19,8 +20,8 @@ use pulp::{Arch, Simd, WithSimd};
 pub(crate) struct Kernel<'a> {
     /// Strict lower part of `-L`, row-major packed: row `r` at `r (r - 1) / 2`.
     pub lpack: &'a [f64],
-    /// The same entries left of the diagonal blocks of [`GROUP`] rows, by
-    /// [`group_rows`]: group `g`'s columns `0..GROUP g`, column-major.
+    /// The same entries left of each whole group of [`GROUP`] rows,
+    /// column-major within the group (the layout of [`group_offset`]).
     pub lg: &'a [f64],
     /// `B^-1 L^-1 P [z; 0]`.
     pub w: &'a [f64],
@@ -112,17 +113,20 @@ pub(crate) const GROUP: usize = 6;
 /// slower with groups everywhere).
 const GROUP_MIN: usize = 16;
 
-/// Offset of group `g` in [`group_rows`]'s layout.
+/// Where group `g` starts in the grouped layout of the factor
+/// ([`Kernel::lg`], built by `Parts::negated_groups`): for each whole group
+/// of [`GROUP`] rows (rows `GROUP g..GROUP (g + 1)`), its entries in
+/// columns `0..GROUP g`, column by column, so that column `c` of group `g`
+/// is at `group_offset(g) + GROUP c` and [`group`] reads one stream.
+/// `group_offset(n1 / GROUP)` is the layout's length.
 #[inline(always)]
-fn group_offset(g: usize) -> usize {
+pub(crate) fn group_offset(g: usize) -> usize {
     GROUP * GROUP * g * g.saturating_sub(1) / 2
 }
 
-/// The entries of `lpack` (`n1` rows) left of each whole group of
-/// [`GROUP`] rows, column-major within the group (column `c` of group `g`
-/// at `group_offset(g) + GROUP c`), so that [`group`] reads one stream.
-/// The factor builds it from `L` directly (`Parts::negated_groups`); this
-/// is the definition the tests hold it to.
+/// The grouped layout ([`group_offset`]) of `lpack`'s `n1` rows: the
+/// factor builds it from `L` directly (`Parts::negated_groups`); this is
+/// the definition the tests hold it to.
 #[cfg(test)]
 pub(crate) fn group_rows(lpack: &[f64], n1: usize) -> Vec<f64> {
     let groups = n1 / GROUP;
@@ -218,7 +222,7 @@ fn rows<S: Simd, const V: usize>(
 
 /// Rows `r..r + GROUP` (a whole group, `r` a multiple of [`GROUP`]) of the
 /// `W` vectors at column `c0` take the solved rows `js` (`lg` holds the
-/// group's columns `js`, [`group_rows`]'s layout): each solved row loaded
+/// group's columns `js` in [`group_offset`]'s layout): each solved row loaded
 /// once feeds 12 accumulators. With `last` (`js` then ends at `r`), the
 /// group's own rows follow in order, each taking the rows above it in the
 /// group. Every row takes the same FMAs in the same order as in [`rows`].

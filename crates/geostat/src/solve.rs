@@ -48,8 +48,8 @@ pub(crate) struct Factor {
     pub(crate) w: Vec<f64>,
     /// Strict lower part of `-L`, row-major packed (row `r` at `r (r-1) / 2`).
     pub(crate) lpack: Vec<f64>,
-    /// The same left of each group of rows, for the kernel
-    /// ([`crate::simd::group_rows`]).
+    /// The same in the kernel's grouped layout
+    /// ([`crate::simd::group_offset`]).
     pub(crate) lgroups: Vec<f64>,
 }
 
