@@ -150,11 +150,20 @@ pub(crate) fn group_rows(lpack: &[f64], n1: usize) -> Vec<f64> {
 const TILE_BYTES: usize = 8 << 10;
 const TILE_SPAN: usize = 128 << 10;
 
+/// The fewest rows a tile takes. With AVX-512 a block is 64 targets wide
+/// and [`TILE_BYTES`] would hold 16 of its rows: each [`group`] call then
+/// loads and stores its 12 accumulators for 16 rows' FMAs (measured on a
+/// Zen 5 VM, n = 1000 on 64 x 64, best of four alternating rounds: tiles
+/// of 16 rows 54.1 / 34.7 ms sequential / split, 32 rows 51.9 / 27.2, 64
+/// rows 52.5 / 26.9). AVX2's blocks are 16 wide (64 rows), so it is not
+/// affected.
+const TILE_MIN_ROWS: usize = 32;
+
 /// The rows per tile for blocks `width` targets wide in rows of `ld`.
 fn tile(width: usize, ld: usize) -> usize {
     (TILE_BYTES / (8 * width))
         .min(TILE_SPAN / (8 * ld.max(1)))
-        .max(16)
+        .max(TILE_MIN_ROWS)
 }
 
 /// Rows `r` and `r + 1` (if `r + 1 < end`) of the block of `V` vectors at
