@@ -68,6 +68,30 @@ const PARALLEL_WORK: usize = 1 << 20;
 /// 51k, stays on one thread).
 const IN_POOL_WORK: usize = 1 << 16;
 
+/// The targets of the prediction a global model is assumed to make next
+/// (a 32 x 32 grid, as an episode's map): where it would be split, building
+/// the model wakes the pool's other threads ([`crate::solve::warm_pool`]),
+/// from 12 samples inside a pool and 46 outside. Measured on a Zen 5 VM
+/// (`ipp bench krige --threads 2`, in a pool; medians of 4,000 calls, two
+/// runs): n = 15 25.5-26.4 us without the wake-up, 22.3-22.8 with it, one
+/// thread 24.4-24.9; n = 25 37.6-37.7, 30.6-31.0 and 36.5-36.7; n = 50
+/// 80-82, 59.5-62.1 and 76.5-80.0.
+const WARM_TARGETS: usize = 1024;
+
+/// Whether [`Parallelism::Rayon`] splits a prediction of `work`
+/// multiply-adds: from [`IN_POOL_WORK`] on one of rayon's threads, from
+/// [`PARALLEL_WORK`] outside, with more than one thread. The work is
+/// compared first: asking rayon its thread count starts its pool, which a
+/// small prediction never needs.
+fn splits(work: usize) -> bool {
+    let threshold = if rayon::current_thread_index().is_some() {
+        IN_POOL_WORK
+    } else {
+        PARALLEL_WORK
+    };
+    work >= threshold && rayon::current_num_threads() > 1
+}
+
 /// How a prediction uses threads. Results are bit-identical either way
 /// (every target takes the same arithmetic, whichever block and thread
 /// solves it).
@@ -342,19 +366,10 @@ impl OrdinaryKriging {
             Solver::Local(l) => l.work_per_target(),
             _ => self.xs.len().pow(2) / 2,
         };
-        // The work first: asking rayon its thread count starts its pool,
-        // which a small prediction never needs.
         match self.parallelism {
             Parallelism::Sequential => false,
             Parallelism::Split => true,
-            Parallelism::Rayon => {
-                let threshold = if rayon::current_thread_index().is_some() {
-                    IN_POOL_WORK
-                } else {
-                    PARALLEL_WORK
-                };
-                targets.saturating_mul(per_target) >= threshold && rayon::current_num_threads() > 1
-            }
+            Parallelism::Rayon => splits(targets.saturating_mul(per_target)),
         }
     }
 
@@ -413,6 +428,11 @@ impl OrdinaryKriging {
         let spec = variogram.into();
         Self::check_samples(xs, ys, zs, &spec)?;
         let local_k = options.check(xs.len())?;
+        // Where a global model's prediction of a 32 x 32 grid would be
+        // split, the pool's other threads wake while it fits and factors.
+        if local_k.is_none() && splits((xs.len().pow(2) / 2).saturating_mul(WARM_TARGETS)) {
+            crate::solve::warm_pool();
+        }
         let transform = options.anisotropy.map(|a| Transform::of(a, xs, ys));
         let (oxs, oys) = (xs, ys);
         let (xs, ys) = match &transform {

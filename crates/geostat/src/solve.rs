@@ -289,6 +289,37 @@ fn split_chunks(
     });
 }
 
+/// How long [`warm_pool`]'s helpers wait for work.
+const WARM: std::time::Duration = std::time::Duration::from_micros(200);
+
+/// Wakes the pool's other threads ahead of a split that is likely to
+/// follow (a global model's fit and factorisation, then its prediction):
+/// each takes a job that waits up to [`WARM`] for work, running the first
+/// job it finds ([`rayon::yield_now`]) and returning. A sleeping pool
+/// thread takes tens of microseconds to wake on a VM (measured on a Zen 5
+/// VM, n = 50 on 32 x 32: the split's helper started its first chunk
+/// 20-31 us after the split began, median of 2,000 calls, about the time
+/// the calling thread needed for the whole prediction alone); woken during
+/// the fit, it starts within microseconds. A job run by the thread that
+/// spawned it (a busy pool's own deque) returns at once.
+pub(crate) fn warm_pool() {
+    let me = rayon::current_thread_index();
+    for _ in 1..rayon::current_num_threads() {
+        rayon::spawn(move || {
+            if rayon::current_thread_index() == me {
+                return;
+            }
+            let start = std::time::Instant::now();
+            while start.elapsed() < WARM {
+                match rayon::yield_now() {
+                    Some(rayon::Yield::Executed) | None => return,
+                    Some(rayon::Yield::Idle) => std::hint::spin_loop(),
+                }
+            }
+        });
+    }
+}
+
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s
 /// permuted right-hand side into `col`; mean and variance come out. With
 /// `parallel`, the blocks are shared out on rayon's pool.

@@ -309,6 +309,49 @@ fn messages_name_the_cause_in_few_characters() {
     );
 }
 
+/// Models built on a pool's threads wake the pool for the prediction that
+/// follows (a job that waits for work): built and predicted many times in a
+/// row there, as the evaluation's episodes do, and on a pool of one
+/// thread, nothing hangs and every prediction is the one-thread one.
+#[test]
+fn models_built_in_a_pool_predict_as_one_thread() {
+    use ipp_geostat::Parallelism;
+    let n = 40;
+    let xs: Vec<f64> = (0..n).map(|i| ((i * 7) % 32) as f64).collect();
+    let ys: Vec<f64> = (0..n).map(|i| ((i * 11 + i / 32) % 32) as f64).collect();
+    let zs: Vec<f64> = (0..n).map(|i| 20.0 + (i as f64 * 0.37).sin()).collect();
+    let v = Variogram::Spherical {
+        psill: 1.0,
+        range: 12.0,
+        nugget: 0.01,
+    };
+    let grid = Grid::cells(32, 32);
+    let want = OrdinaryKriging::new(&xs, &ys, &zs, v)
+        .unwrap()
+        .with_parallelism(Parallelism::Sequential)
+        .predict_grid(&grid);
+    for threads in [1, 2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let got: Vec<_> = pool.install(|| {
+            use rayon::prelude::*;
+            (0..24)
+                .into_par_iter()
+                .map(|_| {
+                    OrdinaryKriging::new(&xs, &ys, &zs, v)
+                        .unwrap()
+                        .predict_grid(&grid)
+                })
+                .collect()
+        });
+        for p in got {
+            assert_eq!(p, want);
+        }
+    }
+}
+
 /// The kriging issue, "both cores": predictions are bit-identical whatever
 /// the thread count and whichever block a target falls in (the last
 /// partial block takes the vector path, not a scalar tail), for scattered
