@@ -292,32 +292,53 @@ fn split_chunks(
 /// How long [`warm_pool`]'s helpers wait for work.
 const WARM: std::time::Duration = std::time::Duration::from_micros(200);
 
+/// [`warm_pool`]'s jobs now waiting for work, in every pool.
+static WAITING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// Wakes the pool's other threads ahead of a split that is likely to
 /// follow (a global model's fit and factorisation, then its prediction):
-/// each takes a job that waits up to [`WARM`] for work, running the first
-/// job it finds ([`rayon::yield_now`]) and returning. A sleeping pool
-/// thread takes tens of microseconds to wake on a VM (measured on a Zen 5
-/// VM, n = 50 on 32 x 32: the split's helper started its first chunk
-/// 20-31 us after the split began, median of 2,000 calls, about the time
-/// the calling thread needed for the whole prediction alone); woken during
-/// the fit, it starts within microseconds. A job run by the thread that
-/// spawned it (a busy pool's own deque) returns at once.
+/// up to one job per other thread waits up to [`WARM`] for work, polling
+/// about once a microsecond ([`rayon::yield_now`]), runs the first job it
+/// finds and returns; while as many wait, nothing more is spawned. A
+/// sleeping pool thread takes tens of microseconds to wake on a VM
+/// (measured on a Zen 5 VM, n = 50 on 32 x 32: the split's helper started
+/// its first chunk 20-31 us after the split began, median of 2,000 calls,
+/// about the time the calling thread needed for the whole prediction
+/// alone); woken during the fit, it starts within microseconds. A job run
+/// by the thread that spawned it (a busy pool's own deque) returns at once.
 pub(crate) fn warm_pool() {
+    use std::sync::atomic::Ordering::{AcqRel, Relaxed};
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    if WAITING
+        .fetch_update(AcqRel, Relaxed, |w| (w < helpers).then_some(w + 1))
+        .is_err()
+    {
+        return;
+    }
+    struct Done;
+    impl Drop for Done {
+        fn drop(&mut self) {
+            WAITING.fetch_sub(1, AcqRel);
+        }
+    }
     let me = rayon::current_thread_index();
-    for _ in 1..rayon::current_num_threads() {
-        rayon::spawn(move || {
-            if rayon::current_thread_index() == me {
-                return;
-            }
-            let start = std::time::Instant::now();
-            while start.elapsed() < WARM {
-                match rayon::yield_now() {
-                    Some(rayon::Yield::Executed) | None => return,
-                    Some(rayon::Yield::Idle) => std::hint::spin_loop(),
+    rayon::spawn(move || {
+        let _done = Done;
+        if rayon::current_thread_index() == me {
+            return;
+        }
+        let start = std::time::Instant::now();
+        while start.elapsed() < WARM {
+            match rayon::yield_now() {
+                Some(rayon::Yield::Executed) | None => return,
+                Some(rayon::Yield::Idle) => {
+                    for _ in 0..64 {
+                        std::hint::spin_loop();
+                    }
                 }
             }
-        });
-    }
+        }
+    });
 }
 
 /// Solves `m` targets in blocks: `fill(t, col)` writes target `t`'s

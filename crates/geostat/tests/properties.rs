@@ -350,6 +350,22 @@ fn models_built_in_a_pool_predict_as_one_thread() {
             assert_eq!(p, want);
         }
     }
+    // Built back to back without predicting (a cross-validation's loop):
+    // each model's wake-up finds the last one's still waiting and does not
+    // pile up behind it (an earlier version nested each waiting job in the
+    // previous one and overflowed the helper's stack).
+    let small = (&xs[..16], &ys[..16], &zs[..16]);
+    for threads in [2, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            for _ in 0..30_000 {
+                assert!(OrdinaryKriging::new(small.0, small.1, small.2, v).is_ok());
+            }
+        });
+    }
 }
 
 /// The kriging issue, "both cores": predictions are bit-identical whatever
