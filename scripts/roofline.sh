@@ -17,9 +17,16 @@ trap 'rm -rf "$tmp"' EXIT
 gcc -O3 -march=native -funroll-all-loops scripts/fma_peak.c -o "$tmp/fma"
 "$tmp/fma" > "$tmp/bounds0" 2>/dev/null
 cargo build --release -q -p ipp-geostat --example stages
+# The peak is read again after each case (bounds1, bounds2, ...): on a
+# shared host it drifts by tens of percent within minutes (one session read
+# 40 to 68 double FMA per ns within the hour), and every reading's best is
+# the bound below.
+i=0
 for c in "5 32 4000" "15 32 4000" "50 32 2000" "1000 200 20"; do
   # shellcheck disable=SC2086
   RAYON_NUM_THREADS=$T ./target/release/examples/stages $c >> "$tmp/stages"
+  i=$((i + 1))
+  "$tmp/fma" > "$tmp/bounds$i" 2>/dev/null
 done
 if [ -n "$PY" ] && "$PY" -c "import ipp.kriging" 2>/dev/null; then
   "$PY" - > "$tmp/python" <<'PY'
@@ -54,16 +61,14 @@ for n in (5, 15, 50):
     print(json.dumps({"n": n, "whole_us": whole * 1e6, "rust_us": raw * 1e6, "layer_us": layer * 1e6}))
 PY
 fi
-# The peak again after the stages: on a shared host it moves by tens of
-# percent between minutes (one run here read 23.2 before the stages and
-# 25.7 a minute later), and a low reading flatters every fraction below.
-# Each rate is the better of the two readings.
-"$tmp/fma" > "$tmp/bounds1" 2>/dev/null
-python3 - "$tmp/bounds0" "$tmp/bounds1" > "$tmp/bounds" <<'PY'
+# Each rate is the best of the readings (before the stages and after each
+# case): a low reading flatters every fraction below (one run here read
+# 23.2 before the stages and 25.7 a minute later).
+python3 - "$tmp"/bounds[0-9]* > "$tmp/bounds" <<'PY'
 import sys
-a, b = (dict(l.split() for l in open(f)) for f in sys.argv[1:3])
-for k, v in a.items():
-    print(k, max(float(v), float(b.get(k, v))))
+reads = [dict(l.split() for l in open(f)) for f in sys.argv[1:]]
+for k in reads[0]:
+    print(k, max(float(r[k]) for r in reads if k in r))
 PY
 python3 - "$tmp/bounds" "$tmp/stages" "$tmp/python" "$T" <<'PY'
 import json, os, sys
