@@ -72,10 +72,11 @@ const IN_POOL_WORK: usize = 1 << 16;
 /// (a 32 x 32 grid, as an episode's map): where it would be split, building
 /// the model wakes the pool's other threads ([`crate::solve::warm_pool`]),
 /// from 12 samples inside a pool and 46 outside. Measured on a Zen 5 VM
-/// (`ipp bench krige --threads 2`, in a pool; medians of 4,000 calls, two
-/// runs): n = 15 25.5-26.4 us without the wake-up, 22.3-22.8 with it, one
-/// thread 24.4-24.9; n = 25 37.6-37.7, 30.6-31.0 and 36.5-36.7; n = 50
-/// 80-82, 59.5-62.1 and 76.5-80.0.
+/// (`ipp bench krige --threads 2`, in a pool; medians of 4,000 calls,
+/// alternating runs): n = 50 80-82 us without the wake-up, 59.5-62.1 with
+/// it, one thread 76.5-80.0; n = 25 37.6-37.7, 30.6-31.0 and 36.5-36.7;
+/// n = 15 25.5-26.4 and 22.3-22.8 (one thread 24.4-24.9) in one spell,
+/// 28.5-28.7 and 28.6-29.6 in a slower one.
 const WARM_TARGETS: usize = 1024;
 
 /// Whether [`Parallelism::Rayon`] splits a prediction of `work`
@@ -430,7 +431,9 @@ impl OrdinaryKriging {
         let local_k = options.check(xs.len())?;
         // Where a global model's prediction of a 32 x 32 grid would be
         // split, the pool's other threads wake while it fits and factors.
-        if local_k.is_none() && splits((xs.len().pow(2) / 2).saturating_mul(WARM_TARGETS)) {
+        if local_k.is_none()
+            && splits((xs.len().saturating_pow(2) / 2).saturating_mul(WARM_TARGETS))
+        {
             crate::solve::warm_pool();
         }
         let transform = options.anisotropy.map(|a| Transform::of(a, xs, ys));
