@@ -163,6 +163,45 @@ fn axpy<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x: &[f64], s: f64) {
     }
 }
 
+/// [`axpy`] into two columns from the same `x`: `d0[i] += x[i] * s0` and
+/// `d1[i] += x[i] * s1`, each entry rounded as there (two columns of a
+/// rank-1 update, `x` loaded once for both).
+#[inline(always)]
+fn axpy_two<S: Simd>(
+    simd: S,
+    fused: bool,
+    d0: &mut [f64],
+    s0: f64,
+    d1: &mut [f64],
+    s1: f64,
+    x: &[f64],
+) {
+    let len = d1.len();
+    let (ah, at) = S::as_mut_simd_f64s(&mut d0[..len]);
+    let (bh, bt) = S::as_mut_simd_f64s(d1);
+    let (xh, xt) = S::as_simd_f64s(&x[..len]);
+    let (v0, v1) = (simd.splat_f64s(s0), simd.splat_f64s(s1));
+    if fused {
+        for ((a, b), &x) in ah.iter_mut().zip(bh.iter_mut()).zip(xh) {
+            *a = simd.mul_add_e_f64s(x, v0, *a);
+            *b = simd.mul_add_e_f64s(x, v1, *b);
+        }
+        for ((a, b), &x) in at.iter_mut().zip(bt.iter_mut()).zip(xt) {
+            *a = x.mul_add(s0, *a);
+            *b = x.mul_add(s1, *b);
+        }
+    } else {
+        for ((a, b), &x) in ah.iter_mut().zip(bh.iter_mut()).zip(xh) {
+            *a = simd.add_f64s(*a, simd.mul_f64s(x, v0));
+            *b = simd.add_f64s(*b, simd.mul_f64s(x, v1));
+        }
+        for ((a, b), &x) in at.iter_mut().zip(bt.iter_mut()).zip(xt) {
+            *a += x * s0;
+            *b += x * s1;
+        }
+    }
+}
+
 /// `dst[i] = (dst[i] + x0[i] * s0) + x1[i] * s1`, as faer's rank-2 update,
 /// vectorised as [`axpy`].
 #[inline(always)]
@@ -188,6 +227,54 @@ fn axpy2<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x0: &[f64], s0: f64, x1
         }
         for ((d, &a), &b) in dt.iter_mut().zip(at).zip(bt) {
             *d = (*d + a * s0) + b * s1;
+        }
+    }
+}
+
+/// [`axpy2`] into two columns from the same `x0`, `x1`: `d0` with the
+/// multipliers `s0`, `d1` with `s1`, each entry rounded as there.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn axpy2_two<S: Simd>(
+    simd: S,
+    fused: bool,
+    d0: &mut [f64],
+    s0: (f64, f64),
+    d1: &mut [f64],
+    s1: (f64, f64),
+    x0: &[f64],
+    x1: &[f64],
+) {
+    let len = d1.len();
+    let (ah, at) = S::as_mut_simd_f64s(&mut d0[..len]);
+    let (bh, bt) = S::as_mut_simd_f64s(d1);
+    let (ph, pt) = S::as_simd_f64s(&x0[..len]);
+    let (qh, qt) = S::as_simd_f64s(&x1[..len]);
+    let (a0, a1) = (simd.splat_f64s(s0.0), simd.splat_f64s(s0.1));
+    let (b0, b1) = (simd.splat_f64s(s1.0), simd.splat_f64s(s1.1));
+    if fused {
+        for (((a, b), &p), &q) in ah.iter_mut().zip(bh.iter_mut()).zip(ph).zip(qh) {
+            *a = simd.mul_add_e_f64s(q, a1, simd.mul_add_e_f64s(p, a0, *a));
+            *b = simd.mul_add_e_f64s(q, b1, simd.mul_add_e_f64s(p, b0, *b));
+        }
+        for (((a, b), &p), &q) in at.iter_mut().zip(bt.iter_mut()).zip(pt).zip(qt) {
+            *a = q.mul_add(s0.1, p.mul_add(s0.0, *a));
+            *b = q.mul_add(s1.1, p.mul_add(s1.0, *b));
+        }
+    } else {
+        for (((a, b), &p), &q) in ah.iter_mut().zip(bh.iter_mut()).zip(ph).zip(qh) {
+            *a = simd.add_f64s(
+                simd.add_f64s(*a, simd.mul_f64s(p, a0)),
+                simd.mul_f64s(q, a1),
+            );
+            *b = simd.add_f64s(
+                simd.add_f64s(*b, simd.mul_f64s(p, b0)),
+                simd.mul_f64s(q, b1),
+            );
+        }
+        for (((a, b), &p), &q) in at.iter_mut().zip(bt.iter_mut()).zip(pt).zip(qt) {
+            *a = (*a + p * s0.0) + q * s0.1;
+            *b = (*b + p * s1.0) + q * s1.1;
         }
     }
 }
@@ -301,7 +388,24 @@ impl WithSimd for Run {
                     // k + 1.. of the trailing matrix are updated.
                     let (left, right) = self.a.split_at_mut((k + 1) * n);
                     let l = &mut left[k * n + k + 1..(k + 1) * n];
-                    for jj in 0..m - 1 {
+                    // Two columns at a time: below column jj's first
+                    // entry both take the same entries of `l`, loaded once.
+                    let mut jj = 0;
+                    while jj + 2 < m {
+                        let (w0, w1) = (l[jj] * d, l[jj + 1] * d);
+                        let (c0, c1) = right[jj * n..(jj + 2) * n].split_at_mut(n);
+                        let (c0, c1) = (&mut c0[k + 1 + jj..], &mut c1[k + 2 + jj..]);
+                        c0[0] = if fused {
+                            l[jj].mul_add(-w0, c0[0])
+                        } else {
+                            c0[0] + l[jj] * -w0
+                        };
+                        axpy_two(simd, fused, &mut c0[1..], -w0, c1, -w1, &l[jj + 1..]);
+                        l[jj] = w0;
+                        l[jj + 1] = w1;
+                        jj += 2;
+                    }
+                    if jj + 1 < m {
                         let w = l[jj] * d;
                         let col = &mut right[jj * n + k + 1 + jj..(jj + 1) * n];
                         axpy(simd, fused, col, &l[jj..], -w);
@@ -322,10 +426,39 @@ impl WithSimd for Run {
                     let (left, right) = self.a.split_at_mut((k + 2) * n);
                     let (c0, c1) = left[k * n..].split_at_mut(n);
                     let (l0, l1) = (&mut c0[k + 2..], &mut c1[k + 2..]);
-                    for jj in 0..m - 2 {
+                    let ws = |jj: usize, l0: &[f64], l1: &[f64]| {
                         let (x0, x1) = (l0[jj], l1[jj]);
-                        let w0 = (x0 * d11 - x1 * d10) * d;
-                        let w1 = (x1 * d00 - x0 * d10) * d;
+                        ((x0 * d11 - x1 * d10) * d, (x1 * d00 - x0 * d10) * d)
+                    };
+                    // Two columns at a time, as in the 1x1 update.
+                    let mut jj = 0;
+                    while jj + 3 < m {
+                        let (wa, wb) = (ws(jj, l0, l1), ws(jj + 1, l0, l1));
+                        let (ca, cb) = right[jj * n..(jj + 2) * n].split_at_mut(n);
+                        let (ca, cb) = (&mut ca[k + 2 + jj..], &mut cb[k + 3 + jj..]);
+                        let (x0, x1, s0, s1) = (l0[jj], l1[jj], -wa.0, -wa.1);
+                        ca[0] = if fused {
+                            x1.mul_add(s1, x0.mul_add(s0, ca[0]))
+                        } else {
+                            (ca[0] + x0 * s0) + x1 * s1
+                        };
+                        let (xs0, xs1) = (&l0[jj + 1..], &l1[jj + 1..]);
+                        axpy2_two(
+                            simd,
+                            fused,
+                            &mut ca[1..],
+                            (s0, s1),
+                            cb,
+                            (-wb.0, -wb.1),
+                            xs0,
+                            xs1,
+                        );
+                        (l0[jj], l1[jj]) = wa;
+                        (l0[jj + 1], l1[jj + 1]) = wb;
+                        jj += 2;
+                    }
+                    if jj + 2 < m {
+                        let (w0, w1) = ws(jj, l0, l1);
                         let col = &mut right[jj * n + k + 2 + jj..(jj + 1) * n];
                         axpy2(simd, fused, col, &l0[jj..], -w0, &l1[jj..], -w1);
                         l0[jj] = w0;
