@@ -231,54 +231,6 @@ fn axpy2<S: Simd>(simd: S, fused: bool, dst: &mut [f64], x0: &[f64], s0: f64, x1
     }
 }
 
-/// [`axpy2`] into two columns from the same `x0`, `x1`: `d0` with the
-/// multipliers `s0`, `d1` with `s1`, each entry rounded as there.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn axpy2_two<S: Simd>(
-    simd: S,
-    fused: bool,
-    d0: &mut [f64],
-    s0: (f64, f64),
-    d1: &mut [f64],
-    s1: (f64, f64),
-    x0: &[f64],
-    x1: &[f64],
-) {
-    let len = d1.len();
-    let (ah, at) = S::as_mut_simd_f64s(&mut d0[..len]);
-    let (bh, bt) = S::as_mut_simd_f64s(d1);
-    let (ph, pt) = S::as_simd_f64s(&x0[..len]);
-    let (qh, qt) = S::as_simd_f64s(&x1[..len]);
-    let (a0, a1) = (simd.splat_f64s(s0.0), simd.splat_f64s(s0.1));
-    let (b0, b1) = (simd.splat_f64s(s1.0), simd.splat_f64s(s1.1));
-    if fused {
-        for (((a, b), &p), &q) in ah.iter_mut().zip(bh.iter_mut()).zip(ph).zip(qh) {
-            *a = simd.mul_add_e_f64s(q, a1, simd.mul_add_e_f64s(p, a0, *a));
-            *b = simd.mul_add_e_f64s(q, b1, simd.mul_add_e_f64s(p, b0, *b));
-        }
-        for (((a, b), &p), &q) in at.iter_mut().zip(bt.iter_mut()).zip(pt).zip(qt) {
-            *a = q.mul_add(s0.1, p.mul_add(s0.0, *a));
-            *b = q.mul_add(s1.1, p.mul_add(s1.0, *b));
-        }
-    } else {
-        for (((a, b), &p), &q) in ah.iter_mut().zip(bh.iter_mut()).zip(ph).zip(qh) {
-            *a = simd.add_f64s(
-                simd.add_f64s(*a, simd.mul_f64s(p, a0)),
-                simd.mul_f64s(q, a1),
-            );
-            *b = simd.add_f64s(
-                simd.add_f64s(*b, simd.mul_f64s(p, b0)),
-                simd.mul_f64s(q, b1),
-            );
-        }
-        for (((a, b), &p), &q) in at.iter_mut().zip(bt.iter_mut()).zip(pt).zip(qt) {
-            *a = (*a + p * s0.0) + q * s0.1;
-            *b = (*b + p * s1.0) + q * s1.1;
-        }
-    }
-}
-
 /// The first index of the largest `|v|` (0 when all are 0), and that value;
 /// `None` for no values.
 #[inline(always)]
@@ -426,39 +378,10 @@ impl WithSimd for Run {
                     let (left, right) = self.a.split_at_mut((k + 2) * n);
                     let (c0, c1) = left[k * n..].split_at_mut(n);
                     let (l0, l1) = (&mut c0[k + 2..], &mut c1[k + 2..]);
-                    let ws = |jj: usize, l0: &[f64], l1: &[f64]| {
+                    for jj in 0..m - 2 {
                         let (x0, x1) = (l0[jj], l1[jj]);
-                        ((x0 * d11 - x1 * d10) * d, (x1 * d00 - x0 * d10) * d)
-                    };
-                    // Two columns at a time, as in the 1x1 update.
-                    let mut jj = 0;
-                    while jj + 3 < m {
-                        let (wa, wb) = (ws(jj, l0, l1), ws(jj + 1, l0, l1));
-                        let (ca, cb) = right[jj * n..(jj + 2) * n].split_at_mut(n);
-                        let (ca, cb) = (&mut ca[k + 2 + jj..], &mut cb[k + 3 + jj..]);
-                        let (x0, x1, s0, s1) = (l0[jj], l1[jj], -wa.0, -wa.1);
-                        ca[0] = if fused {
-                            x1.mul_add(s1, x0.mul_add(s0, ca[0]))
-                        } else {
-                            (ca[0] + x0 * s0) + x1 * s1
-                        };
-                        let (xs0, xs1) = (&l0[jj + 1..], &l1[jj + 1..]);
-                        axpy2_two(
-                            simd,
-                            fused,
-                            &mut ca[1..],
-                            (s0, s1),
-                            cb,
-                            (-wb.0, -wb.1),
-                            xs0,
-                            xs1,
-                        );
-                        (l0[jj], l1[jj]) = wa;
-                        (l0[jj + 1], l1[jj + 1]) = wb;
-                        jj += 2;
-                    }
-                    if jj + 2 < m {
-                        let (w0, w1) = ws(jj, l0, l1);
+                        let w0 = (x0 * d11 - x1 * d10) * d;
+                        let w1 = (x1 * d00 - x0 * d10) * d;
                         let col = &mut right[jj * n + k + 2 + jj..(jj + 1) * n];
                         axpy2(simd, fused, col, &l0[jj..], -w0, &l1[jj..], -w1);
                         l0[jj] = w0;
