@@ -50,6 +50,13 @@ stages = [
 ]
 
 
+def spin():
+    # 5 ms on this core touching almost nothing: what time alone costs.
+    end = time.perf_counter() + 0.005
+    while time.perf_counter() < end:
+        pass
+
+
 def alloc():
     junk = [np.empty(20000) for _ in range(200)]
     del junk
@@ -59,6 +66,7 @@ between = [("warm", None)] + [(f"{mb} MB read", (lambda b=b: b.sum())) for mb, b
     ("PyKrige call", lambda: PyKrigeOK(x, y, z, variogram_model="spherical").execute("grid", g, g)),
     ("allocations", alloc),
     ("5 ms sleep", lambda: time.sleep(0.005)),
+    ("5 ms spin", spin),
 ]
 
 print("| stage | " + " | ".join(name for name, _ in between) + " |")
