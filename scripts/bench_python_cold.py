@@ -84,3 +84,20 @@ for name, f in stages:
         ts.sort()
         row.append(f"{ts[len(ts) // 2] * 1e6:.1f}")
     print(f"| {name} | " + " | ".join(row) + " |")
+
+print()
+print("| spin before each call | whole call, median | p10 | p90 |")
+print("| --- | --- | --- | --- |")
+whole = stages[0][1]
+for gap in (0.0, 1e-4, 3e-4, 1e-3, 2e-3, 5e-3, 2e-2):
+    ts = []
+    for _ in range(args.reps):
+        end = time.perf_counter() + gap
+        while time.perf_counter() < end:
+            pass
+        t = time.perf_counter()
+        whole()
+        ts.append(time.perf_counter() - t)
+    ts.sort()
+    q = lambda f: f"{ts[int(f * (len(ts) - 1))] * 1e6:.1f}"
+    print(f"| {gap * 1e3:g} ms | {q(0.5)} | {q(0.1)} | {q(0.9)} |")
