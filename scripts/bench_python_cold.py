@@ -50,9 +50,9 @@ stages = [
 ]
 
 
-def spin():
-    # 5 ms on this core touching almost nothing: what time alone costs.
-    end = time.perf_counter() + 0.005
+def spin(seconds=0.005):
+    # Time on this core touching almost nothing: what time alone costs.
+    end = time.perf_counter() + seconds
     while time.perf_counter() < end:
         pass
 
@@ -92,12 +92,10 @@ whole = stages[0][1]
 for gap in (0.0, 1e-4, 3e-4, 1e-3, 2e-3, 5e-3, 2e-2):
     ts = []
     for _ in range(args.reps):
-        end = time.perf_counter() + gap
-        while time.perf_counter() < end:
-            pass
+        spin(gap)
         t = time.perf_counter()
         whole()
         ts.append(time.perf_counter() - t)
     ts.sort()
-    q = lambda f: f"{ts[int(f * (len(ts) - 1))] * 1e6:.1f}"
-    print(f"| {gap * 1e3:g} ms | {q(0.5)} | {q(0.1)} | {q(0.9)} |")
+    q10, q50, q90 = (f"{ts[int(f * (len(ts) - 1))] * 1e6:.1f}" for f in (0.1, 0.5, 0.9))
+    print(f"| {gap * 1e3:g} ms | {q50} | {q10} | {q90} |")
