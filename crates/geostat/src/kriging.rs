@@ -750,10 +750,17 @@ impl OrdinaryKriging {
         Ok(())
     }
 
-    /// Mean and variance on every node of `grid`.
+    /// Mean and variance on every node of `grid`. The scratch space (the
+    /// grid's offset distances, the right-hand sides' buffers) is this
+    /// thread's from its previous call, kept up to 1 MB, so a loop of
+    /// refits allocates and fills only the results.
     pub fn predict_grid(&self, grid: &Grid) -> GridPrediction {
-        let mut out = GridPrediction::default();
+        let mut out = GridPrediction {
+            scratch: crate::solve::take_scratch(),
+            ..GridPrediction::default()
+        };
         self.predict_grid_into(grid, &mut out);
+        crate::solve::keep_scratch(std::mem::take(&mut out.scratch));
         out
     }
 

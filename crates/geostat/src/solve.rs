@@ -221,6 +221,42 @@ thread_local! {
     static BUFFER: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
+thread_local! {
+    /// The scratch space of this thread's last
+    /// [`OrdinaryKriging::predict_grid`](crate::OrdinaryKriging::predict_grid):
+    /// its offset distances (kept by grid) and buffers serve the next call
+    /// instead of being computed, allocated and zero-filled again.
+    static SCRATCH: std::cell::Cell<Scratch> = const {
+        std::cell::Cell::new(Scratch {
+            dist: Vec::new(),
+            dist_key: None,
+            table: Vec::new(),
+            node_r: Vec::new(),
+            rhs: Vec::new(),
+        })
+    };
+}
+
+/// Scratch space kept for a thread's next grid prediction at most: 128k
+/// values (1 MB; a 32 x 32 grid at n = 50 uses about 19k). A larger grid's
+/// is dropped with its prediction, not held by the thread.
+const KEEP_SCRATCH: usize = 1 << 17;
+
+/// This thread's scratch space from its last grid prediction (empty if
+/// none, or if it is in use).
+pub(crate) fn take_scratch() -> Scratch {
+    SCRATCH.with(std::cell::Cell::take)
+}
+
+/// Keeps `s` for this thread's next grid prediction, if it is small enough.
+pub(crate) fn keep_scratch(s: Scratch) {
+    let values =
+        s.dist.capacity() + s.table.capacity() + s.rhs.capacity() + 2 * s.node_r.capacity();
+    if values <= KEEP_SCRATCH {
+        SCRATCH.with(|c| c.set(s));
+    }
+}
+
 /// Runs `f` on this thread's buffer of at least `len` values (their
 /// contents left from earlier use; callers write what they read), or on a
 /// fresh one if the buffer is in use (never, as the solves do not nest).

@@ -792,3 +792,38 @@ fn universal_kriging_of_values_the_drift_explains() {
     assert!((m[0] - (2.0 + 3.0 * 7.5)).abs() < 1e-9, "{}", m[0]);
     assert_eq!(s[0], 0.0);
 }
+
+/// `predict_grid` reuses the thread's scratch space from its previous
+/// call: across models of other sizes (with and without the split), grids
+/// of other shapes and spacings (samples on their nodes or not), and a grid
+/// too large for the scratch to be kept, every prediction equals one made
+/// with fresh scratch space.
+#[test]
+fn predict_grid_reusing_scratch_matches_fresh() {
+    let model = |n: usize, seed: usize| {
+        let xs: Vec<f64> = (0..n).map(|i| ((i * 7 + seed) % 32) as f64).collect();
+        let ys: Vec<f64> = (0..n)
+            .map(|i| ((i * 11 + i / 32 + 3 * seed) % 32) as f64)
+            .collect();
+        let zs: Vec<f64> = (0..n)
+            .map(|i| 20.0 + (i as f64 * 0.37 + seed as f64).sin())
+            .collect();
+        OrdinaryKriging::new(&xs, &ys, &zs, FitOptions::default()).unwrap()
+    };
+    let grids = [
+        Grid::cells(32, 32),
+        Grid::cells(20, 17),
+        Grid::new(0.0, 0.5, 80, 0.0, 0.5, 70).unwrap(),
+        Grid::cells(400, 400),
+        Grid::cells(32, 32),
+        Grid::cells(5, 1),
+    ];
+    for (k, grid) in grids.iter().enumerate() {
+        for (n, seed) in [(15, k), (50, k + 1), (6, k + 2)] {
+            let ok = model(n, seed);
+            let mut fresh = GridPrediction::default();
+            ok.predict_grid_into(grid, &mut fresh);
+            assert_eq!(ok.predict_grid(grid), fresh, "n = {n} on grid {k}");
+        }
+    }
+}
