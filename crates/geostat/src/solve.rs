@@ -238,7 +238,7 @@ thread_local! {
 }
 
 /// Scratch space kept for a thread's next grid prediction at most: 128k
-/// values (1 MB; a 32 x 32 grid at n = 50 uses about 19k). A larger grid's
+/// values (1 MB; a 32 x 32 grid at n = 50 uses about 17k). A larger grid's
 /// is dropped with its prediction, not held by the thread.
 const KEEP_SCRATCH: usize = 1 << 17;
 
