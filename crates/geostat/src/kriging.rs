@@ -751,9 +751,10 @@ impl OrdinaryKriging {
     }
 
     /// Mean and variance on every node of `grid`. The scratch space (the
-    /// grid's offset distances, the right-hand sides' buffers) is this
-    /// thread's from its previous call, kept up to 1 MB, so a loop of
-    /// refits allocates and fills only the results.
+    /// grid's offset distances, the offset table) is this thread's from its
+    /// previous call, kept up to 1 MB, and the right-hand sides go to the
+    /// thread's block buffer, so a loop of refits allocates and fills only
+    /// the results.
     pub fn predict_grid(&self, grid: &Grid) -> GridPrediction {
         let mut out = GridPrediction {
             scratch: crate::solve::take_scratch(),

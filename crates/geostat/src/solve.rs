@@ -23,7 +23,6 @@ pub(crate) struct Scratch {
     /// contiguous run of it.
     pub(crate) table: Vec<f64>,
     pub(crate) node_r: Vec<(usize, usize)>,
-    pub(crate) rhs: Vec<f64>,
 }
 
 impl std::fmt::Debug for Scratch {
@@ -224,21 +223,20 @@ thread_local! {
 thread_local! {
     /// The scratch space of this thread's last
     /// [`OrdinaryKriging::predict_grid`](crate::OrdinaryKriging::predict_grid):
-    /// its offset distances (kept by grid) and buffers serve the next call
-    /// instead of being computed, allocated and zero-filled again.
+    /// its offset distances (kept by grid) and offset table serve the next
+    /// call instead of being computed and allocated again.
     static SCRATCH: std::cell::Cell<Scratch> = const {
         std::cell::Cell::new(Scratch {
             dist: Vec::new(),
             dist_key: None,
             table: Vec::new(),
             node_r: Vec::new(),
-            rhs: Vec::new(),
         })
     };
 }
 
 /// Scratch space kept for a thread's next grid prediction at most: 128k
-/// values (1 MB; a 32 x 32 grid at n = 50 uses about 17k). A larger grid's
+/// values (1 MB; a 32 x 32 grid uses about 3k). A larger grid's
 /// is dropped with its prediction, not held by the thread.
 const KEEP_SCRATCH: usize = 1 << 17;
 
@@ -250,8 +248,7 @@ pub(crate) fn take_scratch() -> Scratch {
 
 /// Keeps `s` for this thread's next grid prediction, if it is small enough.
 pub(crate) fn keep_scratch(s: Scratch) {
-    let values =
-        s.dist.capacity() + s.table.capacity() + s.rhs.capacity() + 2 * s.node_r.capacity();
+    let values = s.dist.capacity() + s.table.capacity() + 2 * s.node_r.capacity();
     if values <= KEEP_SCRATCH {
         SCRATCH.with(|c| c.set(s));
     }
@@ -448,7 +445,7 @@ pub(crate) fn solve_grid_rows(
     f: &Factor,
     nx: usize,
     ny: usize,
-    sc: &mut Scratch,
+    sc: &Scratch,
     parallel: bool,
     mean: &mut [f64],
     variance: &mut [f64],
@@ -459,10 +456,7 @@ pub(crate) fn solve_grid_rows(
     // whatever the grid's width (chunks of whole grid rows, 200 targets on
     // a 200-wide grid, computed 208 and wasted 4%).
     const TARGETS: usize = 256;
-    let Scratch {
-        table, node_r, rhs, ..
-    } = sc;
-    let (table, node_r) = (&*table, &*node_r);
+    let (table, node_r) = (&sc.table, &sc.node_r);
     let n1 = node_r.len();
     let width = 2 * nx - 1;
     let len = nx * ny;
@@ -496,14 +490,15 @@ pub(crate) fn solve_grid_rows(
             with_buffer(ld * n1, |rhs| solve(b * cap, mc, vc, rhs))
         });
     } else {
-        rhs.resize(ld * n1, 0.0);
-        for (b, (mc, vc)) in mean[..len]
-            .chunks_mut(cap)
-            .zip(variance[..len].chunks_mut(cap))
-            .enumerate()
-        {
-            solve(b * cap, mc, vc, rhs);
-        }
+        with_buffer(ld * n1, |rhs| {
+            for (b, (mc, vc)) in mean[..len]
+                .chunks_mut(cap)
+                .zip(variance[..len].chunks_mut(cap))
+                .enumerate()
+            {
+                solve(b * cap, mc, vc, rhs);
+            }
+        });
     }
 }
 
