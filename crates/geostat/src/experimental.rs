@@ -176,23 +176,52 @@ impl ExperimentalVariogram {
         let bins = Bins::new(dmin, dmax, n_lags);
         let mut bin = vec![0usize; d.len()];
         bins.all(d, &mut bin);
-        let mut count = vec![0usize; n_lags + 1];
-        for &b in &bin {
-            count[b] += 1;
-        }
         // Counting sort by bin (order kept within a bin, as numpy's masks
-        // keep it), then numpy's pairwise sum over each bin.
-        let mut offset = vec![0usize; n_lags + 2];
-        for k in 0..=n_lags {
-            offset[k + 1] = offset[k] + count[k];
+        // keep it), then numpy's pairwise sum over each bin. The pairs in
+        // four consecutive runs, visited side by side, each with its own
+        // running counts: four chains of count loads and stores through
+        // memory instead of one (a pair's place waited on the previous
+        // pair's count whenever both fell in one bin; with the bins in one
+        // pass below, `ExperimentalVariogram::new` at n = 50 took 9.6-10.0
+        // us against 10.8-11.3, twelve alternations on a Zen 5 VM).
+        let len = d.len();
+        let q = len / RUNS;
+        let mut counts = vec![[0usize; RUNS]; n_lags + 1];
+        for i in 0..q {
+            for r in 0..RUNS {
+                counts[bin[r * q + i]][r] += 1;
+            }
         }
-        let mut sorted_d = vec![0.0; d.len()];
-        let mut sorted_g = vec![0.0; d.len()];
-        let mut next = offset.clone();
-        for ((&b, &di), &gi) in bin.iter().zip(d).zip(g) {
-            sorted_d[next[b]] = di;
-            sorted_g[next[b]] = gi;
-            next[b] += 1;
+        for &b in &bin[RUNS * q..] {
+            counts[b][RUNS - 1] += 1;
+        }
+        let mut offset = vec![0usize; n_lags + 2];
+        let mut next = counts.clone();
+        for k in 0..=n_lags {
+            let mut at = offset[k];
+            for r in 0..RUNS {
+                next[k][r] = at;
+                at += counts[k][r];
+            }
+            offset[k + 1] = at;
+        }
+        let count: Vec<usize> = (0..n_lags).map(|k| offset[k + 1] - offset[k]).collect();
+        let mut sorted_d = vec![0.0; len];
+        let mut sorted_g = vec![0.0; len];
+        for i in 0..q {
+            for r in 0..RUNS {
+                let j = r * q + i;
+                let b = bin[j];
+                sorted_d[next[b][r]] = d[j];
+                sorted_g[next[b][r]] = g[j];
+                next[b][r] += 1;
+            }
+        }
+        for j in RUNS * q..len {
+            let b = bin[j];
+            sorted_d[next[b][RUNS - 1]] = d[j];
+            sorted_g[next[b][RUNS - 1]] = g[j];
+            next[b][RUNS - 1] += 1;
         }
         let mut sum_d = vec![0.0; n_lags];
         let mut sum_g = vec![0.0; n_lags];
@@ -215,6 +244,9 @@ impl ExperimentalVariogram {
         Ok(ev)
     }
 }
+
+/// Consecutive runs of pairs the counting sort visits side by side.
+const RUNS: usize = 4;
 
 /// The smallest and largest of `d` (no NaN), in four lanes so that the
 /// comparisons vectorise (a single running minimum is one long chain).
@@ -275,12 +307,14 @@ impl Bins {
 
     /// The bin of every distance of `d` into `bin` ([`Bins::of`] of each).
     /// With up to 8 bins and edges in order, as counts of the inner edges
-    /// at or below each distance, one pass over the pairs per edge
-    /// (compares and adds in whole vectors, no branch): with the edges in
-    /// order, the half-open bins do not overlap and that count is the one
-    /// bin whose edges hold the distance. (Binning 1,225 pairs: 11.0-11.5
-    /// us against 13.5-13.7 by `of` at 6 and 8 lags; at 16 lags 14.2-14.8
-    /// against 13.5-14.3, so more bins take `of`.)
+    /// at or below each distance, in one pass over the pairs (compares and
+    /// adds in whole vectors, no branch): with the edges in order, the
+    /// half-open bins do not overlap and that count is the one bin whose
+    /// edges hold the distance. (Binning 1,225 pairs: 11.0-11.5 us against
+    /// 13.5-13.7 by `of` at 6 and 8 lags, with a pass per edge; at 16 lags
+    /// 14.2-14.8 against 13.5-14.3, so more bins take `of`. One pass for
+    /// all edges instead of one per edge: `ExperimentalVariogram::new` at
+    /// n = 50, 6 lags, 10.8-11.5 us against 11.4-12.3, Zen 5 VM.)
     fn all(&self, d: &[f64], bin: &mut [usize]) {
         let (edges, n_lags) = (&self.edges, self.n_lags);
         // Edges in order and none NaN (an infinite distance makes them NaN).
@@ -290,16 +324,15 @@ impl Bins {
             }
             return;
         }
-        for &e in &edges[1..n_lags] {
-            for (b, &di) in bin.iter_mut().zip(d) {
-                *b += usize::from(di >= e);
-            }
-        }
+        // The inner edges in eight lanes, the unused ones infinite (no
+        // finite distance reaches them, and an infinite one is outside the
+        // bins anyway), all compared in one pass over the pairs.
+        let mut inner = [f64::INFINITY; 8];
+        inner[..n_lags - 1].copy_from_slice(&edges[1..n_lags]);
         let (lo, hi) = (edges[0], edges[n_lags]);
         for (b, &di) in bin.iter_mut().zip(d) {
-            if !(di >= lo && di < hi) {
-                *b = n_lags;
-            }
+            let k = inner.iter().map(|&e| usize::from(di >= e)).sum();
+            *b = if di >= lo && di < hi { k } else { n_lags };
         }
     }
 
