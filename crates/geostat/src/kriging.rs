@@ -547,10 +547,7 @@ impl OrdinaryKriging {
         let mut k = 0;
         for i in 0..n {
             let col = &mut a[i * n1 + i + 1..(i + 1) * n1];
-            v.gamma_into(&d[k..k + n - 1 - i], &mut col[..n - 1 - i]);
-            for x in &mut col[..n - 1 - i] {
-                *x = -*x;
-            }
+            v.neg_gamma_into(&d[k..k + n - 1 - i], &mut col[..n - 1 - i], None);
             col[n - 1 - i] = 1.0;
             k += n - 1 - i;
         }
@@ -805,37 +802,25 @@ impl OrdinaryKriging {
         if let Some(nodes) = nodes {
             let ny = grid.ny;
             let sc = &mut out.scratch;
-            // Offset distances depend on the grid only: kept between calls.
+            // Offset distances depend on the grid only: kept between calls,
+            // in the table's layout (see Scratch::table).
             let key = (nx, ny, grid.dx.to_bits(), grid.dy.to_bits());
+            let width = 2 * nx - 1;
             if sc.dist_key != Some(key) {
                 sc.dist.clear();
                 for j in 0..ny {
                     let ddy = j as f64 * grid.dy;
-                    sc.dist.extend((0..nx).map(|i| {
-                        let ddx = i as f64 * grid.dx;
+                    sc.dist.extend((0..width).map(|i| {
+                        let ddx = i.abs_diff(nx - 1) as f64 * grid.dx;
                         (ddx * ddx + ddy * ddy).sqrt()
                     }));
                 }
                 sc.dist_key = Some(key);
             }
-            // -gamma by offset into each row's right half (offsets 0..nx),
-            // mirrored into its left half (see Scratch::table).
-            let width = 2 * nx - 1;
+            // -gamma by offset (0 at offset 0 for exact values), in one
+            // pass over the table.
             sc.table.resize(width * ny, 0.0);
-            for (m, d) in sc
-                .table
-                .chunks_exact_mut(width)
-                .zip(sc.dist.chunks_exact(nx))
-            {
-                let (left, right) = m.split_at_mut(nx - 1);
-                v.gamma_into(d, right);
-                for (t, &d) in right.iter_mut().zip(d) {
-                    *t = if exact && d <= EXACT_EPS { 0.0 } else { -*t };
-                }
-                for (l, &r) in left.iter_mut().zip(right[1..].iter().rev()) {
-                    *l = r;
-                }
-            }
+            v.neg_gamma_into(&sc.dist, &mut sc.table, exact.then_some(EXACT_EPS));
             // Node per pivot row; the border row gets a dummy entry.
             sc.node_r.clear();
             sc.node_r.resize(f.px.len(), (0, 0));

@@ -15,6 +15,7 @@ pub(crate) const BLOCK: usize = 256;
 /// Buffers of a grid prediction, kept between calls.
 #[derive(Clone, Default)]
 pub(crate) struct Scratch {
+    /// The offset distances of [`Scratch::table`]'s entries (its layout).
     pub(crate) dist: Vec<f64>,
     pub(crate) dist_key: Option<(usize, usize, u64, u64)>,
     /// `-gamma` by cell offset, each grid row of offsets mirrored about

@@ -419,7 +419,25 @@ impl Variogram {
     /// assert_eq!(out, [2.0, 5.0]);
     /// ```
     pub fn gamma_into(&self, h: &[f64], out: &mut [f64]) {
-        let pairs = out.iter_mut().zip(h);
+        self.signed_gamma_into::<false>(h, out, None);
+    }
+
+    /// `out[k] = -gamma(h[k])`, the values [`Variogram::gamma_into`] writes
+    /// with their signs flipped (the kriging system's and the grid table's
+    /// entries), in one pass; with `zero_within`, `0.0` wherever `h[k]` is
+    /// at most that (exact values at the samples).
+    pub(crate) fn neg_gamma_into(&self, h: &[f64], out: &mut [f64], zero_within: Option<f64>) {
+        self.signed_gamma_into::<true>(h, out, zero_within);
+    }
+
+    fn signed_gamma_into<const NEG: bool>(
+        &self,
+        h: &[f64],
+        out: &mut [f64],
+        zero_within: Option<f64>,
+    ) {
+        let len = out.len().min(h.len());
+        let (h, out) = (&h[..len], &mut out[..len]);
         match *self {
             Variogram::Spherical {
                 psill,
@@ -427,19 +445,108 @@ impl Variogram {
                 nugget,
             } if range > 0.0 => {
                 let (a, b) = (3.0 / (2.0 * range), 1.0 / (2.0 * range * range * range));
-                for (o, &h) in pairs {
-                    *o = if h <= range {
-                        psill * (a * h - b * (h * h * h)) + nugget
-                    } else {
-                        psill + nugget
+                let model = Spherical {
+                    psill,
+                    range,
+                    nugget,
+                    a,
+                    b,
+                };
+                pulp::Arch::new().dispatch(SphericalInto::<NEG> {
+                    model,
+                    h,
+                    out,
+                    zero_within,
+                });
+            }
+            _ => {
+                for (o, &h) in out.iter_mut().zip(h) {
+                    let g = self.gamma(h);
+                    let g = if NEG { -g } else { g };
+                    *o = match zero_within {
+                        Some(eps) if h <= eps => 0.0,
+                        _ => g,
                     };
                 }
             }
-            _ => {
-                for (o, &h) in pairs {
-                    *o = self.gamma(h);
-                }
-            }
+        }
+    }
+}
+
+/// The spherical model's constants for [`SphericalInto`].
+#[derive(Clone, Copy)]
+struct Spherical {
+    psill: f64,
+    range: f64,
+    nugget: f64,
+    a: f64,
+    b: f64,
+}
+
+impl Spherical {
+    /// `psill (a h - b h^3) + nugget` within the range, `psill + nugget`
+    /// beyond (or for NaN), in that order of operations.
+    #[inline(always)]
+    fn at(self, h: f64) -> f64 {
+        if h <= self.range {
+            self.psill * (self.a * h - self.b * (h * h * h)) + self.nugget
+        } else {
+            self.psill + self.nugget
+        }
+    }
+}
+
+/// The spherical model over a slice in whole vectors (pulp's runtime
+/// dispatch: AVX-512 or AVX2 where the CPU has it; compiled for the
+/// baseline, the loop ran two lanes at a time). Separate multiplies and
+/// adds as in [`Spherical::at`], no FMA, so every lane has its bits.
+struct SphericalInto<'a, const NEG: bool> {
+    model: Spherical,
+    h: &'a [f64],
+    out: &'a mut [f64],
+    zero_within: Option<f64>,
+}
+
+impl<const NEG: bool> pulp::WithSimd for SphericalInto<'_, NEG> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let Self {
+            model,
+            h,
+            out,
+            zero_within,
+        } = self;
+        let (oh, ot) = S::as_mut_simd_f64s(out);
+        let (hh, ht) = S::as_simd_f64s(h);
+        let v = |x: f64| simd.splat_f64s(x);
+        let (psill, range, nugget, a, b) = (
+            v(model.psill),
+            v(model.range),
+            v(model.nugget),
+            v(model.a),
+            v(model.b),
+        );
+        let beyond = v(model.psill + model.nugget);
+        let (zeroing, eps) = (zero_within.is_some(), zero_within.unwrap_or(0.0));
+        let (zero, epsv) = (v(0.0), v(eps));
+        for (o, &h) in oh.iter_mut().zip(hh) {
+            let h3 = simd.mul_f64s(simd.mul_f64s(h, h), h);
+            let shape = simd.sub_f64s(simd.mul_f64s(a, h), simd.mul_f64s(b, h3));
+            let within = simd.add_f64s(simd.mul_f64s(psill, shape), nugget);
+            let g = simd.select_f64s(simd.less_than_or_equal_f64s(h, range), within, beyond);
+            let g = if NEG { simd.neg_f64s(g) } else { g };
+            *o = if zeroing {
+                simd.select_f64s(simd.less_than_or_equal_f64s(h, epsv), zero, g)
+            } else {
+                g
+            };
+        }
+        for (o, &h) in ot.iter_mut().zip(ht) {
+            let g = model.at(h);
+            let g = if NEG { -g } else { g };
+            *o = if zeroing && h <= eps { 0.0 } else { g };
         }
     }
 }
@@ -585,5 +692,64 @@ mod tests {
             .validate()
             .is_err()
         );
+    }
+
+    /// The vectorised spherical model gives every lag the bits of the
+    /// one-at-a-time formula (`Spherical::at`, the loop it replaced), for
+    /// every length (whole vectors and tails), lags at and either side of
+    /// the range, 0, NaN and infinity; `neg_gamma_into` flips the signs
+    /// and zeroes the lags within `zero_within`, and other models take
+    /// their own `gamma`.
+    #[test]
+    fn gamma_into_matches_the_scalar_formula() {
+        let (psill, range, nugget) = (1.7, 9.3, 0.25);
+        let model = Spherical {
+            psill,
+            range,
+            nugget,
+            a: 3.0 / (2.0 * range),
+            b: 1.0 / (2.0 * range * range * range),
+        };
+        let v = Variogram::Spherical {
+            psill,
+            range,
+            nugget,
+        };
+        let mut h: Vec<f64> = (0..40).map(|i| f64::from(i) * 0.37).collect();
+        h.extend([0.0, 1e-11, range, range.next_up(), range.next_down()]);
+        h.extend([f64::NAN, f64::INFINITY, 1e300]);
+        let bits = |x: f64| x.to_bits();
+        for len in 0..=h.len() {
+            let h = &h[..len];
+            let mut out = vec![7.0; len];
+            v.gamma_into(h, &mut out);
+            for (&o, &hk) in out.iter().zip(h) {
+                assert_eq!(bits(o), bits(model.at(hk)), "gamma({hk}), {len} lags");
+            }
+            v.neg_gamma_into(h, &mut out, None);
+            for (&o, &hk) in out.iter().zip(h) {
+                assert_eq!(bits(o), bits(-model.at(hk)), "-gamma({hk}), {len} lags");
+            }
+            v.neg_gamma_into(h, &mut out, Some(1e-10));
+            for (&o, &hk) in out.iter().zip(h) {
+                let want = if hk <= 1e-10 { 0.0 } else { -model.at(hk) };
+                assert_eq!(bits(o), bits(want), "exact -gamma({hk}), {len} lags");
+            }
+        }
+        let e = Variogram::Exponential {
+            psill,
+            range,
+            nugget,
+        };
+        let mut out = vec![0.0; h.len()];
+        e.neg_gamma_into(&h, &mut out, Some(1e-10));
+        for (&o, &hk) in out.iter().zip(&h) {
+            let want = if hk <= 1e-10 { 0.0 } else { -e.gamma(hk) };
+            // (A NaN's sign bit is the compiler's choice of operand order.)
+            assert!(
+                bits(o) == bits(want) || o.is_nan() && want.is_nan(),
+                "exponential at {hk}"
+            );
+        }
     }
 }
