@@ -459,7 +459,6 @@ pub(crate) fn solve_grid_rows(
     const TARGETS: usize = 256;
     let (table, node_r) = (&sc.table, &sc.node_r);
     let n1 = node_r.len();
-    let width = 2 * nx - 1;
     let len = nx * ny;
     let cap = TARGETS.min(len.max(1));
     let ld = crate::simd::stride(cap);
@@ -469,21 +468,16 @@ pub(crate) fn solve_grid_rows(
     // the table for each grid row the chunk spans.
     let solve = |t0: usize, mean: &mut [f64], variance: &mut [f64], rhs: &mut [f64]| {
         let cols = mean.len();
-        let (tj0, ti0) = (t0 / nx, t0 % nx);
-        for (r, &(i, j)) in node_r.iter().enumerate() {
-            let dst = &mut rhs[r * ld..r * ld + cols];
-            if r == f.constraint {
-                dst.fill(1.0);
-                continue;
-            }
-            let (mut tj, mut ti, mut done) = (tj0, ti0, 0);
-            while done < cols {
-                let run = (nx - ti).min(cols - done);
-                let start = tj.abs_diff(j) * width + (nx - 1 - i) + ti;
-                dst[done..done + run].copy_from_slice(&table[start..start + run]);
-                (tj, ti, done) = (tj + 1, 0, done + run);
-            }
-        }
+        pulp::Arch::new().dispatch(FillRuns {
+            table,
+            node_r,
+            constraint: f.constraint,
+            rhs: &mut *rhs,
+            ld,
+            cols,
+            nx,
+            t0,
+        });
         crate::simd::solve_reduce(&kernel, rhs, ld, cols, mean, variance);
     };
     if parallel {
@@ -500,6 +494,69 @@ pub(crate) fn solve_grid_rows(
                 solve(b * cap, mc, vc, rhs);
             }
         });
+    }
+}
+
+/// The right-hand sides of a chunk of grid targets from the offset table
+/// ([`Scratch::table`]): pivot row `r` of targets `t0..t0 + cols` (row-major
+/// over the grid) at `rhs[r * ld..]`, a run of the table for each grid row
+/// the chunk spans, the border row all ones. The runs are copied in whole
+/// vectors in the dispatched code instead of a `memcpy` call each (n = 50
+/// on 32 x 32: 1,632 runs of 32 values per prediction; the sequential
+/// prediction 46.3-48.7 us against 47.7-49.3 in the faster half of sixteen
+/// alternations on a Zen 5 VM; n = 15 unchanged).
+struct FillRuns<'a> {
+    table: &'a [f64],
+    node_r: &'a [(usize, usize)],
+    constraint: usize,
+    rhs: &'a mut [f64],
+    ld: usize,
+    cols: usize,
+    nx: usize,
+    t0: usize,
+}
+
+impl pulp::WithSimd for FillRuns<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let Self {
+            table,
+            node_r,
+            constraint,
+            rhs,
+            ld,
+            cols,
+            nx,
+            t0,
+        } = self;
+        let width = 2 * nx - 1;
+        let (tj0, ti0) = (t0 / nx, t0 % nx);
+        let one = simd.splat_f64s(1.0);
+        for (r, &(i, j)) in node_r.iter().enumerate() {
+            let dst = &mut rhs[r * ld..r * ld + cols];
+            if r == constraint {
+                let (dh, dt) = S::as_mut_simd_f64s(dst);
+                dh.fill(one);
+                dt.fill(1.0);
+                continue;
+            }
+            let (mut tj, mut ti, mut done) = (tj0, ti0, 0);
+            while done < cols {
+                let run = (nx - ti).min(cols - done);
+                let start = tj.abs_diff(j) * width + (nx - 1 - i) + ti;
+                let (dh, dt) = S::as_mut_simd_f64s(&mut dst[done..done + run]);
+                let (sh, st) = S::as_simd_f64s(&table[start..start + run]);
+                for (d, &s) in dh.iter_mut().zip(sh) {
+                    *d = s;
+                }
+                for (d, &s) in dt.iter_mut().zip(st) {
+                    *d = s;
+                }
+                (tj, ti, done) = (tj + 1, 0, done + run);
+            }
+        }
     }
 }
 
