@@ -177,52 +177,9 @@ impl ExperimentalVariogram {
         let mut bin = vec![0usize; d.len()];
         bins.all(d, &mut bin);
         // Counting sort by bin (order kept within a bin, as numpy's masks
-        // keep it), then numpy's pairwise sum over each bin. The pairs in
-        // four consecutive runs, visited side by side, each with its own
-        // running counts: four chains of count loads and stores through
-        // memory instead of one (a pair's place waited on the previous
-        // pair's count whenever both fell in one bin; with the bins in one
-        // pass below, `ExperimentalVariogram::new` at n = 50 took 9.6-10.0
-        // us against 10.8-11.3, twelve alternations on a Zen 5 VM).
-        let len = d.len();
-        let q = len / RUNS;
-        let mut counts = vec![[0usize; RUNS]; n_lags + 1];
-        for i in 0..q {
-            for r in 0..RUNS {
-                counts[bin[r * q + i]][r] += 1;
-            }
-        }
-        for &b in &bin[RUNS * q..] {
-            counts[b][RUNS - 1] += 1;
-        }
-        let mut offset = vec![0usize; n_lags + 2];
-        let mut next = counts.clone();
-        for k in 0..=n_lags {
-            let mut at = offset[k];
-            for r in 0..RUNS {
-                next[k][r] = at;
-                at += counts[k][r];
-            }
-            offset[k + 1] = at;
-        }
+        // keep it), then numpy's pairwise sum over each bin.
+        let (offset, sorted_d, sorted_g) = sort_by_bin(&bin, d, g, n_lags);
         let count: Vec<usize> = (0..n_lags).map(|k| offset[k + 1] - offset[k]).collect();
-        let mut sorted_d = vec![0.0; len];
-        let mut sorted_g = vec![0.0; len];
-        for i in 0..q {
-            for r in 0..RUNS {
-                let j = r * q + i;
-                let b = bin[j];
-                sorted_d[next[b][r]] = d[j];
-                sorted_g[next[b][r]] = g[j];
-                next[b][r] += 1;
-            }
-        }
-        for j in RUNS * q..len {
-            let b = bin[j];
-            sorted_d[next[b][RUNS - 1]] = d[j];
-            sorted_g[next[b][RUNS - 1]] = g[j];
-            next[b][RUNS - 1] += 1;
-        }
         let mut sum_d = vec![0.0; n_lags];
         let mut sum_g = vec![0.0; n_lags];
         for k in 0..n_lags {
@@ -247,6 +204,61 @@ impl ExperimentalVariogram {
 
 /// Consecutive runs of pairs the counting sort visits side by side.
 const RUNS: usize = 4;
+
+/// The pairs' distances `d` and semivariances `g` sorted by their `bin`
+/// (in `0..=n_lags`), each bin's in list order, and where each bin starts
+/// (`offset[k]..offset[k + 1]`). The pairs in four consecutive runs,
+/// visited side by side, each with its own running counts: four chains of
+/// count loads and stores through memory instead of one (a pair's place
+/// waited on the previous pair's count whenever both fell in one bin; with
+/// the bins in one pass, `ExperimentalVariogram::new` at n = 50 took
+/// 9.6-10.0 us against 10.8-11.3, twelve alternations on a Zen 5 VM).
+fn sort_by_bin(
+    bin: &[usize],
+    d: &[f64],
+    g: &[f64],
+    n_lags: usize,
+) -> (Vec<usize>, Vec<f64>, Vec<f64>) {
+    let len = d.len();
+    let q = len / RUNS;
+    let mut counts = vec![[0usize; RUNS]; n_lags + 1];
+    for i in 0..q {
+        for r in 0..RUNS {
+            counts[bin[r * q + i]][r] += 1;
+        }
+    }
+    for &b in &bin[RUNS * q..] {
+        counts[b][RUNS - 1] += 1;
+    }
+    let mut offset = vec![0usize; n_lags + 2];
+    let mut next = counts.clone();
+    for k in 0..=n_lags {
+        let mut at = offset[k];
+        for r in 0..RUNS {
+            next[k][r] = at;
+            at += counts[k][r];
+        }
+        offset[k + 1] = at;
+    }
+    let mut sorted_d = vec![0.0; len];
+    let mut sorted_g = vec![0.0; len];
+    for i in 0..q {
+        for r in 0..RUNS {
+            let j = r * q + i;
+            let b = bin[j];
+            sorted_d[next[b][r]] = d[j];
+            sorted_g[next[b][r]] = g[j];
+            next[b][r] += 1;
+        }
+    }
+    for j in RUNS * q..len {
+        let b = bin[j];
+        sorted_d[next[b][RUNS - 1]] = d[j];
+        sorted_g[next[b][RUNS - 1]] = g[j];
+        next[b][RUNS - 1] += 1;
+    }
+    (offset, sorted_d, sorted_g)
+}
 
 /// The smallest and largest of `d` (no NaN), in four lanes so that the
 /// comparisons vectorise (a single running minimum is one long chain).
