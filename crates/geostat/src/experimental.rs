@@ -231,7 +231,7 @@ fn sort_by_bin(
         counts[b][RUNS - 1] += 1;
     }
     let mut offset = vec![0usize; n_lags + 2];
-    let mut next = counts.clone();
+    let mut next = vec![[0usize; RUNS]; n_lags + 1];
     for k in 0..=n_lags {
         let mut at = offset[k];
         for r in 0..RUNS {

@@ -237,7 +237,8 @@ thread_local! {
 }
 
 /// Scratch space kept for a thread's next grid prediction at most: 128k
-/// values (1 MB; a 32 x 32 grid uses about 3k). A larger grid's
+/// values (1 MB; a 32 x 32 grid uses about 4k: distances and table
+/// 2,016 each). A larger grid's
 /// is dropped with its prediction, not held by the thread.
 const KEEP_SCRATCH: usize = 1 << 17;
 
@@ -520,7 +521,7 @@ impl pulp::WithSimd for FillRuns<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, simd: S) {
+    fn with_simd<S: pulp::Simd>(self, _: S) {
         let Self {
             table,
             node_r,
@@ -533,13 +534,10 @@ impl pulp::WithSimd for FillRuns<'_> {
         } = self;
         let width = 2 * nx - 1;
         let (tj0, ti0) = (t0 / nx, t0 % nx);
-        let one = simd.splat_f64s(1.0);
         for (r, &(i, j)) in node_r.iter().enumerate() {
             let dst = &mut rhs[r * ld..r * ld + cols];
             if r == constraint {
-                let (dh, dt) = S::as_mut_simd_f64s(dst);
-                dh.fill(one);
-                dt.fill(1.0);
+                dst.fill(1.0);
                 continue;
             }
             let (mut tj, mut ti, mut done) = (tj0, ti0, 0);
